@@ -1,0 +1,32 @@
+# Two commands do all the set-up: `make demo` (the main job) and `make test`.
+# Each creates .venv from requirements.txt when it is missing or out of date.
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	@test -x $(PY) || python3 -m venv $(VENV)
+	@echo "installing requirements.txt into $(VENV) (log: $(VENV)/pip.log)"
+	@$(PY) -m pip install --disable-pip-version-check -r requirements.txt > $(VENV)/pip.log 2>&1 \
+		|| { tail -n 40 $(VENV)/pip.log; exit 1; }
+	@$(PY) -m pip install --disable-pip-version-check --no-deps -e . >> $(VENV)/pip.log 2>&1 \
+		|| { tail -n 40 $(VENV)/pip.log; exit 1; }
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/ftc_arm sim --config config/paper.yaml --controller ftc ctc
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check ftc_arm_ros test setup.py
+	$(VENV)/bin/mypy
+
+test: lint
+	$(VENV)/bin/python -m pytest
+
+bench: $(STAMP)
+	$(VENV)/bin/ftc_arm bench --offline
+
+clean:
+	rm -rf $(VENV) build install log .mypy_cache .pytest_cache .ruff_cache *.egg-info

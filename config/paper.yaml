@@ -1,0 +1,53 @@
+# The paper scenario (Darajat et al. 2026): Table 1 arm, fault alpha = [0.5, 0.7] at 4 s, 10 s run.
+# Values the paper does not give are ours; README "Calibration" says why each was chosen.
+arm_plant:
+  ros__parameters:
+    link_masses: [1.0, 0.8]          # Table 1, kg
+    link_lengths: [0.5, 0.4]         # Table 1, m
+    gravity: 9.81
+    coriolis: consistent
+    dt: 0.001
+    initial_positions: [0.0, 0.0]    # = q_d(0)
+    initial_velocities: [0.5, 0.5]   # = qdot_d(0)
+    sync: lockstep
+    real_time_factor: 0.0
+    torque_limit: [0.0, 0.0]         # no saturation in the paper scenario
+    disturbance_amplitude: [0.05, 0.03]
+    disturbance_frequency: [3.0, 5.0]
+    disturbance_phase: [0.0, 0.0]
+    disturbance_noise_std: [0.0, 0.0]
+    disturbance_seed: 0
+    command_timeout: 0.05
+
+trajectory_generator:
+  ros__parameters:
+    amplitude: [0.5, 0.5]
+    frequency: [1.0, 1.0]
+    phase: [0.0, 0.0]
+    offset: [0.0, 0.0]
+    duration: 10.0
+
+ftc_controller:
+  ros__parameters:
+    controller: ftc
+    lambda: [5.0, 5.0]
+    ks: [8.0, 8.0]
+    gamma: [50.0, 50.0]
+    alpha_bounds: [0.1, 1.0]
+    alpha_initial: [1.0, 1.0]
+    link_masses: [1.0, 0.8]
+    link_lengths: [0.5, 0.4]
+    gravity: 9.81
+    coriolis: consistent
+
+fault_injector:
+  ros__parameters:
+    alpha_fault: [0.5, 0.7]
+    fault_time: 4.0
+    profile: step
+
+bag_recorder:
+  ros__parameters:
+    output: bag
+    storage: mcap
+    topics: []

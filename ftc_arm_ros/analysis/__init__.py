@@ -1,0 +1,1 @@
+"""Offline analysis: the paper's reference rows and text tables (plots live in their own module)."""

@@ -1,0 +1,36 @@
+"""The figures the paper reports (Tables 2 and 3), to print beside ours."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class Table3Row(NamedTuple):
+    """One method's post-fault tracking figures and execution time."""
+
+    method: str
+    rmse_q: float
+    rmse_qdot: float
+    peak_q: float
+    ss_mae_q: float
+    exec_time_s: float
+
+
+TABLE3: dict[str, Table3Row] = {
+    "ftc": Table3Row("Proposed FTC", 0.0019, 0.0289, 0.0095, 0.0004, 0.4222),
+    "pid_fc": Table3Row("PID + FC", 0.0048, 0.0033, 0.0104, 0.0030, 0.3742),
+    "mrac_pid": Table3Row("MRAC-PID", 0.0062, 0.0315, 0.0365, 0.0017, 0.2384),
+    "ftsmc_fc": Table3Row("FTSMC-FC", 0.0003, 0.0007, 0.0004, 0.0002, 1.6631),
+    "ctc": Table3Row("No FTC", 0.1255, 0.0797, 0.2114, 0.1077, 0.1497),
+}
+
+# Table 2 (proposed FTC): settling time after the fault, MAE over 8-10 s, relative MAE in %.
+TABLE2_SETTLING_S = (0.084, 0.238)
+TABLE2_MAE = (0.0080, 0.0395)
+TABLE2_REL_MAE_PCT = (1.6, 5.6)
+
+
+def method_label(controller: str) -> str:
+    """The paper's name for one of our controllers (the key itself if unknown)."""
+    row = TABLE3.get(controller)
+    return row.method if row else controller

@@ -1,0 +1,99 @@
+"""The ``ftc_arm`` command: run the paper scenario and the benchmarks without ros2cli."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from . import bench
+from .analysis.tables import table2, table3
+from .core.config import default_config_path, load_scenario
+from .core.errors import FtcArmError
+from .core.params import CONTROLLER_NAMES
+from .core.simulation import result_report, simulate
+
+
+def _add_config(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--config", type=Path, default=None,
+        help="ROS parameter file of the scenario (default: the package's config/paper.yaml)",
+    )
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.config or default_config_path())
+    reports = [result_report(simulate(scenario, c), scenario.fault.fault_time) for c in args.controller]
+    if args.json:
+        out: object = reports[0] if len(reports) == 1 else reports
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"scenario: {scenario.source}  ({scenario.duration:g} s, dt = {scenario.plant.dt:g} s, "
+          f"fault {list(scenario.fault.alpha_fault)} at {scenario.fault.fault_time:g} s)")
+    print()
+    print(table3(reports))
+    for rep in reports:
+        if rep["controller"] == "ftc":
+            print()
+            print(table2(rep))
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.config or default_config_path())
+    result = bench.offline(scenario, repeat=args.repeat)
+    if args.json:
+        print(json.dumps({"offline": result}, indent=2))
+    else:
+        print(bench.format_offline(result))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``ftc_arm`` (exposed for tests and docs)."""
+    parser = argparse.ArgumentParser(
+        prog="ftc_arm",
+        description="Fault-tolerant control of a 2-DoF arm (Darajat et al. 2026): "
+        "simulate the paper scenario and benchmark it.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p_sim = sub.add_parser("sim", help="run the scenario on the pure core (no ROS) and print Tables 2 and 3")
+    _add_config(p_sim)
+    p_sim.add_argument(
+        "--controller", nargs="+", choices=CONTROLLER_NAMES, default=["ftc"],
+        help="control law(s) to run (default: ftc)",
+    )
+    p_sim.add_argument("--json", action="store_true", help="print the metrics as JSON (DESIGN.md section 6 keys)")
+    p_sim.set_defaults(func=_cmd_sim)
+
+    p_bench = sub.add_parser("bench", help="benchmarks (median wall times, ratios measured in one run)")
+    _add_config(p_bench)
+    p_bench.add_argument("--offline", action="store_true",
+                         help="time the 10-s scenario on the pure core for ctc and ftc (the default)")
+    p_bench.add_argument("--repeat", type=int, default=7, help="runs per controller (at least 5; default 7)")
+    p_bench.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p_bench.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``ftc_arm`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command == "bench" and args.repeat < 5:
+        parser.error(f"--repeat: at least 5 runs are needed for a median (got {args.repeat})")
+    try:
+        code: int = args.func(args)
+    except FtcArmError as exc:
+        print(f"ftc_arm {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

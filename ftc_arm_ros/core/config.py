@@ -1,0 +1,230 @@
+"""Load a ROS 2 parameter file (``ros__parameters`` form) into typed scenario objects.
+
+The same YAML file is handed to the nodes with ``--ros-args --params-file``; this module
+is the one place that turns it into Python objects, checking each value against the
+schema in :mod:`ftc_arm_ros.core.params`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, cast
+
+import yaml
+
+from .arm import ArmParams, CoriolisForm
+from .controllers import AdaptationGains, CtcGains
+from .errors import ConfigError
+from .faults import DisturbanceParams, StepFault
+from .params import NODE_PARAMS, ParamSpec, ParamValue, validate
+from .trajectory import SinusoidalTrajectory
+
+Pair = tuple[float, float]
+WILDCARD = "/**"
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """What arm_plant simulates."""
+
+    arm: ArmParams
+    dt: float
+    initial_state: tuple[float, float, float, float]
+    disturbance: DisturbanceParams
+    torque_limit: Pair
+    sync: str
+    real_time_factor: float
+    command_timeout: float
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """What ftc_controller runs; its model may differ from the plant's."""
+
+    controller: str
+    arm: ArmParams
+    gains: CtcGains
+    adaptation: AdaptationGains
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    """Where and how bag_recorder writes."""
+
+    output: str
+    storage: str
+    topics: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole run: plant, reference, fault schedule, controller and recorder."""
+
+    plant: PlantConfig
+    trajectory: SinusoidalTrajectory
+    duration: float
+    fault: StepFault
+    controller: ControllerConfig
+    recorder: RecorderConfig
+    source: Path | None = None
+
+    @property
+    def steps(self) -> int:
+        """Number of integration steps in ``duration``."""
+        return round(self.duration / self.plant.dt)
+
+
+def node_values(node: str, raw: dict[str, Any], where: str | None = None) -> dict[str, ParamValue]:
+    """Validate one node's ``ros__parameters`` mapping against its schema.
+
+    Unknown keys and missing required keys are errors; optional keys take their default.
+    """
+    specs: tuple[ParamSpec, ...] = NODE_PARAMS[node]
+    prefix = f"{where or node}."
+    known = {s.name for s in specs} | {"use_sim_time"}
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise ConfigError(
+            f"{prefix}{unknown[0]}: unknown parameter; {node} accepts "
+            + ", ".join(sorted(known))
+        )
+    values: dict[str, ParamValue] = {}
+    for spec in specs:
+        if spec.name not in raw:
+            if spec.required:
+                raise ConfigError(
+                    f"{prefix}{spec.name}: missing; expected {spec.allowed()} ({spec.description})"
+                )
+            values[spec.name] = spec.default
+        else:
+            values[spec.name] = validate(spec, raw[spec.name], prefix)
+    return values
+
+
+def _sections(document: object, source: str) -> dict[str, dict[str, Any]]:
+    if not isinstance(document, dict):
+        raise ConfigError(f"{source}: top level must be a mapping of node names, got {type(document).__name__}")
+    sections: dict[str, dict[str, Any]] = {}
+    for key, body in document.items():
+        name = str(key)
+        if name == WILDCARD:
+            continue
+        node = name.lstrip("/")
+        if node not in NODE_PARAMS:
+            raise ConfigError(
+                f"{source}: unknown node section {name!r}; expected some of "
+                + ", ".join(sorted(NODE_PARAMS))
+            )
+        if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
+            raise ConfigError(f"{source}: {name}.ros__parameters: missing or not a mapping")
+        sections[node] = cast(dict[str, Any], body["ros__parameters"])
+    return sections
+
+
+def _arm(v: dict[str, ParamValue]) -> ArmParams:
+    m1, m2 = cast(Pair, v["link_masses"])
+    l1, l2 = cast(Pair, v["link_lengths"])
+    return ArmParams(m1, m2, l1, l2, cast(float, v["gravity"]), cast(CoriolisForm, v["coriolis"]))
+
+
+def scenario_from_mapping(document: object, source: str = "<config>") -> Scenario:
+    """Build a :class:`Scenario` from an already parsed parameter document."""
+    sections = _sections(document, source)
+    for required in ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector"):
+        if required not in sections:
+            raise ConfigError(f"{source}: missing node section {required!r}")
+    plant = node_values("arm_plant", sections["arm_plant"])
+    ctrl = node_values("ftc_controller", sections["ftc_controller"])
+    traj = node_values("trajectory_generator", sections["trajectory_generator"])
+    fault = node_values("fault_injector", sections["fault_injector"])
+    rec = node_values("bag_recorder", sections.get("bag_recorder", {}))
+
+    lo, hi = cast(Pair, ctrl["alpha_bounds"])
+    if lo >= hi:
+        raise ConfigError(
+            f"ftc_controller.alpha_bounds: min must be below max (got {[lo, hi]}); "
+            "expected [min, max] with 0 < min < max <= 1"
+        )
+    initial = cast(Pair, ctrl["alpha_initial"])
+    if not all(lo <= a <= hi for a in initial):
+        raise ConfigError(
+            f"ftc_controller.alpha_initial: outside alpha_bounds {[lo, hi]} (got {list(initial)})"
+        )
+    q0 = cast(Pair, plant["initial_positions"])
+    v0 = cast(Pair, plant["initial_velocities"])
+    dt = cast(float, plant["dt"])
+    duration = cast(float, traj["duration"])
+    if duration < dt:
+        raise ConfigError(
+            f"trajectory_generator.duration: shorter than one step (got {duration}, dt = {dt})"
+        )
+    return Scenario(
+        plant=PlantConfig(
+            arm=_arm(plant),
+            dt=dt,
+            initial_state=(q0[0], q0[1], v0[0], v0[1]),
+            disturbance=DisturbanceParams(
+                amplitude=cast(Pair, plant["disturbance_amplitude"]),
+                frequency=cast(Pair, plant["disturbance_frequency"]),
+                phase=cast(Pair, plant["disturbance_phase"]),
+                noise_std=cast(Pair, plant["disturbance_noise_std"]),
+                seed=cast(int, plant["disturbance_seed"]),
+            ),
+            torque_limit=cast(Pair, plant["torque_limit"]),
+            sync=cast(str, plant["sync"]),
+            real_time_factor=cast(float, plant["real_time_factor"]),
+            command_timeout=cast(float, plant["command_timeout"]),
+        ),
+        trajectory=SinusoidalTrajectory(
+            amplitude=cast(Pair, traj["amplitude"]),
+            frequency=cast(Pair, traj["frequency"]),
+            phase=cast(Pair, traj["phase"]),
+            offset=cast(Pair, traj["offset"]),
+        ),
+        duration=duration,
+        fault=StepFault(
+            alpha_fault=cast(Pair, fault["alpha_fault"]), fault_time=cast(float, fault["fault_time"])
+        ),
+        controller=ControllerConfig(
+            controller=cast(str, ctrl["controller"]),
+            arm=_arm(ctrl),
+            gains=CtcGains(lam=cast(Pair, ctrl["lambda"]), ks=cast(Pair, ctrl["ks"])),
+            adaptation=AdaptationGains(
+                gamma=cast(Pair, ctrl["gamma"]), bounds=(lo, hi), initial=initial
+            ),
+        ),
+        recorder=RecorderConfig(
+            output=cast(str, rec["output"]),
+            storage=cast(str, rec["storage"]),
+            topics=cast(tuple[str, ...], rec["topics"]),
+        ),
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and check a parameter file; errors name the file, key, value and what is allowed."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read config file ({exc.strerror})") from exc
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{p}: not valid YAML ({exc})") from exc
+    scenario = scenario_from_mapping(document, str(p))
+    return replace(scenario, source=p)
+
+
+def default_config_path() -> Path:
+    """``config/paper.yaml`` of a source checkout, else of the installed share directory."""
+    here = Path(__file__).resolve().parents[2] / "config" / "paper.yaml"
+    if here.is_file():
+        return here
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory("ftc_arm_ros")) / "config" / "paper.yaml"
+    except (ImportError, LookupError):
+        return here

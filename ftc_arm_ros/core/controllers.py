@@ -1,0 +1,133 @@
+"""Computed-torque control with a robust term (eq. 7-12) and its adaptive FTC (eq. 13-14).
+
+Both controllers are sampled: :meth:`command` is called once per control step with the
+measured state and the reference, and the plant holds the returned u over the step.
+
+Adaptation law and its integration. With e = q - q_d and s = edot + Lambda e, substituting
+u = diag(1/alpha_hat) tau_des into M qddot + C qdot + G = diag(alpha) u + d gives
+
+    M sdot + Ks s = -diag(alpha_hat - alpha) u + d,
+
+so V = 1/2 s'Ms + sum (alpha_hat_i - alpha_i)^2 / (2 gamma_i) loses its cross term with
+alpha_hat_dot = +Gamma (u o s): that is eq. (14) with the sign the maths requires (the
+paper's prose says the opposite; see DESIGN.md section 7).
+
+The estimate is advanced at each sample k, before u_k is formed, by the exact solution of
+eq. (14) over one step with s and tau_des frozen at the sample: since u = tau_des / alpha_hat,
+d(alpha_hat^2)/dt = 2 gamma s tau_des, so alpha_k = sqrt(alpha_{k-1}^2 + 2 dt gamma s_k tau_des_k).
+Using the newest sample (not the previous step's u) is what keeps the sampled adaptation
+loop stable: on the paper scenario at dt = 1 ms, forward Euler with the lagged u diverges
+from gamma = 200, this scheme stays bounded to gamma = 800 (README, "Adaptation").
+The result is projected onto ``alpha_bounds``; a step that would drive the estimate
+through zero lands on the lower bound.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .arm import ArmModel, State
+from .trajectory import Reference
+
+
+@dataclass(frozen=True)
+class CtcGains:
+    """Lambda and Ks diagonals of eq. (8) and (11)."""
+
+    lam: tuple[float, float]
+    ks: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class AdaptationGains:
+    """Gamma diagonal, projection interval and start value of alpha_hat (eq. 13-14)."""
+
+    gamma: tuple[float, float]
+    bounds: tuple[float, float] = (0.1, 1.0)
+    initial: tuple[float, float] = (1.0, 1.0)
+
+
+class CtcController:
+    """Baseline without FTC (eq. 17): u = tau_des, the actuators assumed fully effective."""
+
+    name = "ctc"
+
+    def __init__(self, model: ArmModel, gains: CtcGains) -> None:
+        self.model = model
+        self.gains = gains
+
+    @property
+    def alpha_hat(self) -> tuple[float, float]:
+        """Effectiveness the controller assumes; always 1 here."""
+        return (1.0, 1.0)
+
+    def reset(self) -> None:
+        """Forget any internal state (none for CTC)."""
+
+    def desired_torque(self, x: State, ref: Reference) -> tuple[float, float, float, float]:
+        """tau_des (eq. 10-11) and the filtered error s (eq. 8): (tau1, tau2, s1, s2)."""
+        q1, q2, v1, v2 = x
+        qd1, qd2, vd1, vd2, ad1, ad2 = ref
+        lam1, lam2 = self.gains.lam
+        ks1, ks2 = self.gains.ks
+        de1, de2 = v1 - vd1, v2 - vd2
+        s1 = de1 + lam1 * (q1 - qd1)
+        s2 = de2 + lam2 * (q2 - qd2)
+        r1 = ad1 - lam1 * de1
+        r2 = ad2 - lam2 * de2
+        m11, m12, m22, cq1, cq2, g1, g2 = self.model.terms(q1, q2, v1, v2)
+        return (
+            m11 * r1 + m12 * r2 + cq1 + g1 - ks1 * s1,
+            m12 * r1 + m22 * r2 + cq2 + g2 - ks2 * s2,
+            s1,
+            s2,
+        )
+
+    def command(self, x: State, ref: Reference) -> tuple[float, float]:
+        """Commanded torque u for this step."""
+        t1, t2, _, _ = self.desired_torque(x, ref)
+        return t1, t2
+
+
+def _adapt(alpha: float, w: float, lo: float, hi: float) -> float:
+    """sqrt(alpha^2 + 2 w) projected onto [lo, hi]; w = dt gamma s tau_des."""
+    sq = alpha * alpha + 2.0 * w
+    if sq <= lo * lo:
+        return lo
+    a = math.sqrt(sq)
+    return hi if a > hi else a
+
+
+class FtcController(CtcController):
+    """Proposed FTC: CTC whose command is rescaled by an adaptive effectiveness estimate."""
+
+    name = "ftc"
+
+    def __init__(
+        self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains, dt: float
+    ) -> None:
+        super().__init__(model, gains)
+        self.adaptation = adaptation
+        self.dt = dt
+        self._alpha = adaptation.initial
+
+    @property
+    def alpha_hat(self) -> tuple[float, float]:
+        """Current estimate of the actuator effectiveness."""
+        return self._alpha
+
+    def reset(self) -> None:
+        """Return alpha_hat to its start value."""
+        self._alpha = self.adaptation.initial
+
+    def command(self, x: State, ref: Reference) -> tuple[float, float]:
+        """Update alpha_hat with this sample, then u = diag(1/alpha_hat) tau_des (eq. 13)."""
+        t1, t2, s1, s2 = self.desired_torque(x, ref)
+        g1, g2 = self.adaptation.gamma
+        lo, hi = self.adaptation.bounds
+        a1, a2 = self._alpha
+        a1 = _adapt(a1, self.dt * g1 * t1 * s1, lo, hi)
+        a2 = _adapt(a2, self.dt * g2 * t2 * s2, lo, hi)
+        self._alpha = (a1, a2)
+        return t1 / a1, t2 / a2

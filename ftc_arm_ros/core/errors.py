@@ -1,0 +1,22 @@
+"""Errors raised by the numerical core."""
+
+from __future__ import annotations
+
+
+class FtcArmError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ConfigError(FtcArmError, ValueError):
+    """A configuration or parameter value is missing, mistyped or out of range.
+
+    The message names the key, the value given and what would be accepted.
+    """
+
+
+class SimulationError(FtcArmError, ValueError):
+    """A simulation cannot run as asked (e.g. its state left the finite numbers)."""
+
+
+class MetricsError(FtcArmError, ValueError):
+    """Arrays handed to a metric do not fit together (shape, length, time base)."""

@@ -1,0 +1,217 @@
+"""The parameter schema of every node: one table that config loading and nodes share.
+
+Each :class:`ParamSpec` says a parameter's type, length, range, default and meaning.
+The YAML loader (:mod:`ftc_arm_ros.core.config`) checks files against it and the nodes
+declare their ROS parameters from it, so a value refused in one place is refused in the
+other with the same words.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from .errors import ConfigError
+
+ParamKind = Literal["double", "double_array", "string", "string_array", "integer"]
+ParamValue = float | int | str | tuple[float, ...] | tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """Type, range and meaning of one parameter."""
+
+    name: str
+    kind: ParamKind
+    default: ParamValue
+    description: str
+    length: int | None = None
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+    read_only: bool = False
+    required: bool = True
+
+    def allowed(self) -> str:
+        """Human-readable description of the accepted values."""
+        if self.choices is not None:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        what = {
+            "double": "a number",
+            "double_array": f"a list of {self.length} numbers",
+            "string": "a string",
+            "string_array": "a list of strings",
+            "integer": "an integer",
+        }[self.kind]
+        bounds = []
+        if self.low is not None:
+            bounds.append(("> " if self.low_open else ">= ") + f"{self.low:g}")
+        if self.high is not None:
+            bounds.append(("< " if self.high_open else "<= ") + f"{self.high:g}")
+        if bounds:
+            what += (" each " if self.kind == "double_array" else " ") + " and ".join(bounds)
+        return what
+
+
+def _in_range(spec: ParamSpec, x: float) -> bool:
+    if not math.isfinite(x):
+        return False
+    if spec.low is not None and (x <= spec.low if spec.low_open else x < spec.low):
+        return False
+    return not (spec.high is not None and (x >= spec.high if spec.high_open else x > spec.high))
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def validate(spec: ParamSpec, value: object, where: str = "") -> ParamValue:
+    """Return ``value`` normalised to the spec's type, or raise :class:`ConfigError`.
+
+    ``where`` prefixes the parameter name in messages (e.g. ``"ftc_controller."``).
+    """
+    key = f"{where}{spec.name}"
+
+    def refuse(reason: str) -> ConfigError:
+        return ConfigError(f"{key}: {reason} (got {value!r}); expected {spec.allowed()}")
+
+    if spec.kind == "double":
+        if not _is_number(value):
+            raise refuse("not a number")
+        x = float(value)  # type: ignore[arg-type]
+        if not _in_range(spec, x):
+            raise refuse("out of range")
+        return x
+    if spec.kind == "integer":
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise refuse("not an integer")
+        if not _in_range(spec, float(value)):
+            raise refuse("out of range")
+        return value
+    if spec.kind == "string":
+        if not isinstance(value, str):
+            raise refuse("not a string")
+        if spec.choices is not None and value not in spec.choices:
+            raise refuse("unknown value")
+        return value
+    if not isinstance(value, (list, tuple)):
+        raise refuse("not a list")
+    if spec.kind == "string_array":
+        if not all(isinstance(v, str) for v in value):
+            raise refuse("list holds a non-string")
+        return tuple(str(v) for v in value)
+    if spec.length is not None and len(value) != spec.length:
+        raise refuse(f"wrong length {len(value)}")
+    if not all(_is_number(v) for v in value):
+        raise refuse("list holds a non-number")
+    values = tuple(float(v) for v in value)
+    if not all(_in_range(spec, v) for v in values):
+        raise refuse("an element is out of range")
+    return values
+
+
+def _pair(
+    name: str,
+    default: tuple[float, float],
+    description: str,
+    **limits: float | bool,
+) -> ParamSpec:
+    return ParamSpec(name, "double_array", default, description, length=2, **limits)  # type: ignore[arg-type]
+
+
+ARM_MODEL_PARAMS: tuple[ParamSpec, ...] = (
+    _pair("link_masses", (1.0, 0.8), "Link masses m1, m2 in kg (Table 1)", low=0.0, low_open=True),
+    _pair("link_lengths", (0.5, 0.4), "Link lengths l1, l2 in m (Table 1)", low=0.0, low_open=True),
+    ParamSpec(
+        "gravity", "double", 9.81, "Gravitational acceleration in m/s^2 (acts along -y of the arm plane)",
+        low=0.0, read_only=True,
+    ),
+    ParamSpec(
+        "coriolis", "string", "consistent",
+        "Coriolis matrix: 'consistent' (Christoffel form of M, energy-conserving) or 'paper' "
+        "(eq. 3 as printed, twice the consistent h)",
+        choices=("consistent", "paper"), read_only=True, required=False,
+    ),
+)
+
+PLANT_PARAMS: tuple[ParamSpec, ...] = (
+    *ARM_MODEL_PARAMS,
+    ParamSpec("dt", "double", 0.001, "Integration step in s (RK4, torque held over the step)",
+              low=0.0, high=0.1, low_open=True, read_only=True),
+    _pair("initial_positions", (0.0, 0.0), "Initial joint angles q(0) in rad"),
+    _pair("initial_velocities", (0.0, 0.0), "Initial joint velocities qdot(0) in rad/s"),
+    ParamSpec("sync", "string", "lockstep",
+              "'lockstep': step only when the command for the current step arrived; "
+              "'realtime': step on a wall-clock timer holding the latest command",
+              choices=("lockstep", "realtime"), read_only=True, required=False),
+    ParamSpec("real_time_factor", "double", 0.0,
+              "Sim seconds per wall second in realtime sync; 0 in lockstep = as fast as possible",
+              low=0.0, required=False),
+    _pair("torque_limit", (0.0, 0.0), "Applied-torque saturation per joint in N m; 0 = no limit",
+          low=0.0, required=False),
+    _pair("disturbance_amplitude", (0.0, 0.0), "Amplitude of the sinusoidal disturbance d_i in N m",
+          low=0.0),
+    _pair("disturbance_frequency", (0.0, 0.0), "Angular frequency of d_i in rad/s", low=0.0),
+    _pair("disturbance_phase", (0.0, 0.0), "Phase of d_i in rad"),
+    _pair("disturbance_noise_std", (0.0, 0.0),
+          "Standard deviation of seeded Gaussian noise added to d_i per step, N m", low=0.0,
+          required=False),
+    ParamSpec("disturbance_seed", "integer", 0, "Seed of the disturbance noise", low=0.0,
+              read_only=True, required=False),
+    ParamSpec("command_timeout", "double", 0.05,
+              "Wall seconds without a valid command before the realtime watchdog acts",
+              low=0.0, low_open=True, required=False),
+)
+
+CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc")
+
+CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("controller", "string", "ftc",
+              "Control law: 'ftc' (eq. 13-14, adaptive effectiveness) or 'ctc' (eq. 17, no FTC)",
+              choices=CONTROLLER_NAMES),
+    _pair("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s",
+          low=0.0, low_open=True),
+    _pair("ks", (1.0, 1.0), "Diagonal of Ks, the robust gain of eq. (11), N m s/rad",
+          low=0.0, low_open=True),
+    _pair("gamma", (1.0, 1.0), "Diagonal of Gamma, the adaptation gain of eq. (14)",
+          low=0.0, low_open=True),
+    _pair("alpha_bounds", (0.1, 1.0), "Projection interval [min, max] of alpha_hat",
+          low=0.0, high=1.0, low_open=True),
+    _pair("alpha_initial", (1.0, 1.0), "alpha_hat at start", low=0.0, high=1.0, low_open=True,
+          required=False),
+    *ARM_MODEL_PARAMS,
+)
+
+TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
+    _pair("amplitude", (0.0, 0.0), "Amplitude A_i of q_d,i = offset_i + A_i sin(w_i t + phase_i), rad"),
+    _pair("frequency", (1.0, 1.0), "Angular frequency w_i in rad/s", low=0.0),
+    _pair("phase", (0.0, 0.0), "Phase in rad"),
+    _pair("offset", (0.0, 0.0), "Offset in rad"),
+    ParamSpec("duration", "double", 10.0, "Length of the scenario in s", low=0.0, low_open=True),
+)
+
+FAULT_PARAMS: tuple[ParamSpec, ...] = (
+    _pair("alpha_fault", (0.5, 0.7), "Effectiveness alpha_i after the fault (eq. 6)",
+          low=0.0, high=1.0, low_open=True),
+    ParamSpec("fault_time", "double", 4.0, "Sim time t_f of the scheduled fault in s; < 0 = none"),
+    ParamSpec("profile", "string", "step", "Fault profile: 'step' (eq. 6)", choices=("step",)),
+)
+
+RECORDER_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("output", "string", "bag", "rosbag2 directory to create", required=False),
+    ParamSpec("storage", "string", "mcap", "Storage plugin", choices=("mcap", "sqlite3"),
+              required=False),
+    ParamSpec("topics", "string_array", (), "Topics to record; empty = the package's topics",
+              required=False),
+)
+
+NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
+    "arm_plant": PLANT_PARAMS,
+    "ftc_controller": CONTROLLER_PARAMS,
+    "trajectory_generator": TRAJECTORY_PARAMS,
+    "fault_injector": FAULT_PARAMS,
+    "bag_recorder": RECORDER_PARAMS,
+}

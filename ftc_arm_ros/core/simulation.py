@@ -1,0 +1,124 @@
+"""The scenario on the pure core: the reference every ROS run must agree with.
+
+Step k (t_k = k dt, k = 0..N): the controller sees the state x_k and the reference at t_k
+and returns u_k; the plant applies tau_k = sat(diag(alpha(t_k)) u_k + d(t_k)) and holds
+it over [t_k, t_k+1] while RK4 integrates. Sample N (t = duration) is controlled and
+recorded but not integrated further, so a trace has N + 1 rows.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .arm import ArmModel, FloatArray, State
+from .config import ControllerConfig, Scenario
+from .controllers import CtcController, FtcController
+from .errors import ConfigError, SimulationError
+from .faults import Disturbance
+from .metrics import report
+from .params import CONTROLLER_NAMES
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Per-step record of a run; arrays of shape (N + 1,) or (N + 1, 2)."""
+
+    t: FloatArray
+    q: FloatArray
+    qdot: FloatArray
+    q_ref: FloatArray
+    qdot_ref: FloatArray
+    u: FloatArray
+    tau: FloatArray
+    alpha: FloatArray
+    alpha_hat: FloatArray
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A trace with the controller name and the wall time the loop took."""
+
+    controller: str
+    trace: Trace
+    exec_time_s: float
+
+
+def make_controller(config: ControllerConfig, dt: float, name: str | None = None) -> CtcController:
+    """Build the control law ``name`` (default: the config's) from its configuration."""
+    chosen = config.controller if name is None else name
+    model = ArmModel(config.arm)
+    if chosen == "ctc":
+        return CtcController(model, config.gains)
+    if chosen == "ftc":
+        return FtcController(model, config.gains, config.adaptation, dt)
+    raise ConfigError(f"controller: unknown name {chosen!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+
+
+def saturate(x: float, limit: float) -> float:
+    """Clip x to [-limit, limit]; a limit of 0 means no limit."""
+    if limit <= 0.0:
+        return x
+    return -limit if x < -limit else limit if x > limit else x
+
+
+def simulate(scenario: Scenario, controller: str | None = None) -> SimulationResult:
+    """Run the scenario with the named controller (default: the config's)."""
+    plant = scenario.plant
+    dt = plant.dt
+    ctrl = make_controller(scenario.controller, dt, controller)
+    model = ArmModel(plant.arm)
+    reference = scenario.trajectory.sample
+    alpha_of = scenario.fault.alpha
+    disturbance = Disturbance(plant.disturbance)
+    lim1, lim2 = plant.torque_limit
+    n = scenario.steps
+    rows: list[tuple[float, ...]] = []
+    append = rows.append
+    x: State = plant.initial_state
+    start = time.perf_counter()
+    k = 0
+    try:
+        for k in range(n + 1):
+            t = k * dt
+            ref = reference(t)
+            u1, u2 = ctrl.command(x, ref)
+            a1, a2 = alpha_of(t)
+            d1, d2 = disturbance.at(t)
+            tau1 = saturate(a1 * u1 + d1, lim1)
+            tau2 = saturate(a2 * u2 + d2, lim2)
+            ah1, ah2 = ctrl.alpha_hat
+            append((t, *x, *ref[:4], u1, u2, tau1, tau2, a1, a2, ah1, ah2))
+            if k < n:
+                x = model.rk4_step(x, tau1, tau2, dt)
+    except (ValueError, OverflowError, ZeroDivisionError) as exc:
+        raise SimulationError(f"{ctrl.name}: the state diverged at t = {k * dt:g} s ({exc}); last state {x}") from exc
+    elapsed = time.perf_counter() - start
+    if not all(math.isfinite(v) for v in x):
+        raise SimulationError(f"{ctrl.name}: the state diverged by t = {n * dt:g} s; last state {x}")
+    data = np.array(rows)
+    trace = Trace(
+        t=data[:, 0],
+        q=data[:, 1:3],
+        qdot=data[:, 3:5],
+        q_ref=data[:, 5:7],
+        qdot_ref=data[:, 7:9],
+        u=data[:, 9:11],
+        tau=data[:, 11:13],
+        alpha=data[:, 13:15],
+        alpha_hat=data[:, 15:17],
+    )
+    return SimulationResult(ctrl.name, trace, elapsed)
+
+
+def result_report(result: SimulationResult, fault_time: float) -> dict[str, Any]:
+    """The DESIGN.md section 6 JSON object of a simulation run."""
+    tr = result.trace
+    return report(
+        result.controller, tr.t, tr.q, tr.q_ref, tr.qdot, tr.qdot_ref, tr.alpha_hat, tr.alpha,
+        fault_time, result.exec_time_s,
+    )

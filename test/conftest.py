@@ -1,0 +1,34 @@
+"""Shared fixtures: the paper scenario and variations of it."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from ftc_arm_ros.core.config import Scenario, scenario_from_mapping
+
+REPO = Path(__file__).resolve().parents[1]
+PAPER_YAML = REPO / "config" / "paper.yaml"
+
+
+def paper_document() -> dict[str, Any]:
+    doc: dict[str, Any] = yaml.safe_load(PAPER_YAML.read_text())
+    return doc
+
+
+def scenario_with(**overrides: Any) -> Scenario:
+    """The paper scenario with ``node__key=value`` overrides (e.g. ftc_controller__gamma=[1, 1])."""
+    doc = copy.deepcopy(paper_document())
+    for name, value in overrides.items():
+        node, key = name.split("__")
+        doc[node]["ros__parameters"][key] = value
+    return scenario_from_mapping(doc, "test")
+
+
+@pytest.fixture(scope="session")
+def paper() -> Scenario:
+    return scenario_with()

@@ -1,0 +1,58 @@
+"""The ftc_arm command as a user runs it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ftc_arm_ros.analysis.paper import TABLE3
+from ftc_arm_ros.cli import main
+
+from .conftest import PAPER_YAML
+
+DESIGN_KEYS = {
+    "controller", "rmse_q", "rmse_qdot", "peak_q", "ss_mae_q", "exec_time_s", "alpha_settling_s",
+    "alpha_mae", "alpha_rel_mae_pct", "rmse_q_joint", "rmse_qdot_joint", "peak_q_joint", "ss_mae_q_joint",
+}
+
+
+def test_sim_json_has_the_design_keys(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "--config", str(PAPER_YAML), "--controller", "ftc", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert set(rep) == DESIGN_KEYS
+    assert rep["controller"] == "ftc" and len(rep["alpha_settling_s"]) == 2
+
+
+def test_sim_table_prints_ours_beside_the_papers(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "--controller", "ftc", "ctc"]) == 0
+    out = capsys.readouterr().out
+    for label in ("Proposed FTC (ours)", "Proposed FTC (paper)", "No FTC (ours)", "No FTC (paper)",
+                  "alpha_hat_1 (paper)", "alpha_hat_2 (ours)"):
+        assert label in out
+    assert f"{TABLE3['ctc'].rmse_q:.4g}" in out
+
+
+def test_bad_config_is_a_clear_error_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(PAPER_YAML.read_text().replace("gamma: [50.0, 50.0]", "gamma: [50.0]"))
+    assert main(["sim", "--config", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "ftc_arm sim: error:" in err and "ftc_controller.gamma: wrong length 1" in err
+
+
+def test_bench_offline_reports_medians_and_ratio(capsys: pytest.CaptureFixture[str]) -> None:
+    short = ["--config", str(PAPER_YAML), "--repeat", "5", "--json"]
+    assert main(["bench", "--offline", *short]) == 0
+    res = json.loads(capsys.readouterr().out)["offline"]
+    assert set(res["controllers"]) == {"ctc", "ftc"}
+    assert all(r["runs"] == 5 and r["median_s"] > 0 for r in res["controllers"].values())
+    assert res["ratio_to_ctc"]["ctc"] == 1.0
+
+
+def test_bench_refuses_too_few_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "--repeat", "2"])
+    assert exc.value.code == 2
+    assert "at least 5 runs" in capsys.readouterr().err

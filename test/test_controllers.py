@@ -1,0 +1,104 @@
+"""Closed-loop behaviour of CTC and FTC against the properties the paper's analysis predicts."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ftc_arm_ros.core.arm import ArmModel, ArmParams
+from ftc_arm_ros.core.controllers import AdaptationGains, CtcController, CtcGains, FtcController
+from ftc_arm_ros.core.errors import ConfigError
+from ftc_arm_ros.core.simulation import make_controller, simulate
+
+from .conftest import scenario_with
+
+NO_DISTURBANCE = {"arm_plant__disturbance_amplitude": [0.0, 0.0]}
+
+
+def test_ctc_error_decays_without_fault_or_disturbance() -> None:
+    # Start 0.2 rad off the reference; eq. (12) says s decays and then e with rate Lambda,
+    # down to the floor the 1-ms zero-order hold leaves on a moving reference (~2e-5 rad).
+    sc = scenario_with(
+        fault_injector__fault_time=-1.0,
+        arm_plant__initial_positions=[0.2, -0.2],
+        trajectory_generator__duration=4.0,
+        **NO_DISTURBANCE,
+    )
+    tr = simulate(sc, "ctc").trace
+    err = np.max(np.abs(tr.q - tr.q_ref), axis=1)
+    assert err[0] == pytest.approx(0.2)
+    for t_check in (0.5, 1.0, 1.5):
+        assert err[int(t_check / sc.plant.dt)] < 0.2 * math.exp(-0.8 * 5.0 * t_check)
+    assert np.max(err[tr.t >= 3.0]) < 1e-4
+
+
+def test_ctc_closed_loop_matches_equation_12() -> None:
+    # With alpha = 1 and d = 0, M sdot = -Ks s: the s computed from the trace must obey it,
+    # up to the O(dt) left by holding u over a step (dt = 0.1 ms here).
+    sc = scenario_with(
+        fault_injector__fault_time=-1.0, arm_plant__initial_velocities=[1.5, -1.0],
+        arm_plant__dt=1e-4, trajectory_generator__duration=0.5, **NO_DISTURBANCE,
+    )
+    tr = simulate(sc, "ctc").trace
+    lam = np.array(sc.controller.gains.lam)
+    ks = np.array(sc.controller.gains.ks)
+    s = (tr.qdot - tr.qdot_ref) + lam * (tr.q - tr.q_ref)
+    dt = sc.plant.dt
+    model = ArmModel(sc.plant.arm)
+    from ftc_arm_ros.core.arm import mass_matrix
+
+    for k in (50, 200, 800):  # while s is large against the hold floor
+        sdot = (s[k + 1] - s[k - 1]) / (2 * dt)
+        residual = mass_matrix(model, tr.q[k]) @ sdot + ks * s[k]
+        assert np.max(np.abs(residual)) < 5e-3 * float(np.max(np.abs(ks * s[k])))
+
+
+@pytest.mark.parametrize("alpha", [(0.5, 0.7), (0.3, 0.9), (0.8, 0.4)])
+def test_alpha_hat_converges_to_a_constant_alpha(alpha: tuple[float, float]) -> None:
+    sc = scenario_with(
+        fault_injector__alpha_fault=list(alpha), fault_injector__fault_time=0.5,
+        trajectory_generator__duration=6.0, **NO_DISTURBANCE,
+    )
+    tr = simulate(sc, "ftc").trace
+    lo, hi = sc.controller.adaptation.bounds
+    assert np.all(tr.alpha_hat >= lo) and np.all(tr.alpha_hat <= hi)
+    np.testing.assert_allclose(tr.alpha_hat[-1], alpha, atol=2e-3)
+
+
+def test_alpha_hat_never_leaves_tight_bounds() -> None:
+    sc = scenario_with(ftc_controller__alpha_bounds=[0.6, 0.95], ftc_controller__alpha_initial=[0.95, 0.95])
+    tr = simulate(sc, "ftc").trace
+    assert tr.alpha_hat.min() >= 0.6 and tr.alpha_hat.max() <= 0.95
+    assert tr.alpha_hat[:, 0].min() == 0.6  # the true 0.5 lies outside: the estimate rests on the bound
+
+
+def test_large_adaptation_gain_stays_bounded() -> None:
+    # Forward Euler with the lagged command diverges here from gamma = 200 (README, Adaptation).
+    sc = scenario_with(ftc_controller__gamma=[400.0, 400.0])
+    tr = simulate(sc, "ftc").trace
+    assert np.all(np.isfinite(tr.q))
+    assert np.max(np.abs(tr.q - tr.q_ref)[tr.t >= 4.0]) < 0.01
+
+
+def test_ftc_command_is_desired_torque_over_alpha_hat() -> None:
+    model = ArmModel(ArmParams())
+    gains = CtcGains((5.0, 5.0), (8.0, 8.0))
+    ftc = FtcController(model, gains, AdaptationGains((50.0, 50.0), (0.1, 1.0), (0.5, 0.8)), 1e-3)
+    ctc = CtcController(model, gains)
+    x, ref = (0.1, 0.2, 0.3, 0.4), (0.1, 0.2, 0.3, 0.4, 1.0, -1.0)  # on the reference: s = 0
+    u = ftc.command(x, ref)
+    tau = ctc.command(x, ref)
+    assert ftc.alpha_hat == (0.5, 0.8)  # s = 0: nothing to adapt
+    assert u == pytest.approx((tau[0] / 0.5, tau[1] / 0.8))
+    ftc.reset()
+    assert ftc.alpha_hat == (0.5, 0.8)
+
+
+def test_unknown_controller_lists_the_valid_names(paper: object) -> None:
+    from ftc_arm_ros.core.config import Scenario
+
+    assert isinstance(paper, Scenario)
+    with pytest.raises(ConfigError, match=r"unknown name 'pid'; expected one of ftc, ctc"):
+        make_controller(paper.controller, 1e-3, "pid")
