@@ -28,6 +28,11 @@ setup(
     entry_points={
         "console_scripts": [
             "ftc_arm = ftc_arm_ros.cli:main",
+            "arm_plant = ftc_arm_ros.nodes.arm_plant:main",
+            "trajectory_generator = ftc_arm_ros.nodes.trajectory_generator:main",
+            "ftc_controller = ftc_arm_ros.nodes.ftc_controller:main",
+            "fault_injector = ftc_arm_ros.nodes.fault_injector:main",
+            "bag_recorder = ftc_arm_ros.nodes.bag_recorder:main",
         ],
     },
 )

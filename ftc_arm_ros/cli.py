@@ -41,6 +41,48 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .analysis.bag import read_bag
+    from .analysis.report import bag_report
+    from .graph import Progress, isolated_env, run_composed, run_processes
+
+    config = (args.config or default_config_path()).resolve()
+    scenario = load_scenario(config)
+    out: Path = args.out
+    bag = out / "bag"
+    if bag.exists():
+        raise FtcArmError(f"--out: {bag} already exists; choose a new folder (bags are never overwritten)")
+    out.mkdir(parents=True, exist_ok=True)
+    overrides = [f"ftc_controller:controller:={args.controller}"]
+    progress = Progress(duration=scenario.duration, dt=scenario.plant.dt)
+    where = "network-wide discovery" if args.network else "discovery limited to localhost"
+    mode = "one composed process" if args.composed else "separate processes"
+    print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
+    if args.composed:
+        run_composed(config, overrides, progress, bag)
+    else:
+        run_processes(config, overrides, progress, bag, out / "logs", isolated_env(args.domain_id, args.network))
+    data = read_bag(bag)
+    rep = bag_report(data, args.controller, scenario.fault.fault_time)
+    rep["exec_time_s"] = None
+    (out / "metrics.json").write_text(json.dumps(rep, indent=2) + "\n")
+    print(table3([rep]))
+    if args.controller == "ftc":
+        print()
+        print(table2(rep))
+    print(f"\nbag: {bag}\nmetrics: {out / 'metrics.json'}", file=sys.stderr)
+    return 0
+
+
+def _cmd_fault(args: argparse.Namespace) -> int:
+    from .faultcli import fault_command
+
+    if args.alpha is not None and args.action == "clear":
+        raise FtcArmError("--alpha: only with inject or status (clear restores alpha = [1, 1])")
+    print(fault_command(args.action, args.alpha, args.timeout))
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.config or default_config_path())
     result = bench.offline(scenario, repeat=args.repeat)
@@ -68,6 +110,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_sim.add_argument("--json", action="store_true", help="print the metrics as JSON (DESIGN.md section 6 keys)")
     p_sim.set_defaults(func=_cmd_sim)
+
+    p_run = sub.add_parser("run", help="run the node graph on the scenario, record a bag, print Tables 2 and 3")
+    _add_config(p_run)
+    p_run.add_argument("--controller", choices=CONTROLLER_NAMES, default="ftc", help="control law (default: ftc)")
+    p_run.add_argument("--out", type=Path, required=True, help="folder for bag/, logs/ and metrics.json")
+    p_run.add_argument("--composed", action="store_true", help="all nodes in this process on one executor")
+    p_run.add_argument("--domain-id", type=int, default=None,
+                       help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
+    p_run.add_argument("--network", action="store_true", help="discover beyond localhost (default: localhost only)")
+    p_run.set_defaults(func=_cmd_run)
+
+    p_fault = sub.add_parser("fault", help="inject, clear or show the fault of a running graph")
+    p_fault.add_argument("action", choices=("inject", "clear", "status"))
+    p_fault.add_argument("--alpha", type=float, nargs=2, metavar=("A1", "A2"),
+                         help="set alpha_fault first (each in (0, 1])")
+    p_fault.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the graph")
+    p_fault.set_defaults(func=_cmd_fault)
 
     p_bench = sub.add_parser("bench", help="benchmarks (median wall times, ratios measured in one run)")
     _add_config(p_bench)

@@ -85,11 +85,12 @@ def test_large_adaptation_gain_stays_bounded() -> None:
 def test_ftc_command_is_desired_torque_over_alpha_hat() -> None:
     model = ArmModel(ArmParams())
     gains = CtcGains((5.0, 5.0), (8.0, 8.0))
-    ftc = FtcController(model, gains, AdaptationGains((50.0, 50.0), (0.1, 1.0), (0.5, 0.8)), 1e-3)
+    ftc = FtcController(model, gains, AdaptationGains((50.0, 50.0), (0.1, 1.0), (0.5, 0.8)))
     ctc = CtcController(model, gains)
     x, ref = (0.1, 0.2, 0.3, 0.4), (0.1, 0.2, 0.3, 0.4, 1.0, -1.0)  # on the reference: s = 0
-    u = ftc.command(x, ref)
-    tau = ctc.command(x, ref)
+    u = ftc.command(0.0, x, ref)
+    ftc.command(0.001, x, ref)
+    tau = ctc.command(0.0, x, ref)
     assert ftc.alpha_hat == (0.5, 0.8)  # s = 0: nothing to adapt
     assert u == pytest.approx((tau[0] / 0.5, tau[1] / 0.8))
     ftc.reset()
@@ -101,4 +102,4 @@ def test_unknown_controller_lists_the_valid_names(paper: object) -> None:
 
     assert isinstance(paper, Scenario)
     with pytest.raises(ConfigError, match=r"unknown name 'pid'; expected one of ftc, ctc"):
-        make_controller(paper.controller, 1e-3, "pid")
+        make_controller(paper.controller, "pid")

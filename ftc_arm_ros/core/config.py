@@ -122,10 +122,77 @@ def _sections(document: object, source: str) -> dict[str, dict[str, Any]]:
     return sections
 
 
-def _arm(v: dict[str, ParamValue]) -> ArmParams:
+def arm_from(v: dict[str, ParamValue]) -> ArmParams:
+    """Arm parameters from validated plant or controller values."""
     m1, m2 = cast(Pair, v["link_masses"])
     l1, l2 = cast(Pair, v["link_lengths"])
     return ArmParams(m1, m2, l1, l2, cast(float, v["gravity"]), cast(CoriolisForm, v["coriolis"]))
+
+
+def check_controller(v: dict[str, ParamValue]) -> None:
+    """Rules across ftc_controller parameters that single-value checks cannot see."""
+    lo, hi = cast(Pair, v["alpha_bounds"])
+    if lo >= hi:
+        raise ConfigError(
+            f"ftc_controller.alpha_bounds: min must be below max (got {[lo, hi]}); "
+            "expected [min, max] with 0 < min < max <= 1"
+        )
+    initial = cast(Pair, v["alpha_initial"])
+    if not all(lo <= a <= hi for a in initial):
+        raise ConfigError(
+            f"ftc_controller.alpha_initial: outside alpha_bounds {[lo, hi]} (got {list(initial)})"
+        )
+
+
+def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
+    """Typed plant configuration from validated arm_plant values."""
+    q0 = cast(Pair, v["initial_positions"])
+    v0 = cast(Pair, v["initial_velocities"])
+    return PlantConfig(
+        arm=arm_from(v),
+        dt=cast(float, v["dt"]),
+        initial_state=(q0[0], q0[1], v0[0], v0[1]),
+        disturbance=DisturbanceParams(
+            amplitude=cast(Pair, v["disturbance_amplitude"]),
+            frequency=cast(Pair, v["disturbance_frequency"]),
+            phase=cast(Pair, v["disturbance_phase"]),
+            noise_std=cast(Pair, v["disturbance_noise_std"]),
+            seed=cast(int, v["disturbance_seed"]),
+        ),
+        torque_limit=cast(Pair, v["torque_limit"]),
+        sync=cast(str, v["sync"]),
+        real_time_factor=cast(float, v["real_time_factor"]),
+        command_timeout=cast(float, v["command_timeout"]),
+    )
+
+
+def controller_from(v: dict[str, ParamValue]) -> ControllerConfig:
+    """Typed controller configuration from validated ftc_controller values."""
+    check_controller(v)
+    return ControllerConfig(
+        controller=cast(str, v["controller"]),
+        arm=arm_from(v),
+        gains=CtcGains(lam=cast(Pair, v["lambda"]), ks=cast(Pair, v["ks"])),
+        adaptation=AdaptationGains(
+            gamma=cast(Pair, v["gamma"]), bounds=cast(Pair, v["alpha_bounds"]),
+            initial=cast(Pair, v["alpha_initial"]),
+        ),
+    )
+
+
+def trajectory_from(v: dict[str, ParamValue]) -> SinusoidalTrajectory:
+    """The sinusoidal reference from validated trajectory_generator values."""
+    return SinusoidalTrajectory(
+        amplitude=cast(Pair, v["amplitude"]),
+        frequency=cast(Pair, v["frequency"]),
+        phase=cast(Pair, v["phase"]),
+        offset=cast(Pair, v["offset"]),
+    )
+
+
+def fault_from(v: dict[str, ParamValue]) -> StepFault:
+    """The scheduled step fault from validated fault_injector values."""
+    return StepFault(alpha_fault=cast(Pair, v["alpha_fault"]), fault_time=cast(float, v["fault_time"]))
 
 
 def scenario_from_mapping(document: object, source: str = "<config>") -> Scenario:
@@ -134,66 +201,20 @@ def scenario_from_mapping(document: object, source: str = "<config>") -> Scenari
     for required in ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector"):
         if required not in sections:
             raise ConfigError(f"{source}: missing node section {required!r}")
-    plant = node_values("arm_plant", sections["arm_plant"])
-    ctrl = node_values("ftc_controller", sections["ftc_controller"])
+    plant = plant_from(node_values("arm_plant", sections["arm_plant"]))
     traj = node_values("trajectory_generator", sections["trajectory_generator"])
-    fault = node_values("fault_injector", sections["fault_injector"])
     rec = node_values("bag_recorder", sections.get("bag_recorder", {}))
-
-    lo, hi = cast(Pair, ctrl["alpha_bounds"])
-    if lo >= hi:
-        raise ConfigError(
-            f"ftc_controller.alpha_bounds: min must be below max (got {[lo, hi]}); "
-            "expected [min, max] with 0 < min < max <= 1"
-        )
-    initial = cast(Pair, ctrl["alpha_initial"])
-    if not all(lo <= a <= hi for a in initial):
-        raise ConfigError(
-            f"ftc_controller.alpha_initial: outside alpha_bounds {[lo, hi]} (got {list(initial)})"
-        )
-    q0 = cast(Pair, plant["initial_positions"])
-    v0 = cast(Pair, plant["initial_velocities"])
-    dt = cast(float, plant["dt"])
     duration = cast(float, traj["duration"])
-    if duration < dt:
+    if duration < plant.dt:
         raise ConfigError(
-            f"trajectory_generator.duration: shorter than one step (got {duration}, dt = {dt})"
+            f"trajectory_generator.duration: shorter than one step (got {duration}, dt = {plant.dt})"
         )
     return Scenario(
-        plant=PlantConfig(
-            arm=_arm(plant),
-            dt=dt,
-            initial_state=(q0[0], q0[1], v0[0], v0[1]),
-            disturbance=DisturbanceParams(
-                amplitude=cast(Pair, plant["disturbance_amplitude"]),
-                frequency=cast(Pair, plant["disturbance_frequency"]),
-                phase=cast(Pair, plant["disturbance_phase"]),
-                noise_std=cast(Pair, plant["disturbance_noise_std"]),
-                seed=cast(int, plant["disturbance_seed"]),
-            ),
-            torque_limit=cast(Pair, plant["torque_limit"]),
-            sync=cast(str, plant["sync"]),
-            real_time_factor=cast(float, plant["real_time_factor"]),
-            command_timeout=cast(float, plant["command_timeout"]),
-        ),
-        trajectory=SinusoidalTrajectory(
-            amplitude=cast(Pair, traj["amplitude"]),
-            frequency=cast(Pair, traj["frequency"]),
-            phase=cast(Pair, traj["phase"]),
-            offset=cast(Pair, traj["offset"]),
-        ),
+        plant=plant,
+        trajectory=trajectory_from(traj),
         duration=duration,
-        fault=StepFault(
-            alpha_fault=cast(Pair, fault["alpha_fault"]), fault_time=cast(float, fault["fault_time"])
-        ),
-        controller=ControllerConfig(
-            controller=cast(str, ctrl["controller"]),
-            arm=_arm(ctrl),
-            gains=CtcGains(lam=cast(Pair, ctrl["lambda"]), ks=cast(Pair, ctrl["ks"])),
-            adaptation=AdaptationGains(
-                gamma=cast(Pair, ctrl["gamma"]), bounds=(lo, hi), initial=initial
-            ),
-        ),
+        fault=fault_from(node_values("fault_injector", sections["fault_injector"])),
+        controller=controller_from(node_values("ftc_controller", sections["ftc_controller"])),
         recorder=RecorderConfig(
             output=cast(str, rec["output"]),
             storage=cast(str, rec["storage"]),

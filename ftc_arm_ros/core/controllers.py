@@ -65,6 +65,9 @@ class CtcController:
     def reset(self) -> None:
         """Forget any internal state (none for CTC)."""
 
+    def carry_over(self, previous: CtcController) -> None:
+        """Continue from ``previous``'s internal state after a gain change (none for CTC)."""
+
     def desired_torque(self, x: State, ref: Reference) -> tuple[float, float, float, float]:
         """tau_des (eq. 10-11) and the filtered error s (eq. 8): (tau1, tau2, s1, s2)."""
         q1, q2, v1, v2 = x
@@ -84,8 +87,8 @@ class CtcController:
             s2,
         )
 
-    def command(self, x: State, ref: Reference) -> tuple[float, float]:
-        """Commanded torque u for this step."""
+    def command(self, t: float, x: State, ref: Reference) -> tuple[float, float]:
+        """Commanded torque u for the sample at time t."""
         t1, t2, _, _ = self.desired_torque(x, ref)
         return t1, t2
 
@@ -104,13 +107,11 @@ class FtcController(CtcController):
 
     name = "ftc"
 
-    def __init__(
-        self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains, dt: float
-    ) -> None:
+    def __init__(self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains) -> None:
         super().__init__(model, gains)
         self.adaptation = adaptation
-        self.dt = dt
         self._alpha = adaptation.initial
+        self._last_t: float | None = None
 
     @property
     def alpha_hat(self) -> tuple[float, float]:
@@ -120,14 +121,25 @@ class FtcController(CtcController):
     def reset(self) -> None:
         """Return alpha_hat to its start value."""
         self._alpha = self.adaptation.initial
+        self._last_t = None
 
-    def command(self, x: State, ref: Reference) -> tuple[float, float]:
-        """Update alpha_hat with this sample, then u = diag(1/alpha_hat) tau_des (eq. 13)."""
+    def carry_over(self, previous: CtcController) -> None:
+        """Keep the estimate and its time base of the FTC this one replaces."""
+        if isinstance(previous, FtcController):
+            self._alpha, self._last_t = previous._alpha, previous._last_t
+
+    def command(self, t: float, x: State, ref: Reference) -> tuple[float, float]:
+        """Update alpha_hat over the time since the last sample, then u = diag(1/alpha_hat) tau_des.
+
+        The first sample integrates over no time: alpha_hat(0) is ``adaptation.initial``.
+        """
         t1, t2, s1, s2 = self.desired_torque(x, ref)
+        dt = 0.0 if self._last_t is None else t - self._last_t
+        self._last_t = t
         g1, g2 = self.adaptation.gamma
         lo, hi = self.adaptation.bounds
         a1, a2 = self._alpha
-        a1 = _adapt(a1, self.dt * g1 * t1 * s1, lo, hi)
-        a2 = _adapt(a2, self.dt * g2 * t2 * s2, lo, hi)
+        a1 = _adapt(a1, dt * g1 * t1 * s1, lo, hi)
+        a2 = _adapt(a2, dt * g2 * t2 * s2, lo, hi)
         self._alpha = (a1, a2)
         return t1 / a1, t2 / a2

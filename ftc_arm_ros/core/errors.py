@@ -20,3 +20,10 @@ class SimulationError(FtcArmError, ValueError):
 
 class MetricsError(FtcArmError, ValueError):
     """Arrays handed to a metric do not fit together (shape, length, time base)."""
+
+
+class BagError(FtcArmError, ValueError):
+    """A rosbag2 cannot be read for the analysis: missing, not a bag, or lacking a topic.
+
+    The message names the bag's path (and the topic, when one is missing or malformed).
+    """

@@ -161,6 +161,13 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
           required=False),
     ParamSpec("disturbance_seed", "integer", 0, "Seed of the disturbance noise", low=0.0,
               read_only=True, required=False),
+    ParamSpec("wait_for_subscribers", "integer", 1,
+              "Matched /joint_states subscribers (controller, recorders) needed before the first step",
+              low=1.0, required=False),
+    ParamSpec("wait_for_fault_injector", "integer", 0,
+              "1 = take the first step only after the fault schedule and alpha have arrived "
+              "(ftc_arm run sets it, so a scheduled fault cannot be missed at start-up)",
+              low=0.0, high=1.0, required=False),
     ParamSpec("command_timeout", "double", 0.05,
               "Wall seconds without a valid command before the realtime watchdog acts",
               low=0.0, low_open=True, required=False),
@@ -191,6 +198,9 @@ TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
     _pair("phase", (0.0, 0.0), "Phase in rad"),
     _pair("offset", (0.0, 0.0), "Offset in rad"),
     ParamSpec("duration", "double", 10.0, "Length of the scenario in s", low=0.0, low_open=True),
+    ParamSpec("point_period", "double", 0.01,
+              "Spacing in s of the JointTrajectory points (quintic interpolation between them)",
+              low=0.0, high=1.0, low_open=True, required=False),
 )
 
 FAULT_PARAMS: tuple[ParamSpec, ...] = (

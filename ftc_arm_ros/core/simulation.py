@@ -48,14 +48,14 @@ class SimulationResult:
     exec_time_s: float
 
 
-def make_controller(config: ControllerConfig, dt: float, name: str | None = None) -> CtcController:
+def make_controller(config: ControllerConfig, name: str | None = None) -> CtcController:
     """Build the control law ``name`` (default: the config's) from its configuration."""
     chosen = config.controller if name is None else name
     model = ArmModel(config.arm)
     if chosen == "ctc":
         return CtcController(model, config.gains)
     if chosen == "ftc":
-        return FtcController(model, config.gains, config.adaptation, dt)
+        return FtcController(model, config.gains, config.adaptation)
     raise ConfigError(f"controller: unknown name {chosen!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
 
 
@@ -70,7 +70,7 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
     """Run the scenario with the named controller (default: the config's)."""
     plant = scenario.plant
     dt = plant.dt
-    ctrl = make_controller(scenario.controller, dt, controller)
+    ctrl = make_controller(scenario.controller, controller)
     model = ArmModel(plant.arm)
     reference = scenario.trajectory.sample
     alpha_of = scenario.fault.alpha
@@ -86,7 +86,7 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
         for k in range(n + 1):
             t = k * dt
             ref = reference(t)
-            u1, u2 = ctrl.command(x, ref)
+            u1, u2 = ctrl.command(t, x, ref)
             a1, a2 = alpha_of(t)
             d1, d2 = disturbance.at(t)
             tau1 = saturate(a1 * u1 + d1, lim1)

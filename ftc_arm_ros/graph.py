@@ -1,0 +1,285 @@
+"""Bring-up of the node graph for ``ftc_arm run``: separate processes or one composed process.
+
+Both ways start the same nodes with the same parameter file, keep discovery on localhost
+unless asked otherwise, wait until the controller's reference reaches the end of the
+scenario, then stop every node with SIGINT (or shutdown, when composed).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+
+from . import topics
+from .core.errors import FtcArmError
+from .nodes.common import STEP_QOS, from_stamp, make_executor, steady_clock
+
+
+class GraphError(FtcArmError, RuntimeError):
+    """A node of the graph failed or the run did not finish."""
+
+
+@dataclass
+class Progress:
+    """Watches the controller's reference to know how far the run got."""
+
+    duration: float
+    dt: float
+    out: IO[str] | None = sys.stderr
+    sim_time: float = -1.0
+    references: int = 0
+    started_wall: float = field(default_factory=time.monotonic)
+    first_wall: float | None = None
+    collect_states: bool = False
+    states: list[tuple[float, float, float, float, float]] = field(default_factory=list)
+
+    @property
+    def done(self) -> bool:
+        """True once the reference of the last sample has been seen."""
+        return self.sim_time >= self.duration - 0.5 * self.dt
+
+    def on_reference(self, msg: JointState) -> None:
+        """Count one controller step."""
+        self.sim_time = max(self.sim_time, from_stamp(msg.header.stamp))
+        self.references += 1
+        if self.first_wall is None:
+            self.first_wall = time.monotonic()
+
+    def on_state(self, msg: JointState) -> None:
+        """Keep (t, q1, q2, qdot1, qdot2) of each plant state (tests compare them with the core)."""
+        self.states.append((from_stamp(msg.header.stamp), *msg.position, *msg.velocity))
+
+    def watch(self, node: Node) -> None:
+        """Subscribe ``node`` to what this progress tracker needs."""
+        node.create_subscription(JointState, topics.REFERENCE, self.on_reference, STEP_QOS)
+        if self.collect_states:
+            node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Sim seconds per wall second since the first step."""
+        if self.first_wall is None or self.sim_time <= 0:
+            return 0.0
+        return self.sim_time / max(time.monotonic() - self.first_wall, 1e-9)
+
+    def report(self, final: bool = False) -> None:
+        """One progress line (overwritten in place on a terminal)."""
+        if self.out is None:
+            return
+        t = max(self.sim_time, 0.0)
+        line = f"  sim t = {t:6.3f} / {self.duration:g} s   real-time factor {self.real_time_factor:5.2f}"
+        print(f"\r{line}", end="\n" if final else "", file=self.out, flush=True)
+
+
+def ros_args(config: Path, overrides: Sequence[str]) -> list[str]:
+    """Command-line ROS arguments: the parameter file, sim time, then ``node:name:=value`` overrides."""
+    args = ["--ros-args", "--params-file", str(config), "-p", "use_sim_time:=true"]
+    for o in overrides:
+        args += ["-p", o]
+    return args
+
+
+def isolated_env(domain_id: int | None, network: bool = False) -> dict[str, str]:
+    """Environment with a ROS domain and localhost-only discovery unless ``network``."""
+    env = dict(os.environ)
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    if not network:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def run_composed(
+    config: Path,
+    overrides: Sequence[str],
+    progress: Progress,
+    record_to: Path | None,
+    storage: str = "mcap",
+    timeout_s: float = 600.0,
+) -> dict[str, Any]:
+    """All nodes in this process on one executor; returns per-node summaries."""
+    from .nodes.arm_plant import ArmPlant
+    from .nodes.fault_injector import FaultInjector
+    from .nodes.ftc_controller import FtcControllerNode
+    from .nodes.trajectory_generator import TrajectoryGenerator
+
+    context = rclpy.Context()
+    rclpy.init(args=ros_args(config, overrides), context=context)
+    built: list[Node] = []
+    try:
+        def make(factory: Callable[..., Node], **kw: Any) -> Node:
+            node = factory(context=context, **kw)
+            built.append(node)
+            return node
+
+        subscribers = 1
+        if record_to is not None:
+            from .nodes.bag_recorder import BagRecorder
+
+            make(BagRecorder, parameter_overrides=[
+                Parameter("output", value=str(record_to)), Parameter("storage", value=storage)])
+            subscribers = 2
+        make(FaultInjector)
+        make(TrajectoryGenerator)
+        controller = make(FtcControllerNode)
+        watcher = Node("ftc_arm_run", context=context,
+                       parameter_overrides=[Parameter("use_sim_time", value=True)])
+        built.append(watcher)
+        progress.watch(watcher)
+        subscribers += int(progress.collect_states)
+        make(ArmPlant, parameter_overrides=[Parameter("wait_for_subscribers", value=subscribers),
+                                            Parameter("wait_for_fault_injector", value=1)])
+        executor = make_executor(context)
+        for node in built:
+            executor.add_node(node)
+        finished: Future = Future()
+        deadline = time.monotonic() + timeout_s
+
+        def tick() -> None:
+            progress.report()
+            if progress.done or time.monotonic() > deadline:
+                finished.set_result(progress.done)
+
+        watcher.create_timer(0.25, tick, clock=steady_clock())
+        while not finished.done():  # a finite timeout: EventsExecutor busy-waits without one
+            executor.spin_until_future_complete(finished, timeout_sec=1.0)
+        progress.report(final=True)
+        if not progress.done:
+            raise GraphError(f"composed run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
+        return {"answered": getattr(controller, "answered", 0)}
+    finally:
+        for node in reversed(built):
+            close = getattr(node, "close", None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
+
+
+@dataclass
+class Proc:
+    """One started node process."""
+
+    name: str
+    popen: subprocess.Popen[str]
+    log: Path
+
+
+def _exe(name: str) -> str:
+    beside = Path(sys.executable).with_name(name)
+    return str(beside) if beside.exists() else name
+
+
+def run_processes(
+    config: Path,
+    overrides: Sequence[str],
+    progress: Progress,
+    record_to: Path | None,
+    log_dir: Path,
+    env: dict[str, str],
+    storage: str = "mcap",
+    timeout_s: float = 600.0,
+) -> dict[str, int]:
+    """Each node as its own process through its console script, as ``ros2 run`` would."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    procs: list[Proc] = []
+    context = rclpy.Context()
+    old_domain = os.environ.get("ROS_DOMAIN_ID")
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
+    rclpy.init(args=["--ros-args"], context=context)
+    watcher = Node("ftc_arm_run", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)])
+    progress.watch(watcher)
+    executor = make_executor(context)
+    executor.add_node(watcher)
+    try:
+        names = [n for n in NODE_EXECUTABLES if record_to is not None or n != "bag_recorder"]
+        for name in names:
+            extra = list(overrides)
+            if name == "bag_recorder" and record_to is not None:
+                extra += [f"bag_recorder:output:={record_to}", f"bag_recorder:storage:={storage}"]
+            if name == "arm_plant":
+                needed = 1 + int(record_to is not None) + int(progress.collect_states)
+                extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1"]
+                _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
+            log = log_dir / f"{name}.log"
+            handle = log.open("w")
+            popen = subprocess.Popen(
+                [_exe(name), *ros_args(config, extra)], env=env, stdout=handle, stderr=subprocess.STDOUT,
+                text=True, start_new_session=True,
+            )
+            procs.append(Proc(name, popen, log))
+        deadline = time.monotonic() + timeout_s
+        last = 0.0
+        while not progress.done:
+            executor.spin_once(timeout_sec=0.05)
+            _check_alive(procs)
+            if time.monotonic() - last > 0.25:
+                progress.report()
+                last = time.monotonic()
+            if time.monotonic() > deadline:
+                raise GraphError(f"run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
+        progress.report(final=True)
+    finally:
+        codes = stop_processes(procs)
+        watcher.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if old_domain is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = old_domain
+    failed = {n: c for n, c in codes.items() if c != 0}
+    if failed:
+        raise GraphError("node(s) exited with an error: " + ", ".join(
+            f"{n} (exit {c}; log {log_dir / (n + '.log')})" for n, c in failed.items()))
+    return codes
+
+
+def _wait_for_nodes(executor: Any, watcher: Node, names: list[str], procs: list[Proc], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        seen = set(watcher.get_node_names())
+        if all(n in seen for n in names):
+            return
+        _check_alive(procs)
+        if time.monotonic() > deadline:
+            raise GraphError(f"node(s) not discovered within {timeout:g} s: {sorted(set(names) - seen)}")
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _check_alive(procs: list[Proc]) -> None:
+    for p in procs:
+        code = p.popen.poll()
+        if code is not None:
+            tail = p.log.read_text(errors="replace").strip().splitlines()[-8:]
+            raise GraphError(f"{p.name} exited early with status {code}; last log lines:\n  " + "\n  ".join(tail))
+
+
+def stop_processes(procs: list[Proc], grace_s: float = 5.0) -> dict[str, int]:
+    """SIGINT every process, wait, then SIGKILL what is left; returns exit codes."""
+    for p in procs:
+        if p.popen.poll() is None:
+            p.popen.send_signal(signal.SIGINT)
+    codes: dict[str, int] = {}
+    for p in procs:
+        try:
+            codes[p.name] = p.popen.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            p.popen.kill()
+            codes[p.name] = p.popen.wait()
+    return codes

@@ -1,0 +1,1 @@
+"""rclpy nodes, one per file, each a thin translation between messages and the core."""

@@ -1,0 +1,194 @@
+"""arm_plant: integrates the arm under tau = diag(alpha) u + d and is the graph's sim clock.
+
+Lockstep (default): publish /clock and /joint_states for step k, wait for the command, apply
+it over [t_k, t_k+1], repeat. Sim time moves only when the controller answers, so results do
+not depend on machine load. The first state goes out once a controller is subscribed and a
+command publisher exists; pacing and start-up timers run on a steady clock because this node
+is the /clock source.
+
+Realtime: a steady timer steps every dt / real_time_factor wall seconds with the latest valid
+command, counting steps without a fresh command (missing) and late ticks.
+
+Faults: a time-tagged event on /fault_injector/schedule applies at the first step with
+t >= t_effective; a value on /fault_injector/actuator_effectiveness applies at the next step
+started after it arrives. JointState effort is the torque applied over the step that ended
+at the state's stamp (zero at t = 0).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, cast
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from .. import topics
+from ..core.arm import ArmModel
+from ..core.config import plant_from
+from ..core.faults import Disturbance
+from ..core.params import PLANT_PARAMS
+from ..core.simulation import saturate
+from .common import LATCHED_QOS, STEP_QOS, DropCounter, SchemaParameters, finite_pair, run_node, steady_clock, to_stamp
+
+
+class ArmPlant(Node):
+    """The simulated arm."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("arm_plant", **kwargs)
+        self.params = SchemaParameters(self, PLANT_PARAMS)
+        self.params.on_change = self._reconfigure
+        self.config = plant_from(self.params.values)
+        self.model = ArmModel(self.config.arm)
+        self.disturbance = Disturbance(self.config.disturbance)
+        self.k = 0
+        self.x = self.config.initial_state
+        self.alpha = (1.0, 1.0)
+        self.last_tau = (0.0, 0.0)
+        self._incoming_alpha: tuple[float, float] | None = None
+        self._scheduled: tuple[float, float, float] | None = None
+        self._heard_schedule = False
+        self._heard_alpha = False
+        self._latest_command: tuple[float, float] | None = None
+        self._fresh_command = False
+        self.waiting = False
+        self.started = False
+        self.drops = DropCounter(self)
+        self.missing_commands = 0
+        self.late_steps = 0
+
+        self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STEP_QOS)
+        self._state_pub = self.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+        self._command_sub = self.create_subscription(
+            Float64MultiArray, topics.COMMANDS, self._on_command, STEP_QOS)
+        self.create_subscription(
+            Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, self._on_alpha, LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
+        steady = steady_clock()
+        self._start_timer = self.create_timer(0.02, self._try_start, clock=steady)
+        self._tick_timer = None
+        if self.config.sync == "realtime":
+            rtf = self.config.real_time_factor or 1.0
+            self._period = self.config.dt / rtf
+            self._next_tick = 0.0
+            self._tick_timer = self.create_timer(self._period, self._realtime_tick, clock=steady)
+
+    @property
+    def t(self) -> float:
+        """Sim time of the current state."""
+        return self.k * self.config.dt
+
+    def _reconfigure(self, changed: set[str]) -> None:
+        self.config = plant_from(self.params.values)
+        self.model = ArmModel(self.config.arm)
+        if changed & {"initial_positions", "initial_velocities"} and not self.started:
+            self.x = self.config.initial_state
+
+    def _try_start(self) -> None:
+        if self.started:
+            self._start_timer.cancel()
+            return
+        needed = cast(int, self.params.values["wait_for_subscribers"])
+        faults_known = not self.params.values["wait_for_fault_injector"] or (
+            self._heard_schedule and self._heard_alpha)
+        if (faults_known and self._command_sub.get_publisher_count() > 0
+                and self._state_pub.get_subscription_count() >= needed):
+            self.started = True
+            self._start_timer.cancel()
+            self._next_tick = time.monotonic()
+            self._publish_state()
+
+    def _publish_state(self) -> None:
+        stamp = to_stamp(self.t)
+        self._clock_pub.publish(ClockMsg(clock=stamp))
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.name = list(topics.JOINT_NAMES)
+        msg.position = [self.x[0], self.x[1]]
+        msg.velocity = [self.x[2], self.x[3]]
+        msg.effort = [self.last_tau[0], self.last_tau[1]]
+        self._state_pub.publish(msg)
+        self.waiting = True
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        u = finite_pair(msg.data)
+        if isinstance(u, str):
+            self.drops.drop(topics.COMMANDS, u)
+            return
+        self._latest_command = u
+        self._fresh_command = True
+        if self.config.sync == "lockstep" and self.started and self.waiting and self.context.ok():
+            self.waiting = False
+            self.step(u)
+            self._publish_state()
+
+    def _on_alpha(self, msg: Float64MultiArray) -> None:
+        a = finite_pair(msg.data)
+        if isinstance(a, str) or not all(0.0 < v <= 1.0 for v in a):
+            self.drops.drop(topics.ACTUATOR_EFFECTIVENESS,
+                            a if isinstance(a, str) else f"alpha {list(a)} outside (0, 1]")
+            return
+        self._incoming_alpha = a
+        self._heard_alpha = True
+        self.get_logger().info(f"alpha {list(a)} received at t = {self.t:.3f} s; applies from the next step")
+
+    def _on_schedule(self, msg: Float64MultiArray) -> None:
+        data = list(msg.data)
+        if len(data) != 3:
+            self.drops.drop(topics.FAULT_SCHEDULE, f"expected [t, alpha1, alpha2], got {len(data)} values")
+            return
+        a = finite_pair(data[1:])
+        if isinstance(a, str) or not all(0.0 < v <= 1.0 for v in a) or data[0] != data[0]:
+            self.drops.drop(topics.FAULT_SCHEDULE, f"invalid event {data}")
+            return
+        self._scheduled = None if data[0] < 0 else (data[0], a[0], a[1])
+        self._heard_schedule = True
+        self.get_logger().info(f"fault schedule received at t = {self.t:.3f} s: {data}")
+
+    def step(self, u: tuple[float, float]) -> None:
+        """Apply u over one step from the current state (the core's step, exactly)."""
+        t = self.t
+        if self._scheduled is not None and t >= self._scheduled[0]:
+            self.alpha = (self._scheduled[1], self._scheduled[2])
+            self._scheduled = None
+        if self._incoming_alpha is not None:
+            self.alpha, self._incoming_alpha = self._incoming_alpha, None
+        d1, d2 = self.disturbance.at(t)
+        lim1, lim2 = self.config.torque_limit
+        tau = (saturate(self.alpha[0] * u[0] + d1, lim1), saturate(self.alpha[1] * u[1] + d2, lim2))
+        self.x = self.model.rk4_step(self.x, tau[0], tau[1], self.config.dt)
+        self.last_tau = tau
+        self.k += 1
+
+    def _realtime_tick(self) -> None:
+        if not self.started or self._latest_command is None:
+            return
+        now = time.monotonic()
+        if now - self._next_tick > self._period:
+            self.late_steps += 1
+        self._next_tick += self._period
+        if not self._fresh_command:
+            self.missing_commands += 1
+        self._fresh_command = False
+        self.step(self._latest_command)
+        self._publish_state()
+
+    def close(self) -> None:
+        """Log what happened to inputs."""
+        self.get_logger().info(
+            f"stopped at t = {self.t:.3f} s after {self.k} steps; dropped inputs: {dict(self.drops.counts)}"
+            + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}"
+               if self.config.sync == "realtime" else "")
+        )
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``arm_plant``."""
+    return run_node(ArmPlant, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,428 @@
+"""bag_recorder: records the package's topics into a rosbag2 folder with the ``rosbags`` library.
+
+What is stored. Every topic is subscribed with ``raw=True``, so the bag holds the CDR bytes
+exactly as they came off the wire (``rclpy.serialization.serialize_message`` can append junk
+that rosbags refuses, DESIGN.md section 7). Each connection carries its type, the Jazzy
+typestore's message definition and the QoS its publishers offered (rosbag2 metadata version 9).
+A listed topic without a publisher yet is looked up again on a steady-clock timer, since with
+``use_sim_time`` a ROS-time timer would not tick before /clock runs.
+
+Timestamp rule (bag time = sim time, ns). The stamp is read straight from the CDR bytes, with
+no deserialization: after the 4-byte encapsulation header come int32 sec and uint32 nanosec.
+
+- ``rosgraph_msgs/msg/Clock`` (/clock): the clock value.
+- types that start with a ``std_msgs/Header`` (JointState on /joint_states and
+  /ftc_controller/reference): the header stamp. Trajectory types are excluded: their stamp is
+  the trajectory's start time (0 = now), not the time of the message.
+- everything else (Float64MultiArray, JointTrajectory, ...): the latest sim time seen so far,
+  i.e. the maximum over all /clock and header stamps received; 0 before the first one.
+
+A stamp that cannot be read (message too short, negative time) falls back to the latest sim
+time; the message is still recorded and the problem logged (throttled).
+
+Durability. rosbags only finalises a bag on ``close()``: the mcap writer keeps its current
+chunk in memory until it passes 1 MiB, the sqlite3 writer keeps one transaction open. Every
+``FLUSH_PERIOD_S`` of steady time the recorder therefore closes the pending mcap chunk and
+flushes the file, or commits the sqlite3 transaction. After a SIGKILL the folder then holds
+everything up to the last flush but no ``metadata.yaml``: for mcap the file header and
+complete Chunk and MessageIndex records (no summary, no footer); for sqlite3 a database whose
+tables hold every committed message (the ``metadata`` table is empty). Reading such a bag
+needs a recovery step (not done here). SIGINT/SIGTERM close the bag properly.
+"""
+
+from __future__ import annotations
+
+import importlib
+import struct
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy.logging
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+from rclpy.topic_endpoint_info import TopicEndpointInfo
+from rosbags.interfaces import (
+    Connection,
+    Nodetype,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+from rosbags.typesys import Stores, get_typestore
+
+from .. import topics
+from ..core.errors import ConfigError
+from ..core.params import RECORDER_PARAMS, ParamValue
+from . import common
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+FLUSH_PERIOD_S = 0.5
+"""Steady seconds between flushes: a SIGKILL loses at most about this much data."""
+DISCOVERY_PERIOD_S = 0.2
+"""Steady seconds between look-ups of topics that have no publisher yet."""
+
+# Published latched (common.LATCHED_QOS): a late subscriber must still get the current value.
+LATCHED_TOPICS = frozenset({topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE, topics.JOINT_TRAJECTORY})
+# Lockstep traffic at 1 kHz: a deep queue so a slow disk never makes DDS drop a sample.
+VOLATILE_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+)
+_STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+# A Header starts with its stamp; Clock's only field is a Time: both put sec, nanosec first.
+_STAMP_FIRST = frozenset({"std_msgs/msg/Header", "builtin_interfaces/msg/Time"})
+_STAMP_IS_START_TIME = frozenset({
+    "trajectory_msgs/msg/JointTrajectory", "trajectory_msgs/msg/MultiDOFJointTrajectory",
+})
+_STAMP_LE = struct.Struct("<iI").unpack_from
+_STAMP_BE = struct.Struct(">iI").unpack_from
+_FIXED = ("output", "storage", "topics")
+
+
+def stamped(msgtype: str) -> bool:
+    """True if the message's CDR bytes start with a time stamp that is the message's time."""
+    if msgtype in _STAMP_IS_START_TIME or msgtype not in TYPESTORE.fielddefs:
+        return False
+    fields = TYPESTORE.fielddefs[msgtype][1]
+    if not fields:
+        return False
+    kind, name = fields[0][1]  # a nested message field is (Nodetype.NAME, its type)
+    return kind == Nodetype.NAME and name in _STAMP_FIRST
+
+
+def _qos_time(d: Duration) -> QosTime:
+    sec, nsec = divmod(d.nanoseconds, 1_000_000_000)
+    return QosTime(sec, nsec)
+
+
+def _enum(cls: Any, value: int) -> Any:
+    try:
+        return cls(int(value))
+    except ValueError:
+        return cls.UNKNOWN
+
+
+def offered_qos(infos: Sequence[TopicEndpointInfo]) -> list[Qos]:
+    """The publishers' QoS as rosbags writes it to metadata v9 (enum values agree with rmw)."""
+    out = []
+    for info in infos:
+        p = info.qos_profile
+        out.append(Qos(
+            history=_enum(QosHistory, p.history),
+            depth=int(p.depth),
+            reliability=_enum(QosReliability, p.reliability),
+            durability=_enum(QosDurability, p.durability),
+            deadline=_qos_time(p.deadline),
+            lifespan=_qos_time(p.lifespan),
+            liveliness=_enum(QosLiveliness, p.liveliness),
+            liveliness_lease_duration=_qos_time(p.liveliness_lease_duration),
+            avoid_ros_namespace_conventions=bool(p.avoid_ros_namespace_conventions),
+        ))
+    return out
+
+
+def subscription_qos(topic: str, infos: Sequence[TopicEndpointInfo]) -> QoSProfile:
+    """Reliable, depth 1000, volatile; transient_local for latched topics; matched to the offers.
+
+    A best-effort publisher would never match a reliable subscription, nor a volatile one a
+    transient_local subscription, so those are relaxed as rosbag2 does instead of recording
+    nothing.
+    """
+    offered = [i.qos_profile for i in infos]
+    latched = topic in LATCHED_TOPICS or (
+        bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered))
+    if any(q.durability == DurabilityPolicy.VOLATILE for q in offered):
+        latched = False
+    base = common.LATCHED_QOS if latched else VOLATILE_QOS
+    reliability = base.reliability
+    if any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered):
+        reliability = ReliabilityPolicy.BEST_EFFORT
+    return QoSProfile(reliability=reliability, durability=base.durability, history=base.history,
+                      depth=base.depth)
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Name`` (raw subscriptions still need it)."""
+    pkg, sub, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
+
+
+def _parameter_reason(node_name: str, exc: ParameterException) -> str:
+    """The schema's words out of rclpy's "Invalid parameter value (...). Reason: ...: name"."""
+    text = str(exc).split("Reason: ", 1)[-1].rsplit(": ", 1)[0]
+    return text if text.startswith(f"{node_name}.") else f"{node_name}: {text}"
+
+
+class _Parameters(common.SchemaParameters):
+    """SchemaParameters that accepts the unset value ROS gives an empty string array.
+
+    ``topics`` defaults to an empty list, which ROS can only declare as "type string array,
+    no value"; its value then reaches the callbacks as None, which the schema calls "not a
+    list". None here means the default (empty), so it is passed on as [].
+    """
+
+    @staticmethod
+    def _unset_is_empty(params: list[Parameter]) -> list[Parameter]:
+        return [Parameter(p.name, Parameter.Type.STRING_ARRAY, []) if p.value is None and p.name == "topics"
+                else p for p in params]
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        return super()._validate(self._unset_is_empty(params))
+
+    def _accepted(self, params: list[Parameter]) -> None:
+        super()._accepted(self._unset_is_empty(params))
+
+
+class BagRecorder(Node):
+    """Records topics to a rosbag2 folder; see the module docstring for times and durability."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("bag_recorder", **kwargs)
+        self._recording = False
+        try:
+            self.params = _Parameters(self, RECORDER_PARAMS, check=self._check_fixed)
+        except ParameterException as exc:  # a bad --ros-args value: rclpy wraps the schema's reason
+            raise ConfigError(_parameter_reason(self.get_name(), exc)) from None
+        values = self.params.values
+        self.path = Path(str(values["output"])).absolute()
+        self.storage = str(values["storage"])
+        self.wanted = self._resolve_topics(values["topics"])
+        self._latest_ns = 0
+        self._conns: dict[str, Connection] = {}
+        self._subs: list[Subscription] = []
+        self._pending = list(self.wanted)
+        self._given_up: dict[str, str] = {}
+        self._warned: set[str] = set()
+        self.unreadable_stamps = 0
+        self.write_errors = 0
+        self._flushed_total = 0
+        self._closed = False
+        self._writer = self._open_writer()
+        self._recording = True
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self.flush, clock=steady)
+        self._discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady)
+        self.get_logger().info(f"recording to {self.path} ({self.storage}): {', '.join(self.wanted)}")
+        self._discover()
+
+    # --- set-up ---------------------------------------------------------------------------
+
+    def _check_fixed(self, proposed: dict[str, ParamValue]) -> None:
+        """Refuse changes to what is being recorded: an open bag cannot change file or topics."""
+        if not self._recording:
+            return
+        changed = [k for k in _FIXED if proposed.get(k) != self.params.values.get(k)]
+        if changed:
+            raise ConfigError(
+                f"{self.get_name()}.{changed[0]}: cannot change while recording to {self.path} "
+                f"(got {proposed[changed[0]]!r}); restart the recorder with the new value")
+
+    def _resolve_topics(self, listed: ParamValue) -> list[str]:
+        names = list(listed) if isinstance(listed, tuple) and listed else list(topics.RECORDED)
+        out: list[str] = []
+        for name in names:
+            try:
+                resolved = self.resolve_topic_name(str(name))
+            except Exception as exc:  # rclpy raises several types for invalid names
+                raise ConfigError(f"{self.get_name()}.topics: invalid topic name {name!r} ({exc})") from None
+            if resolved not in out:
+                out.append(resolved)
+        return out
+
+    def _open_writer(self) -> Writer:
+        key = f"{self.get_name()}.output"
+        if self.path.exists():
+            raise ConfigError(f"{key}: {self.path} exists already; the recorder only creates new bags")
+        writer = Writer(self.path, version=9, storage_plugin=_STORAGES[self.storage])
+        try:
+            writer.open()
+        except OSError as exc:
+            raise ConfigError(f"{key}: cannot create {self.path}: {exc.strerror or exc}") from None
+        if isinstance(writer.storage, Sqlite3Writer):
+            # A SIGKILL keeps what the OS already has; only a power loss needs fsync. Without
+            # this every periodic commit would fsync on the 1 kHz critical path.
+            writer.storage.conn.execute("PRAGMA synchronous=OFF")
+        return writer
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    def _discover(self) -> None:
+        """Subscribe to every pending topic that has publishers now; stop polling when none is left."""
+        if self._closed:
+            return
+        for topic in list(self._pending):
+            try:
+                infos = self.get_publishers_info_by_topic(topic)
+            except Exception as exc:  # a graph query failing must not end the recording
+                self._warn_once(f"graph:{topic}", f"cannot query publishers of {topic}: {exc}")
+                continue
+            if infos:
+                self._start(topic, infos)
+        if not self._pending:
+            self._discovery_timer.cancel()
+
+    def _start(self, topic: str, infos: list[TopicEndpointInfo]) -> None:
+        offered_types = sorted({i.topic_type for i in infos})
+        msgtype = topics.RECORDED.get(topic)
+        if msgtype is None:
+            msgtype = offered_types[0]
+            if len(offered_types) > 1:
+                self._warn_once(f"types:{topic}", f"{topic} is published with several types "
+                                f"{offered_types}; recording {msgtype}")
+        elif msgtype not in offered_types:
+            self._warn_once(f"types:{topic}", f"{topic} is published as {offered_types}, expected "
+                            f"{msgtype}; not recording it until a {msgtype} publisher appears")
+            return
+        self._pending.remove(topic)
+        try:
+            cls = message_class(msgtype)
+            conn = self._writer.add_connection(topic, msgtype, typestore=TYPESTORE,
+                                               offered_qos_profiles=offered_qos(infos))
+            qos = subscription_qos(topic, infos)
+            callback = self._stamped_callback(topic, conn) if stamped(msgtype) else self._plain_callback(topic, conn)
+            self._subs.append(self.create_subscription(cls, topic, callback, qos, raw=True))
+        except Exception as exc:  # unknown type, bad definition: skip this topic, keep the rest
+            self._given_up[topic] = f"{type(exc).__name__}: {exc}"
+            self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+            return
+        self._conns[topic] = conn
+        self.get_logger().info(
+            f"recording {topic} ({msgtype}, {len(infos)} publisher(s), "
+            f"{qos.reliability.name.lower()}/{qos.durability.name.lower()})")
+
+    # --- per message (the 1 kHz path: unpack a stamp, append bytes, nothing else) --------------
+
+    def _stamped_callback(self, topic: str, conn: Connection) -> Callable[[bytes], None]:
+        write = self._writer.write
+
+        def on_message(data: bytes) -> None:
+            try:
+                sec, nsec = (_STAMP_LE if data[1] & 1 else _STAMP_BE)(data, 4)
+                t = sec * 1_000_000_000 + nsec
+            except (struct.error, IndexError, TypeError):
+                t = -1
+            if t > self._latest_ns:
+                self._latest_ns = t
+            elif t < 0:
+                t = self._unreadable(topic)
+            try:
+                write(conn, t, data)
+            except Exception as exc:  # e.g. disk full: count, log, keep running
+                self._write_failed(topic, exc)
+
+        return on_message
+
+    def _plain_callback(self, topic: str, conn: Connection) -> Callable[[bytes], None]:
+        write = self._writer.write
+
+        def on_message(data: bytes) -> None:
+            try:
+                write(conn, self._latest_ns, data)
+            except Exception as exc:
+                self._write_failed(topic, exc)
+
+        return on_message
+
+    def _unreadable(self, topic: str) -> int:
+        self.unreadable_stamps += 1
+        self.get_logger().warning(
+            f"{topic}: no readable stamp in a message ({self.unreadable_stamps} so far); "
+            "recorded at the latest sim time", throttle_duration_sec=1.0)
+        return self._latest_ns
+
+    def _write_failed(self, topic: str, exc: Exception) -> None:
+        self.write_errors += 1
+        self.get_logger().error(f"could not write a message on {topic}: {exc} "
+                                f"({self.write_errors} lost so far)", throttle_duration_sec=1.0)
+
+    # --- durability and shutdown ---------------------------------------------------------------
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written so far, per recorded topic."""
+        return {topic: self._writer.counts[conn.id] for topic, conn in self._conns.items()}
+
+    @property
+    def latest_sim_ns(self) -> int:
+        """The latest sim time seen (the stamp of unstamped messages)."""
+        return self._latest_ns
+
+    def flush(self) -> None:
+        """Push everything written so far to the OS, so a SIGKILL loses at most one period."""
+        storage = self._writer.storage
+        if self._closed or storage is None:
+            return
+        total = sum(self._writer.counts.values())
+        if total == self._flushed_total:
+            return
+        try:
+            if isinstance(storage, McapWriter):
+                storage.close_chunk()  # rosbags would hold up to 1 MiB in memory otherwise
+                storage.bio.flush()
+            elif isinstance(storage, Sqlite3Writer):
+                storage.conn.commit()
+            self._flushed_total = total
+        except Exception as exc:
+            self.get_logger().error(f"flush of {self.path} failed: {exc}", throttle_duration_sec=5.0)
+
+    def close(self) -> None:
+        """Stop recording, write the index and metadata.yaml, log what was recorded. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        for timer in (self._flush_timer, self._discovery_timer):
+            timer.cancel()
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        self._subs.clear()
+        counts = self.counts
+        try:
+            self._writer.close()
+        except Exception as exc:
+            self._final_logger().error(f"could not finish {self.path}: {exc}")
+            return
+        parts = [f"{t} {n}" for t, n in counts.items()]
+        parts += [f"{t} (no publisher)" for t in self._pending]
+        parts += [f"{t} (not recorded: {why})" for t, why in self._given_up.items()]
+        extra = ""
+        if self.unreadable_stamps or self.write_errors:
+            extra = f"; {self.unreadable_stamps} unreadable stamps, {self.write_errors} write errors"
+        self._final_logger().info(
+            f"wrote {sum(counts.values())} messages to {self.path}: {', '.join(parts)}{extra}")
+
+    def _final_logger(self) -> RcutilsLogger:
+        """The node's logger, or a console-only one once a signal has shut the context down.
+
+        run_node closes the node after SIGINT/SIGTERM ended the context; the node's logger would
+        then also try /rosout and print "publisher's context is invalid".
+        """
+        logger: RcutilsLogger = (self.get_logger() if self.context.ok()
+                                 else rclpy.logging.get_logger(f"{self.get_name()}.shutdown"))
+        return logger
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``bag_recorder`` executable."""
+    return common.run_node(BagRecorder, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

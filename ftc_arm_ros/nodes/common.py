@@ -1,0 +1,212 @@
+"""What every node shares: QoS profiles, schema-driven parameters, throttled drops, main()."""
+
+from __future__ import annotations
+
+import array
+import math
+import sys
+from collections import Counter
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from ..core.errors import ConfigError
+from ..core.params import ParamSpec, ParamValue, validate
+
+# Lockstep traffic: nothing may be lost, one message in flight per topic.
+STEP_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+)
+# State a late joiner must still get (true alpha, fault schedule, trajectory).
+LATCHED_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+)
+
+_TYPES = {
+    "double": Parameter.Type.DOUBLE,
+    "double_array": Parameter.Type.DOUBLE_ARRAY,
+    "string": Parameter.Type.STRING,
+    "string_array": Parameter.Type.STRING_ARRAY,
+    "integer": Parameter.Type.INTEGER,
+}
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """ROS descriptor of a schema entry: type, description with the allowed values, range."""
+    d = ParameterDescriptor(
+        name=spec.name,
+        type=_TYPES[spec.kind].value,
+        description=f"{spec.description}; {spec.allowed()}",
+        read_only=spec.read_only,
+    )
+    if spec.kind == "double" and spec.low is not None and spec.high is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=spec.low, to_value=spec.high, step=0.0)]
+    if spec.kind == "integer" and spec.low is not None:
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=2**31 - 1, step=1)]
+    return d
+
+
+def ros_value(value: Any) -> Any:
+    """A parameter value as plain Python (ROS hands arrays over as array.array)."""
+    if isinstance(value, (array.array, tuple)):
+        return list(value)
+    return value
+
+
+class SchemaParameters:
+    """Declares a node's parameters from the schema and validates every set against it.
+
+    A refused set returns ``successful=False`` with the schema's reason and changes nothing.
+    ``check`` may add cross-parameter rules; it gets the would-be values and raises
+    :class:`ConfigError`. ``on_change`` runs after an accepted set with the changed names.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        specs: Sequence[ParamSpec],
+        check: Callable[[dict[str, ParamValue]], None] | None = None,
+    ) -> None:
+        self._node = node
+        self._specs = {s.name: s for s in specs}
+        self._check = check
+        self.on_change: Callable[[set[str]], None] | None = None
+        self.values: dict[str, ParamValue] = {}
+        self._declaring = True
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._accepted)
+        for spec in specs:
+            default: Any = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+            if spec.kind == "string_array" and not default:
+                default = Parameter.Type.STRING_ARRAY
+            param = node.declare_parameter(spec.name, default, descriptor(spec))
+            self.values[spec.name] = validate(spec, ros_value(param.value) if param.value is not None else [])
+        self._declaring = False
+        if check is not None:
+            try:
+                check(dict(self.values))
+            except ConfigError as exc:
+                raise ConfigError(f"{node.get_name()}: {exc}") from exc
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        proposed = dict(self.values)
+        try:
+            for p in params:
+                spec = self._specs.get(p.name)
+                if spec is None:
+                    continue  # use_sim_time and other rclpy-owned parameters
+                proposed[p.name] = validate(spec, ros_value(p.value), f"{self._node.get_name()}.")
+            if self._check is not None and not self._declaring:
+                self._check(proposed)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _accepted(self, params: list[Parameter]) -> None:
+        changed = set()
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is not None:
+                self.values[p.name] = validate(spec, ros_value(p.value))
+                changed.add(p.name)
+        if changed and self.on_change is not None:
+            self.on_change(changed)
+
+
+class DropCounter:
+    """Counts rejected inputs by reason and warns at most once a second per reason."""
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self.counts: Counter[str] = Counter()
+
+    @property
+    def total(self) -> int:
+        """All inputs dropped so far."""
+        return sum(self.counts.values())
+
+    def drop(self, topic: str, reason: str) -> None:
+        """Record one dropped message on ``topic`` and why."""
+        self.counts[topic] += 1
+        self._node.get_logger().warning(
+            f"dropped a message on {topic}: {reason} ({self.counts[topic]} dropped there so far)",
+            throttle_duration_sec=1.0,
+        )
+
+
+def finite_pair(data: Sequence[float]) -> tuple[float, float] | str:
+    """Two finite numbers, or the reason they are not."""
+    if len(data) != 2:
+        return f"expected 2 values, got {len(data)}"
+    a, b = float(data[0]), float(data[1])
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return f"non-finite value in {[a, b]}"
+    return a, b
+
+
+def make_executor(context: rclpy.Context | None = None) -> Executor:
+    """The executor every node runs on (README, "Executor choice" for the measurements)."""
+    return EventsExecutor(context=context)
+
+
+def spin_until_shutdown(executor: Executor) -> None:
+    """Spin until the context shuts down (SIGINT/SIGTERM through rclpy's handlers).
+
+    EventsExecutor.spin() busy-waits and misses signals in these wheels; waiting on a future
+    that never completes, in bounded slices, lets rclpy's signal handler end the loop.
+    """
+    never: Future = Future()
+    while rclpy.ok():
+        executor.spin_until_future_complete(never, timeout_sec=0.5)
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Spin one node until Ctrl-C, SIGTERM or an external shutdown; exit cleanly."""
+    rclpy.init(args=args)
+    node: Node | None = None
+    try:
+        node = factory()
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until_shutdown(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def to_stamp(t: float) -> Time:
+    """Sim time in seconds as a ROS stamp, rounded to the nanosecond."""
+    ns = round(t * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def from_stamp(stamp: Time) -> float:
+    """A ROS stamp as seconds."""
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def steady_clock() -> Clock:
+    """A clock that runs without /clock: timers that pace or start the graph need it."""
+    return Clock(clock_type=ClockType.STEADY_TIME)

@@ -1,0 +1,175 @@
+"""ftc_controller: answers each joint state with a command, like a ros2_control effort controller.
+
+The reference comes as a JointTrajectory (positions, velocities and accelerations per point)
+and is sampled with quintic interpolation. A new trajectory replaces the old one from its
+start time (header.stamp; zero = from the first point's time) on, as in
+joint_trajectory_controller. States whose stamp lies beyond the last point are not answered:
+the run ends there (in lockstep the plant then waits). A state that arrives before any
+trajectory is kept and answered once one arrives.
+
+Per answered state, in this order: alpha_hat, the reference (stamped with the state's time,
+effort = u) and the command, so that recorders see all three before the plant moves on.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, cast
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from .. import topics
+from ..core.arm import State
+from ..core.config import check_controller, controller_from
+from ..core.errors import ConfigError
+from ..core.params import CONTROLLER_PARAMS, ParamValue
+from ..core.simulation import make_controller
+from ..core.trajectory import QuinticTrajectory
+from .common import LATCHED_QOS, STEP_QOS, DropCounter, SchemaParameters, from_stamp, run_node, to_stamp
+
+
+def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | str:
+    """A trajectory message as an interpolant, or the reason it is unusable."""
+    names = list(msg.joint_names)
+    if sorted(names) != sorted(topics.JOINT_NAMES):
+        return f"joint_names {names} are not {list(topics.JOINT_NAMES)}"
+    order = [names.index(n) for n in topics.JOINT_NAMES]
+    if not msg.points:
+        return "no points"
+    start = from_stamp(msg.header.stamp)
+    if start == 0.0:
+        start = now
+    times: list[float] = []
+    pos: list[tuple[float, float]] = []
+    vel: list[tuple[float, float]] = []
+    acc: list[tuple[float, float]] = []
+    for i, p in enumerate(msg.points):
+        for field in ("positions", "velocities", "accelerations"):
+            values = getattr(p, field)
+            if len(values) != 2:
+                return f"point {i}: {field} has {len(values)} values, expected 2"
+            if not all(math.isfinite(v) for v in values):
+                return f"point {i}: non-finite {field}"
+        t = start + from_stamp(p.time_from_start)
+        if times and t <= times[-1]:
+            return f"point {i}: time_from_start not increasing"
+        times.append(t)
+        pos.append((p.positions[order[0]], p.positions[order[1]]))
+        vel.append((p.velocities[order[0]], p.velocities[order[1]]))
+        acc.append((p.accelerations[order[0]], p.accelerations[order[1]]))
+    return QuinticTrajectory(times, pos, vel, acc)
+
+
+class FtcControllerNode(Node):
+    """The control laws of the core behind the ros2_control effort interface."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("ftc_controller", **kwargs)
+        self.params = SchemaParameters(self, CONTROLLER_PARAMS, check=self._check)
+        self.params.on_change = self._reconfigure
+        self.law = make_controller(controller_from(self.params.values))
+        self.trajectories: list[QuinticTrajectory] = []
+        self.drops = DropCounter(self)
+        self.last_t: float | None = None
+        self.answered = 0
+        self.finished = False
+        self._pending: tuple[float, State] | None = None
+        self._alpha_pub = self.create_publisher(Float64MultiArray, topics.ALPHA_HAT, STEP_QOS)
+        self._ref_pub = self.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
+        self._cmd_pub = self.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_QOS)
+        self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
+
+    def _check(self, proposed: dict[str, ParamValue]) -> None:
+        check_controller(proposed)
+        current = self.params.values.get("controller") if hasattr(self, "params") else None
+        if current is not None and proposed["controller"] != current and self.answered > 0:
+            raise ConfigError(
+                f"ftc_controller.controller: cannot switch from {current!r} to {proposed['controller']!r} "
+                "mid-run; set it before the run starts"
+            )
+
+    def _reconfigure(self, changed: set[str]) -> None:
+        old = self.law
+        self.law = make_controller(controller_from(self.params.values))
+        if "controller" not in changed:  # gains or model changed: keep the estimate and its clock
+            self.law.carry_over(old)
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        now = self.last_t if self.last_t is not None else 0.0
+        traj = parse_trajectory(msg, now)
+        if isinstance(traj, str):
+            self.drops.drop(topics.JOINT_TRAJECTORY, traj)
+            return
+        # keep the ones still needed before the new one starts
+        self.trajectories = [tr for tr in self.trajectories if tr.start < traj.start] + [traj]
+        self.finished = False
+        if self._pending is not None:
+            t, x = self._pending
+            self._pending = None
+            self._answer(t, x)
+
+    def _reference_for(self, t: float) -> QuinticTrajectory | None:
+        for tr in reversed(self.trajectories):
+            if tr.start <= t:
+                return tr if tr.covers(t) else None
+        return None
+
+    def _on_state(self, msg: JointState) -> None:
+        names = list(msg.name)
+        if sorted(names) != sorted(topics.JOINT_NAMES):
+            self.drops.drop(topics.JOINT_STATES, f"joint names {names} are not {list(topics.JOINT_NAMES)}")
+            return
+        if len(msg.position) != len(names) or len(msg.velocity) != len(names):
+            self.drops.drop(topics.JOINT_STATES, "position/velocity lengths do not match the names")
+            return
+        i1, i2 = names.index("joint1"), names.index("joint2")
+        x = cast(State, (msg.position[i1], msg.position[i2], msg.velocity[i1], msg.velocity[i2]))
+        if not all(math.isfinite(v) for v in x):
+            self.drops.drop(topics.JOINT_STATES, f"non-finite state {list(x)}")
+            return
+        t = from_stamp(msg.header.stamp)
+        if self.last_t is not None and t <= self.last_t:
+            self.drops.drop(topics.JOINT_STATES, f"stamp {t:.9f} s not after the last answered {self.last_t:.9f} s")
+            return
+        self._answer(t, x)
+
+    def _answer(self, t: float, x: State) -> None:
+        traj = self._reference_for(t)
+        if traj is None:
+            if self.trajectories and t > self.trajectories[-1].end:
+                if not self.finished:
+                    self.finished = True
+                    self.get_logger().info(f"trajectory ended at {self.trajectories[-1].end:g} s; holding off")
+            else:
+                self._pending = (t, x)
+            return
+        ref = traj.sample(t)
+        u = self.law.command(t, x, ref)
+        self.last_t = t
+        self.answered += 1
+        self._alpha_pub.publish(Float64MultiArray(data=list(self.law.alpha_hat)))
+        r = JointState()
+        r.header.stamp = to_stamp(t)
+        r.name = list(topics.JOINT_NAMES)
+        r.position = [ref[0], ref[1]]
+        r.velocity = [ref[2], ref[3]]
+        r.effort = [u[0], u[1]]
+        self._ref_pub.publish(r)
+        self._cmd_pub.publish(Float64MultiArray(data=[u[0], u[1]]))
+
+    def close(self) -> None:
+        """Log a summary."""
+        self.get_logger().info(f"answered {self.answered} states; dropped inputs: {dict(self.drops.counts)}")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``ftc_controller``."""
+    return run_node(FtcControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
