@@ -15,7 +15,12 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 		|| { tail -n 40 $(VENV)/pip.log; exit 1; }
 	@touch $(STAMP)
 
+RUN_DIR ?= runs/$(shell date +%Y%m%d-%H%M%S)
+
 demo: $(STAMP)
+	$(VENV)/bin/ftc_arm run --config config/paper.yaml --controller ftc --out $(RUN_DIR)/ftc
+	$(VENV)/bin/ftc_arm run --config config/paper.yaml --controller ctc --out $(RUN_DIR)/ctc
+	@echo "offline core for comparison:"
 	$(VENV)/bin/ftc_arm sim --config config/paper.yaml --controller ftc ctc
 
 lint: $(STAMP)

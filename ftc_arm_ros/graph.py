@@ -156,6 +156,7 @@ def run_composed(
         watcher.create_timer(0.25, tick, clock=steady_clock())
         while not finished.done():  # a finite timeout: EventsExecutor busy-waits without one
             executor.spin_until_future_complete(finished, timeout_sec=1.0)
+        _drain(executor, DRAIN_S)
         progress.report(final=True)
         if not progress.done:
             raise GraphError(f"composed run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
@@ -167,6 +168,17 @@ def run_composed(
                 close()
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+# Once the last step is seen the lockstep graph is idle; this long lets the recorder take in
+# the messages of that step still in flight before the nodes are stopped.
+DRAIN_S = 0.5
+
+
+def _drain(executor: Any, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
 
 
 NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
@@ -234,6 +246,7 @@ def run_processes(
                 last = time.monotonic()
             if time.monotonic() > deadline:
                 raise GraphError(f"run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
+        _drain(executor, DRAIN_S)  # let the last step's messages reach the recorder
         progress.report(final=True)
     finally:
         codes = stop_processes(procs)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 from pathlib import Path
 from typing import Any
 
@@ -10,6 +11,11 @@ import pytest
 import yaml
 
 from ftc_arm_ros.core.config import Scenario, scenario_from_mapping
+
+# Every test run gets its own ROS domain with discovery on this host only, so parallel runs
+# on a shared machine cannot hear each other (set before any test imports rclpy).
+os.environ["ROS_DOMAIN_ID"] = str(101 + os.getpid() % 100)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER_YAML = REPO / "config" / "paper.yaml"

@@ -123,6 +123,8 @@ def recorder(ctx: Context, bag: Path, storage: str = "mcap", **params: Any) -> B
 def mcap_message_counts(path: Path) -> dict[int, int]:
     """Message records per channel in the complete chunks of an mcap file (killed or not)."""
     data = path.read_bytes()
+    if len(data) < 8:
+        return {}  # nothing flushed yet
     assert data[:8] == b"\x89MCAP0\r\n", f"{path} is not an mcap file"
     pos, counts = 8, dict[int, int]()
     while pos + 9 <= len(data):

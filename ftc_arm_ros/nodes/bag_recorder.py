@@ -25,9 +25,12 @@ chunk in memory until it passes 1 MiB, the sqlite3 writer keeps one transaction 
 ``FLUSH_PERIOD_S`` of steady time the recorder therefore closes the pending mcap chunk and
 flushes the file, or commits the sqlite3 transaction. After a SIGKILL the folder then holds
 everything up to the last flush but no ``metadata.yaml``: for mcap the file header and
-complete Chunk and MessageIndex records (no summary, no footer); for sqlite3 a database whose
-tables hold every committed message (the ``metadata`` table is empty). Reading such a bag
-needs a recovery step (not done here). SIGINT/SIGTERM close the bag properly.
+complete Chunk and MessageIndex records (no DataEnd, summary or footer, so readers refuse the
+file until a recovery step appends them); for sqlite3 a database whose tables hold every
+committed message (the ``metadata`` table is empty; AnyReader reads the bare .db3 file).
+Recovery is not done here. SIGINT/SIGTERM close the bag properly. Flushing hands the data to
+the OS, which keeps it through a killed process; sqlite3 runs with ``synchronous=OFF`` so the
+periodic commit does not fsync on the 1 kHz path (a power loss may lose more).
 """
 
 from __future__ import annotations
@@ -253,7 +256,9 @@ class BagRecorder(Node):
             writer.open()
         except OSError as exc:
             raise ConfigError(f"{key}: cannot create {self.path}: {exc.strerror or exc}") from None
-        if isinstance(writer.storage, Sqlite3Writer):
+        if isinstance(writer.storage, McapWriter):
+            writer.storage.bio.flush()  # the file header: even an empty killed bag is an mcap file
+        elif isinstance(writer.storage, Sqlite3Writer):
             # A SIGKILL keeps what the OS already has; only a power loss needs fsync. Without
             # this every periodic commit would fsync on the 1 kHz critical path.
             writer.storage.conn.execute("PRAGMA synchronous=OFF")
@@ -375,7 +380,8 @@ class BagRecorder(Node):
             return
         try:
             if isinstance(storage, McapWriter):
-                storage.close_chunk()  # rosbags would hold up to 1 MiB in memory otherwise
+                if storage.chunk.msgs:  # rosbags would hold up to 1 MiB in memory otherwise
+                    storage.close_chunk()
                 storage.bio.flush()
             elif isinstance(storage, Sqlite3Writer):
                 storage.conn.commit()

@@ -1,0 +1,68 @@
+"""The whole graph, composed and as separate processes, against the pure core."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftc_arm_ros.analysis.bag import read_bag
+from ftc_arm_ros.analysis.report import bag_report
+from ftc_arm_ros.core.simulation import result_report, simulate
+from ftc_arm_ros.graph import Progress, isolated_env, run_composed, run_processes
+
+from .conftest import PAPER_YAML, scenario_with
+
+SHORT = 4.5  # long enough to cross the fault at 4 s
+
+
+def _overrides(controller: str) -> list[str]:
+    return [f"ftc_controller:controller:={controller}", f"trajectory_generator:duration:={SHORT}"]
+
+
+def _assert_bag_matches_core(bag: Path, controller: str) -> None:
+    sc = scenario_with(trajectory_generator__duration=SHORT)
+    sim = simulate(sc, controller)
+    data = read_bag(bag)
+    ref = data.reference
+    assert ref.t_ns.size == sim.trace.t.size
+    np.testing.assert_allclose(ref.t, sim.trace.t, rtol=0, atol=1e-12)
+    js = data.joint_states
+    rows = [int(np.flatnonzero(js.t_ns == t)[0]) for t in ref.t_ns]
+    assert np.max(np.abs(js.q[rows] - sim.trace.q)) < 1e-9
+    assert np.max(np.abs(ref.u - sim.trace.u)) < 1e-6
+    ours, core = bag_report(data, controller, sc.fault.fault_time), result_report(sim, sc.fault.fault_time)
+    for key in ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q"):
+        assert ours[key] == pytest.approx(core[key], rel=1e-9)
+
+
+@pytest.mark.parametrize("controller", ["ftc", "ctc"])
+def test_composed_run_reproduces_the_core(tmp_path: Path, controller: str) -> None:
+    progress = Progress(duration=SHORT, dt=1e-3, out=None, collect_states=True)
+    run_composed(PAPER_YAML, _overrides(controller), progress, tmp_path / "bag")
+    _assert_bag_matches_core(tmp_path / "bag", controller)
+    # the watcher's own view of /joint_states agrees too
+    states = np.array(progress.states)
+    sim = simulate(scenario_with(trajectory_generator__duration=SHORT), controller).trace
+    n = sim.t.size
+    assert np.max(np.abs(states[:n, 1:3] - sim.q)) < 1e-9
+
+
+def test_two_composed_runs_give_identical_bag_contents(tmp_path: Path) -> None:
+    for name in ("a", "b"):
+        run_composed(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, dt=1e-3, out=None), tmp_path / name)
+    a, b = read_bag(tmp_path / "a"), read_bag(tmp_path / "b")
+    np.testing.assert_array_equal(a.joint_states.q, b.joint_states.q)
+    np.testing.assert_array_equal(a.reference.u, b.reference.u)
+    np.testing.assert_array_equal(a.alpha_hat.values, b.alpha_hat.values)
+
+
+def test_separate_processes_reproduce_the_core(tmp_path: Path) -> None:
+    env = isolated_env(int(os.environ["ROS_DOMAIN_ID"]))
+    codes = run_processes(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, dt=1e-3, out=None),
+                          tmp_path / "bag", tmp_path / "logs", env)
+    assert codes == dict.fromkeys(
+        ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"), 0)
+    _assert_bag_matches_core(tmp_path / "bag", "ftc")

@@ -1,0 +1,191 @@
+"""Each node on its own, in-process: answers, services, parameter validation, bad input survived."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+
+import pytest
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from ftc_arm_ros import topics
+from ftc_arm_ros.core.arm import ArmModel, ArmParams
+from ftc_arm_ros.nodes.arm_plant import ArmPlant
+from ftc_arm_ros.nodes.common import LATCHED_QOS, STEP_QOS, make_executor, to_stamp
+from ftc_arm_ros.nodes.fault_injector import FaultInjector
+from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
+from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
+
+
+@pytest.fixture
+def ros() -> Iterator[rclpy.Context]:
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    yield context
+    rclpy.try_shutdown(context=context)
+
+
+def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], bool], timeout: float = 10.0) -> None:
+    executor = make_executor(context)
+    for n in nodes:
+        executor.add_node(n)
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, "condition not met in time"
+        executor.spin_once(timeout_sec=0.05)
+    for n in nodes:
+        executor.remove_node(n)
+
+
+def state_msg(t: float, q: list[float], v: list[float], names: tuple[str, ...] = topics.JOINT_NAMES) -> JointState:
+    m = JointState()
+    m.header.stamp = to_stamp(t)
+    m.name = list(names)
+    m.position, m.velocity = q, v
+    return m
+
+
+def test_controller_answers_a_state_with_the_cores_command_and_drops_bad_states(ros: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=ros, parameter_overrides=[
+        Parameter("controller", value="ctc"), Parameter("lambda", value=[5.0, 5.0]),
+        Parameter("ks", value=[8.0, 8.0])])
+    gen = TrajectoryGenerator(context=ros, parameter_overrides=[
+        Parameter("amplitude", value=[0.5, 0.5]), Parameter("frequency", value=[1.0, 1.0])])
+    probe = Node("probe", context=ros)
+    got: list[list[float]] = []
+    probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
+                             STEP_QOS)
+    pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    nodes = [ctrl, gen, probe]
+    spin_until(ros, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
+    bad = [state_msg(0.0, [math.nan, 0.0], [0.5, 0.5]), state_msg(0.0, [0.0], [0.5, 0.5]),
+           state_msg(0.0, [0.0, 0.0], [0.5, 0.5], ("a", "b"))]
+    for m in bad:
+        pub.publish(m)
+    pub.publish(state_msg(0.0, [0.1, -0.1], [0.5, 0.5]))
+    spin_until(ros, nodes, lambda: len(got) == 1)
+    assert ctrl.drops.counts[topics.JOINT_STATES] == 3
+    # independent truth: CTC at q = [0.1, -0.1] on the reference q_d = 0, qdot_d = 0.5, qddot_d = 0
+    model = ArmModel(ArmParams())
+    m11, m12, m22, cq1, cq2, g1, g2 = model.terms(0.1, -0.1, 0.5, 0.5)
+    lam, ks = 5.0, 8.0
+    r1 = r2 = -lam * 0.0
+    s1, s2 = lam * 0.1, lam * -0.1
+    expected = [m11 * r1 + m12 * r2 + cq1 + g1 - ks * s1, m12 * r1 + m22 * r2 + cq2 + g2 - ks * s2]
+    assert got[0] == pytest.approx(expected, abs=1e-12)
+    pub.publish(state_msg(0.0, [0.1, -0.1], [0.5, 0.5]))  # same stamp again: refused
+    spin_until(ros, nodes, lambda: ctrl.drops.counts[topics.JOINT_STATES] == 4)
+    for n in nodes:
+        n.destroy_node()
+
+
+def test_controller_rejects_malformed_trajectories(ros: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=ros)
+    probe = Node("probe", context=ros)
+    pub = probe.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
+    from ftc_arm_ros.nodes.trajectory_generator import trajectory_message
+
+    good = trajectory_message({"amplitude": (0.5, 0.5), "frequency": (1.0, 1.0), "phase": (0.0, 0.0),
+                               "offset": (0.0, 0.0), "duration": 1.0, "point_period": 0.1}, 0.0)
+    names = JointTrajectory(joint_names=["x", "y"], points=good.points)
+    short = JointTrajectory(joint_names=good.joint_names, points=list(good.points))
+    short.points[3].velocities = [0.0]
+    backwards = JointTrajectory(joint_names=good.joint_names, points=[good.points[2], good.points[1]])
+    spin_until(ros, [ctrl, probe], lambda: pub.get_subscription_count() > 0)
+    for m in (names, short, backwards):
+        pub.publish(m)
+    spin_until(ros, [ctrl, probe], lambda: ctrl.drops.counts[topics.JOINT_TRAJECTORY] == 3)
+    assert ctrl.trajectories == []
+    ctrl.destroy_node()
+    probe.destroy_node()
+
+
+def test_controller_refuses_a_switch_mid_run_and_bad_gains(ros: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=ros)
+    res = ctrl.set_parameters([Parameter("alpha_bounds", value=[0.9, 0.5])])[0]
+    assert not res.successful and "min must be below max" in res.reason
+    res = ctrl.set_parameters([Parameter("controller", value="pid")])[0]
+    assert not res.successful and "expected one of 'ftc', 'ctc'" in res.reason
+    ctrl.answered = 1
+    res = ctrl.set_parameters([Parameter("controller", value="ctc")])[0]
+    assert not res.successful and "mid-run" in res.reason
+    ctrl.destroy_node()
+
+
+def test_plant_integrates_publishes_and_survives_bad_commands(ros: rclpy.Context) -> None:
+    plant = ArmPlant(context=ros)
+    probe = Node("probe", context=ros)
+    states: list[JointState] = []
+    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    spin_until(ros, [plant, probe], lambda: len(states) == 1)
+    for data in ([math.nan, 1.0], [1.0], [], [math.inf, 0.0]):
+        cmd.publish(Float64MultiArray(data=data))
+    spin_until(ros, [plant, probe], lambda: plant.drops.counts[topics.COMMANDS] == 4)
+    assert len(states) == 1 and plant.k == 0
+    cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
+    spin_until(ros, [plant, probe], lambda: len(states) == 2)
+    # independent check of one step: torque-free RK4 from the initial state conserves energy
+    model = ArmModel(ArmParams())
+    x0 = plant.config.initial_state
+    x1 = (*states[1].position, *states[1].velocity)
+    assert model.energy(*x1) == pytest.approx(model.energy(*x0), rel=1e-9)
+    assert states[1].header.stamp.nanosec == 1_000_000
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_plant_rejects_alpha_outside_zero_one(ros: rclpy.Context) -> None:
+    plant = ArmPlant(context=ros)
+    probe = Node("probe", context=ros)
+    pub = probe.create_publisher(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, LATCHED_QOS)
+    spin_until(ros, [plant, probe], lambda: pub.get_subscription_count() > 0)
+    for data in ([0.0, 0.5], [1.5, 0.5], [math.nan, 0.5], [0.5]):
+        pub.publish(Float64MultiArray(data=data))
+    spin_until(ros, [plant, probe], lambda: plant.drops.counts[topics.ACTUATOR_EFFECTIVENESS] == 4)
+    res = plant.set_parameters([Parameter("dt", value=0.01)])[0]
+    assert not res.successful  # read-only
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_fault_injector_services_and_parameters(ros: rclpy.Context) -> None:
+    inj = FaultInjector(context=ros)
+    probe = Node("probe", context=ros)
+    alphas: list[list[float]] = []
+    client = probe.create_client(Trigger, topics.INJECT_SERVICE)
+    clear = probe.create_client(Trigger, topics.CLEAR_SERVICE)
+
+    def call(c: rclpy.client.Client) -> Trigger.Response:
+        fut = c.call_async(Trigger.Request())
+        spin_until(ros, [inj, probe], fut.done)
+        result: Trigger.Response = fut.result()
+        return result
+
+    res = call(client)
+    assert not res.success and "no subscriber" in res.message  # no plant to apply it to
+    probe.create_subscription(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS,
+                              lambda m: alphas.append(list(m.data)), LATCHED_QOS)  # type: ignore[attr-defined]
+    spin_until(ros, [inj, probe], lambda: alphas == [[1.0, 1.0]])
+    res = call(client)
+    assert res.success and "[0.5, 0.7]" in res.message
+    spin_until(ros, [inj, probe], lambda: alphas[-1] == [0.5, 0.7])
+    ok = inj.set_parameters([Parameter("alpha_fault", value=[0.4, 0.9])])[0]
+    assert ok.successful
+    spin_until(ros, [inj, probe], lambda: alphas[-1] == [0.4, 0.9])  # active fault follows the parameter
+    assert call(clear).success
+    spin_until(ros, [inj, probe], lambda: alphas[-1] == [1.0, 1.0])
+    bad = inj.set_parameters([Parameter("alpha_fault", value=[1.5, 0.5])])[0]
+    assert not bad.successful and "each > 0 and <= 1" in bad.reason
+    inj.sim_time = 5.0
+    past = inj.set_parameters([Parameter("fault_time", value=3.0)])[0]
+    assert not past.successful and "already past" in past.reason
+    inj.destroy_node()
+    probe.destroy_node()
