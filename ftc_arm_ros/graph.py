@@ -229,6 +229,7 @@ def run_processes(
                 needed = 1 + int(record_to is not None) + int(progress.collect_states)
                 extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1"]
                 _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
+                _drain(executor, DRAIN_S)  # the recorder matches the controller's publishers meanwhile
             log = log_dir / f"{name}.log"
             handle = log.open("w")
             popen = subprocess.Popen(

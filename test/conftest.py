@@ -14,7 +14,7 @@ from ftc_arm_ros.core.config import Scenario, scenario_from_mapping
 
 # Every test run gets its own ROS domain with discovery on this host only, so parallel runs
 # on a shared machine cannot hear each other (set before any test imports rclpy).
-os.environ["ROS_DOMAIN_ID"] = str(101 + os.getpid() % 100)
+os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)  # 10..99: clear of ephemeral ports
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 REPO = Path(__file__).resolve().parents[1]

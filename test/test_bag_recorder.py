@@ -7,13 +7,6 @@ derived from the pid, so parallel runs on a shared machine do not hear each othe
 
 from __future__ import annotations
 
-import os
-
-# Before rclpy creates any participant (also inherited by the recorder subprocesses).
-# 10..99: inside the 0..101 range whose DDS ports cannot clash with Linux ephemeral ports.
-os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import re
 import signal
 import sqlite3
