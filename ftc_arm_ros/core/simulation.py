@@ -66,6 +66,13 @@ def saturate(x: float, limit: float) -> float:
     return -limit if x < -limit else limit if x > limit else x
 
 
+def applied_torque(
+    alpha: tuple[float, float], u: tuple[float, float], d: tuple[float, float], limit: tuple[float, float]
+) -> tuple[float, float]:
+    """Tau = sat(diag(alpha) u + d) (eq. 5): the one formula the core and arm_plant share."""
+    return saturate(alpha[0] * u[0] + d[0], limit[0]), saturate(alpha[1] * u[1] + d[1], limit[1])
+
+
 def simulate(scenario: Scenario, controller: str | None = None) -> SimulationResult:
     """Run the scenario with the named controller (default: the config's)."""
     plant = scenario.plant
@@ -75,7 +82,7 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
     reference = scenario.trajectory.sample
     alpha_of = scenario.fault.alpha
     disturbance = Disturbance(plant.disturbance)
-    lim1, lim2 = plant.torque_limit
+    limit = plant.torque_limit
     n = scenario.steps
     rows: list[tuple[float, ...]] = []
     append = rows.append
@@ -86,13 +93,10 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
         for k in range(n + 1):
             t = k * dt
             ref = reference(t)
-            u1, u2 = ctrl.command(t, x, ref)
-            a1, a2 = alpha_of(t)
-            d1, d2 = disturbance.at(t)
-            tau1 = saturate(a1 * u1 + d1, lim1)
-            tau2 = saturate(a2 * u2 + d2, lim2)
-            ah1, ah2 = ctrl.alpha_hat
-            append((t, *x, *ref[:4], u1, u2, tau1, tau2, a1, a2, ah1, ah2))
+            u = ctrl.command(t, x, ref)
+            alpha = alpha_of(t)
+            tau1, tau2 = applied_torque(alpha, u, disturbance.at(t), limit)
+            append((t, *x, *ref[:4], *u, tau1, tau2, *alpha, *ctrl.alpha_hat))
             if k < n:
                 x = model.rk4_step(x, tau1, tau2, dt)
     except (ValueError, OverflowError, ZeroDivisionError) as exc:

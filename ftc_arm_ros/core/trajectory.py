@@ -72,11 +72,10 @@ class QuinticTrajectory:
     def sample(self, t: float) -> Reference:
         """Position, velocity and acceleration of both joints at time t."""
         times = self.times
-        i = bisect.bisect_right(times, t) - 1
-        i = min(max(i, 0), len(times) - 2) if len(times) > 1 else 0
         if len(times) == 1:
             (p1, p2), (v1, v2), (a1, a2) = self._p[0], self._v[0], self._a[0]
             return p1, p2, v1, v2, a1, a2
+        i = min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
         h = times[i + 1] - times[i]
         tau = t - times[i]
         out = []

@@ -30,8 +30,18 @@ from ..core.arm import ArmModel
 from ..core.config import plant_from
 from ..core.faults import Disturbance
 from ..core.params import PLANT_PARAMS
-from ..core.simulation import saturate
-from .common import LATCHED_QOS, STEP_QOS, DropCounter, SchemaParameters, finite_pair, run_node, steady_clock, to_stamp
+from ..core.simulation import applied_torque
+from .common import (
+    LATCHED_QOS,
+    STEP_QOS,
+    DropCounter,
+    SchemaParameters,
+    closing_logger,
+    finite_pair,
+    run_node,
+    steady_clock,
+    to_stamp,
+)
 
 
 class ArmPlant(Node):
@@ -156,9 +166,7 @@ class ArmPlant(Node):
             self._scheduled = None
         if self._incoming_alpha is not None:
             self.alpha, self._incoming_alpha = self._incoming_alpha, None
-        d1, d2 = self.disturbance.at(t)
-        lim1, lim2 = self.config.torque_limit
-        tau = (saturate(self.alpha[0] * u[0] + d1, lim1), saturate(self.alpha[1] * u[1] + d2, lim2))
+        tau = applied_torque(self.alpha, u, self.disturbance.at(t), self.config.torque_limit)
         self.x = self.model.rk4_step(self.x, tau[0], tau[1], self.config.dt)
         self.last_tau = tau
         self.k += 1
@@ -178,7 +186,7 @@ class ArmPlant(Node):
 
     def close(self) -> None:
         """Log what happened to inputs."""
-        self.get_logger().info(
+        closing_logger(self).info(
             f"stopped at t = {self.t:.3f} s after {self.k} steps; dropped inputs: {dict(self.drops.counts)}"
             + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}"
                if self.config.sync == "realtime" else "")

@@ -42,14 +42,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy.logging
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
-from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
@@ -165,42 +160,13 @@ def message_class(msgtype: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
 
 
-def _parameter_reason(node_name: str, exc: ParameterException) -> str:
-    """The schema's words out of rclpy's "Invalid parameter value (...). Reason: ...: name"."""
-    text = str(exc).split("Reason: ", 1)[-1].rsplit(": ", 1)[0]
-    return text if text.startswith(f"{node_name}.") else f"{node_name}: {text}"
-
-
-class _Parameters(common.SchemaParameters):
-    """SchemaParameters that accepts the unset value ROS gives an empty string array.
-
-    ``topics`` defaults to an empty list, which ROS can only declare as "type string array,
-    no value"; its value then reaches the callbacks as None, which the schema calls "not a
-    list". None here means the default (empty), so it is passed on as [].
-    """
-
-    @staticmethod
-    def _unset_is_empty(params: list[Parameter]) -> list[Parameter]:
-        return [Parameter(p.name, Parameter.Type.STRING_ARRAY, []) if p.value is None and p.name == "topics"
-                else p for p in params]
-
-    def _validate(self, params: list[Parameter]) -> SetParametersResult:
-        return super()._validate(self._unset_is_empty(params))
-
-    def _accepted(self, params: list[Parameter]) -> None:
-        super()._accepted(self._unset_is_empty(params))
-
-
 class BagRecorder(Node):
     """Records topics to a rosbag2 folder; see the module docstring for times and durability."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("bag_recorder", **kwargs)
         self._recording = False
-        try:
-            self.params = _Parameters(self, RECORDER_PARAMS, check=self._check_fixed)
-        except ParameterException as exc:  # a bad --ros-args value: rclpy wraps the schema's reason
-            raise ConfigError(_parameter_reason(self.get_name(), exc)) from None
+        self.params = common.SchemaParameters(self, RECORDER_PARAMS, check=self._check_fixed)
         values = self.params.values
         self.path = Path(str(values["output"])).absolute()
         self.storage = str(values["storage"])
@@ -403,7 +369,7 @@ class BagRecorder(Node):
         try:
             self._writer.close()
         except Exception as exc:
-            self._final_logger().error(f"could not finish {self.path}: {exc}")
+            common.closing_logger(self).error(f"could not finish {self.path}: {exc}")
             return
         parts = [f"{t} {n}" for t, n in counts.items()]
         parts += [f"{t} (no publisher)" for t in self._pending]
@@ -411,18 +377,8 @@ class BagRecorder(Node):
         extra = ""
         if self.unreadable_stamps or self.write_errors:
             extra = f"; {self.unreadable_stamps} unreadable stamps, {self.write_errors} write errors"
-        self._final_logger().info(
+        common.closing_logger(self).info(
             f"wrote {sum(counts.values())} messages to {self.path}: {', '.join(parts)}{extra}")
-
-    def _final_logger(self) -> RcutilsLogger:
-        """The node's logger, or a console-only one once a signal has shut the context down.
-
-        run_node closes the node after SIGINT/SIGTERM ended the context; the node's logger would
-        then also try /rosout and print "publisher's context is invalid".
-        """
-        logger: RcutilsLogger = (self.get_logger() if self.context.ok()
-                                 else rclpy.logging.get_logger(f"{self.get_name()}.shutdown"))
-        return logger
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,11 +10,14 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
+import rclpy.logging
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -58,17 +61,30 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return d
 
 
-def ros_value(value: Any) -> Any:
-    """A parameter value as plain Python (ROS hands arrays over as array.array)."""
+def ros_value(spec: ParamSpec, value: Any) -> Any:
+    """A parameter value as plain Python for the schema.
+
+    ROS hands arrays over as array.array, and an empty string array can only be declared as
+    "string array, no value", which then arrives as None: that None is the empty default.
+    """
     if isinstance(value, (array.array, tuple)):
         return list(value)
+    if value is None and spec.kind == "string_array":
+        return []
     return value
+
+
+def _reason(node_name: str, exc: ParameterException) -> str:
+    """The schema's words out of rclpy's "Invalid parameter value (...). Reason: ...: name"."""
+    text = str(exc).split("Reason: ", 1)[-1].rsplit(": ", 1)[0]
+    return text if text.startswith(f"{node_name}.") else f"{node_name}: {text}"
 
 
 class SchemaParameters:
     """Declares a node's parameters from the schema and validates every set against it.
 
-    A refused set returns ``successful=False`` with the schema's reason and changes nothing.
+    A refused set returns ``successful=False`` with the schema's reason and changes nothing;
+    a refused start-up value (``--ros-args -p``) raises :class:`ConfigError` with that reason.
     ``check`` may add cross-parameter rules; it gets the would-be values and raises
     :class:`ConfigError`. ``on_change`` runs after an accepted set with the changed names.
     """
@@ -91,8 +107,11 @@ class SchemaParameters:
             default: Any = list(spec.default) if isinstance(spec.default, tuple) else spec.default
             if spec.kind == "string_array" and not default:
                 default = Parameter.Type.STRING_ARRAY
-            param = node.declare_parameter(spec.name, default, descriptor(spec))
-            self.values[spec.name] = validate(spec, ros_value(param.value) if param.value is not None else [])
+            try:
+                param = node.declare_parameter(spec.name, default, descriptor(spec))
+            except ParameterException as exc:  # rclpy wraps the reason _validate gave
+                raise ConfigError(_reason(node.get_name(), exc)) from None
+            self.values[spec.name] = validate(spec, ros_value(spec, param.value))
         self._declaring = False
         if check is not None:
             try:
@@ -107,7 +126,7 @@ class SchemaParameters:
                 spec = self._specs.get(p.name)
                 if spec is None:
                     continue  # use_sim_time and other rclpy-owned parameters
-                proposed[p.name] = validate(spec, ros_value(p.value), f"{self._node.get_name()}.")
+                proposed[p.name] = validate(spec, ros_value(spec, p.value), f"{self._node.get_name()}.")
             if self._check is not None and not self._declaring:
                 self._check(proposed)
         except ConfigError as exc:
@@ -119,10 +138,22 @@ class SchemaParameters:
         for p in params:
             spec = self._specs.get(p.name)
             if spec is not None:
-                self.values[p.name] = validate(spec, ros_value(p.value))
+                self.values[p.name] = validate(spec, ros_value(spec, p.value))
                 changed.add(p.name)
         if changed and self.on_change is not None:
             self.on_change(changed)
+
+
+def closing_logger(node: Node) -> RcutilsLogger:
+    """The node's logger, or a console-only one once a signal has shut the context down.
+
+    run_node closes nodes after SIGINT/SIGTERM ended the context; the node's own logger would
+    then also try /rosout and print "publisher's context is invalid".
+    """
+    if node.context.ok():
+        logger: RcutilsLogger = node.get_logger()
+        return logger
+    return rclpy.logging.get_logger(f"{node.get_name()}.shutdown")
 
 
 class DropCounter:

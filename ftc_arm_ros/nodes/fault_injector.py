@@ -88,34 +88,27 @@ class FaultInjector(Node):
             self._publish_alpha(self.alpha_fault)
             self.get_logger().info(f"scheduled fault alpha = {list(self.alpha_fault)} at t = {self.sim_time:.3f} s")
 
-    def _no_plant(self) -> str | None:
-        if self._alpha_pub.get_subscription_count() == 0:
-            return f"no subscriber on {topics.ACTUATOR_EFFECTIVENESS}: is arm_plant running on this domain?"
-        return None
-
     def _inject(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        reason = self._no_plant()
-        if reason is not None:
-            response.success, response.message = False, f"cannot inject: {reason}"
-            return response
-        self._expire_schedule()
-        self.active = True
-        self._publish_alpha(self.alpha_fault)
-        response.success = True
-        response.message = f"alpha = {list(self.alpha_fault)} from the next step (sim time {self.sim_time:.3f} s)"
-        return response
+        return self._set_alpha(response, "inject", self.alpha_fault, active=True)
 
     def _clear(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        reason = self._no_plant()
-        if reason is not None:
-            response.success, response.message = False, f"cannot clear: {reason}"
+        return self._set_alpha(response, "clear", (1.0, 1.0), active=False)
+
+    def _set_alpha(self, response: Trigger.Response, verb: str, alpha: Pair, active: bool) -> Trigger.Response:
+        """Publish ``alpha`` now (the plant applies it from its next step), or say why not."""
+        if self._alpha_pub.get_subscription_count() == 0:
+            response.success = False
+            response.message = (f"cannot {verb}: no subscriber on {topics.ACTUATOR_EFFECTIVENESS}: "
+                                "is arm_plant running on this domain?")
             return response
         self._expire_schedule()
         was = self.alpha
-        self.active = False
-        self._publish_alpha((1.0, 1.0))
+        self.active = active
+        self._publish_alpha(alpha)
         response.success = True
-        response.message = f"alpha restored from {list(was)} to [1.0, 1.0] (sim time {self.sim_time:.3f} s)"
+        change = f"alpha = {list(alpha)} from the next step" if active else \
+            f"alpha restored from {list(was)} to {list(alpha)}"
+        response.message = f"{change} (sim time {self.sim_time:.3f} s)"
         return response
 
     def _expire_schedule(self) -> None:

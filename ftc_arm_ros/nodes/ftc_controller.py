@@ -28,7 +28,7 @@ from ..core.errors import ConfigError
 from ..core.params import CONTROLLER_PARAMS, ParamValue
 from ..core.simulation import make_controller
 from ..core.trajectory import QuinticTrajectory
-from .common import LATCHED_QOS, STEP_QOS, DropCounter, SchemaParameters, from_stamp, run_node, to_stamp
+from .common import LATCHED_QOS, STEP_QOS, DropCounter, SchemaParameters, closing_logger, from_stamp, run_node, to_stamp
 
 
 def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | str:
@@ -163,7 +163,7 @@ class FtcControllerNode(Node):
 
     def close(self) -> None:
         """Log a summary."""
-        self.get_logger().info(f"answered {self.answered} states; dropped inputs: {dict(self.drops.counts)}")
+        closing_logger(self).info(f"answered {self.answered} states; dropped inputs: {dict(self.drops.counts)}")
 
 
 def main(args: list[str] | None = None) -> int:
