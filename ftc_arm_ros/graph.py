@@ -62,11 +62,13 @@ class Progress:
         """Keep (t, q1, q2, qdot1, qdot2) of each plant state (tests compare them with the core)."""
         self.states.append((from_stamp(msg.header.stamp), *msg.position, *msg.velocity))
 
-    def watch(self, node: Node) -> None:
-        """Subscribe ``node`` to what this progress tracker needs."""
+    def watcher(self, context: rclpy.Context) -> Node:
+        """The bring-up's own node, subscribed to what this progress tracker needs."""
+        node = Node("ftc_arm_run", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)])
         node.create_subscription(JointState, topics.REFERENCE, self.on_reference, STEP_QOS)
         if self.collect_states:
             node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
+        return node
 
     @property
     def real_time_factor(self) -> float:
@@ -135,10 +137,8 @@ def run_composed(
         make(FaultInjector)
         make(TrajectoryGenerator)
         controller = make(FtcControllerNode)
-        watcher = Node("ftc_arm_run", context=context,
-                       parameter_overrides=[Parameter("use_sim_time", value=True)])
+        watcher = progress.watcher(context)
         built.append(watcher)
-        progress.watch(watcher)
         subscribers += int(progress.collect_states)
         make(ArmPlant, parameter_overrides=[Parameter("wait_for_subscribers", value=subscribers),
                                             Parameter("wait_for_fault_injector", value=1)])
@@ -215,8 +215,7 @@ def run_processes(
     old_domain = os.environ.get("ROS_DOMAIN_ID")
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
     rclpy.init(args=["--ros-args"], context=context)
-    watcher = Node("ftc_arm_run", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)])
-    progress.watch(watcher)
+    watcher = progress.watcher(context)
     executor = make_executor(context)
     executor.add_node(watcher)
     try:
