@@ -94,6 +94,8 @@ class ArmPlant(Node):
     def _reconfigure(self, changed: set[str]) -> None:
         self.config = plant_from(self.params.values)
         self.model = ArmModel(self.config.arm)
+        if any(name.startswith("disturbance_") for name in changed):  # the noise stream restarts
+            self.disturbance = Disturbance(self.config.disturbance)
         if changed & {"initial_positions", "initial_velocities"} and not self.started:
             self.x = self.config.initial_state
 
