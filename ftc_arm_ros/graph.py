@@ -43,6 +43,8 @@ class Progress:
     references: int = 0
     started_wall: float = field(default_factory=time.monotonic)
     first_wall: float | None = None
+    last_wall: float = 0.0
+    _last_line: float = -1e9
     collect_states: bool = False
     states: list[tuple[float, float, float, float, float]] = field(default_factory=list)
 
@@ -55,8 +57,9 @@ class Progress:
         """Count one controller step."""
         self.sim_time = max(self.sim_time, from_stamp(msg.header.stamp))
         self.references += 1
+        self.last_wall = time.monotonic()
         if self.first_wall is None:
-            self.first_wall = time.monotonic()
+            self.first_wall = self.last_wall
 
     def on_state(self, msg: JointState) -> None:
         """Keep (t, q1, q2, qdot1, qdot2) of each plant state (tests compare them with the core)."""
@@ -72,18 +75,24 @@ class Progress:
 
     @property
     def real_time_factor(self) -> float:
-        """Sim seconds per wall second since the first step."""
+        """Sim seconds per wall second from the first step to the latest one."""
         if self.first_wall is None or self.sim_time <= 0:
             return 0.0
-        return self.sim_time / max(time.monotonic() - self.first_wall, 1e-9)
+        return self.sim_time / max(self.last_wall - self.first_wall, 1e-9)
 
     def report(self, final: bool = False) -> None:
-        """One progress line (overwritten in place on a terminal)."""
+        """One progress line: overwritten in place on a terminal, a new line every 2 s in a log."""
         if self.out is None:
             return
         t = max(self.sim_time, 0.0)
         line = f"  sim t = {t:6.3f} / {self.duration:g} s   real-time factor {self.real_time_factor:5.2f}"
-        print(f"\r{line}", end="\n" if final else "", file=self.out, flush=True)
+        if self.out.isatty():
+            print(f"\r{line}", end="\n" if final else "", file=self.out, flush=True)
+            return
+        now = time.monotonic()
+        if final or now - self._last_line >= 2.0:
+            self._last_line = now
+            print(line, file=self.out, flush=True)
 
 
 def ros_args(config: Path, overrides: Sequence[str]) -> list[str]:
