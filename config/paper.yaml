@@ -18,6 +18,7 @@ arm_plant:
     disturbance_noise_std: [0.0, 0.0]
     disturbance_seed: 0
     command_timeout: 0.05
+    clock_period: 0.01               # /clock at 100 Hz; step data carry their own stamps
 
 trajectory_generator:
   ros__parameters:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, TextIO
 
 from .core.config import Scenario
@@ -59,4 +61,100 @@ def format_offline(result: dict[str, Any]) -> str:
         lines.append(
             f"{c:<12}{r['median_s']:>12.4f}{r['min_s']:>10.4f}{r['max_s']:>10.4f}{r['steps_per_s']:>12.0f}{ratio:>11}"
         )
+    return "\n".join(lines)
+
+
+GRAPH_LAYOUTS = ("separate", "composed")
+
+
+def graph(
+    config: Path,
+    repeat: int = 3,
+    executors: Sequence[str] = ("events", "single"),
+    layouts: Sequence[str] = GRAPH_LAYOUTS,
+    record: bool = True,
+    domain_id: int | None = None,
+    progress: TextIO | None = sys.stderr,
+) -> dict[str, Any]:
+    """Real-time factor and CPU per process of the lockstep graph, with the offline core beside.
+
+    Every (executor, layout) pair runs once per round and the rounds repeat, so all of them
+    meet the same machine load; the figures are medians over the rounds. A run is what
+    ``ftc_arm run`` does (recording included unless ``record`` is false), minus the analysis.
+    """
+    import tempfile
+
+    from .core.config import load_scenario
+    from .graph import Progress, RunStats, isolated_env, run_composed, run_processes
+    from .nodes.common import EXECUTOR_ENV
+
+    scenario = load_scenario(config)
+    combos = [(e, lay) for e in executors for lay in layouts]
+    samples: dict[tuple[str, str], list[tuple[float, RunStats]]] = {c: [] for c in combos}
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="ftc_arm_bench_") as tmp:
+        for i in range(repeat):
+            for n, (executor, layout) in enumerate(combos):
+                if progress is not None:
+                    print(f"  graph bench: round {i + 1}/{repeat}, {executor} executor, {layout} "
+                          f"({time.perf_counter() - started:.0f} s so far)", file=progress, flush=True)
+                run_dir = Path(tmp) / f"{i}-{n}"
+                bag = run_dir / "bag" if record else None
+                watch = Progress(duration=scenario.duration, dt=scenario.plant.dt, out=None)
+                old = os.environ.get(EXECUTOR_ENV)
+                os.environ[EXECUTOR_ENV] = executor
+                try:
+                    if layout == "composed":
+                        stats = run_composed(config, [], watch, bag)
+                    else:
+                        stats = run_processes(config, [], watch, bag, run_dir / "logs", isolated_env(domain_id))
+                finally:
+                    if old is None:
+                        os.environ.pop(EXECUTOR_ENV, None)
+                    else:
+                        os.environ[EXECUTOR_ENV] = old
+                samples[(executor, layout)].append((watch.real_time_factor, stats))
+    core = offline(scenario, ("ftc",), repeat=max(3, repeat), progress=progress)
+    core_s = core["controllers"]["ftc"]["median_s"]
+    rows = []
+    for (executor, layout), runs in samples.items():
+        rtfs = [r for r, _ in runs]
+        cpu: dict[str, list[float]] = {}
+        for _, stats in runs:
+            for name, pct in stats.cpu_percent().items():
+                cpu.setdefault(name, []).append(pct)
+        rows.append({
+            "executor": executor, "layout": layout, "recording": record,
+            "real_time_factor": statistics.median(rtfs), "rtf_runs": rtfs,
+            "cpu_percent": {n: statistics.median(v) for n, v in cpu.items()},
+            "target": GRAPH_TARGETS[layout],
+        })
+    return {
+        "duration_s": scenario.duration, "steps": scenario.steps + 1, "repeat": repeat,
+        "graph": rows,
+        "offline_core": {"controller": "ftc", "median_s": core_s, "real_time_factor": scenario.duration / core_s},
+    }
+
+
+GRAPH_TARGETS = {"separate": 3.0, "composed": 5.0}
+"""Real-time factors the issue asks for on this machine (lockstep, 10-s paper scenario)."""
+
+
+def format_graph(result: dict[str, Any]) -> str:
+    """Human-readable lines of :func:`graph`'s result."""
+    lines = [
+        f"node graph, lockstep, {result['duration_s']:g} s paper scenario ({result['steps']} steps), "
+        f"median of {result['repeat']} interleaved runs"
+        + (", recording to a bag" if result["graph"] and result["graph"][0]["recording"] else ", no recording"),
+        f"{'executor':<10}{'layout':<10}{'RTF':>7}{'target':>8}  {'runs':<20}CPU per process (% of one core)",
+    ]
+    for row in result["graph"]:
+        runs = " ".join(f"{r:.2f}" for r in row["rtf_runs"])
+        cpu = ", ".join(f"{n} {p:.0f}" for n, p in sorted(row["cpu_percent"].items(), key=lambda kv: -kv[1]))
+        ok = "ok" if row["real_time_factor"] >= row["target"] else "MISS"
+        lines.append(f"{row['executor']:<10}{row['layout']:<10}{row['real_time_factor']:>7.2f}"
+                     f"{row['target']:>6.0f} {ok:<4} {runs:<16}{cpu}")
+    core = result["offline_core"]
+    lines.append(f"offline core (ftc, same run): {core['median_s']:.4f} s, "
+                 f"real-time factor {core['real_time_factor']:.0f}")
     return "\n".join(lines)

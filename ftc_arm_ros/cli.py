@@ -12,7 +12,7 @@ from . import bench
 from .analysis.tables import table2, table3
 from .core.config import default_config_path, load_scenario
 from .core.errors import FtcArmError
-from .core.params import CONTROLLER_NAMES
+from .core.params import CONTROLLER_NAMES, EXECUTOR_NAMES
 from .core.simulation import result_report, simulate
 
 
@@ -59,9 +59,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     mode = "one composed process" if args.composed else "separate processes"
     print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
     if args.composed:
-        run_composed(config, overrides, progress, bag)
+        stats = run_composed(config, overrides, progress, bag)
     else:
-        run_processes(config, overrides, progress, bag, out / "logs", isolated_env(args.domain_id, args.network))
+        stats = run_processes(config, overrides, progress, bag, out / "logs",
+                              isolated_env(args.domain_id, args.network))
+    cpu = ", ".join(f"{n} {p:.0f} %" for n, p in sorted(stats.cpu_percent().items(), key=lambda kv: -kv[1]))
+    print(f"real-time factor {progress.real_time_factor:.2f}; CPU while stepping: {cpu}", file=sys.stderr)
     data = read_bag(bag)
     rep = bag_report(data, args.controller, scenario.fault.fault_time)
     rep["exec_time_s"] = None
@@ -84,12 +87,19 @@ def _cmd_fault(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.config or default_config_path())
-    result = bench.offline(scenario, repeat=args.repeat)
-    if args.json:
-        print(json.dumps({"offline": result}, indent=2))
-    else:
-        print(bench.format_offline(result))
+    config = (args.config or default_config_path()).resolve()
+    results: dict[str, object] = {}
+    texts = []
+    if args.offline or not args.graph:
+        offline = bench.offline(load_scenario(config), repeat=args.repeat or 7)
+        results["offline"] = offline
+        texts.append(bench.format_offline(offline))
+    if args.graph:
+        graph = bench.graph(config, repeat=args.repeat or 3, executors=args.executor or ("events", "single"),
+                            record=not args.no_record, domain_id=args.domain_id)
+        results["graph"] = graph
+        texts.append(bench.format_graph(graph))
+    print(json.dumps(results, indent=2) if args.json else "\n\n".join(texts))
     return 0
 
 
@@ -132,7 +142,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(p_bench)
     p_bench.add_argument("--offline", action="store_true",
                          help="time the 10-s scenario on the pure core for ctc and ftc (the default)")
-    p_bench.add_argument("--repeat", type=int, default=7, help="runs per controller (at least 5; default 7)")
+    p_bench.add_argument("--graph", action="store_true",
+                         help="real-time factor and CPU per process of the lockstep node graph, separate "
+                              "processes and composed, beside the offline core")
+    p_bench.add_argument("--repeat", type=int, default=None,
+                         help="runs per case (offline: at least 5, default 7; graph: at least 3, default 3)")
+    p_bench.add_argument("--executor", action="append", choices=EXECUTOR_NAMES,
+                         help="graph: executor to measure (repeatable; default: events and single)")
+    p_bench.add_argument("--no-record", action="store_true", help="graph: run without the bag recorder")
+    p_bench.add_argument("--domain-id", type=int, default=None, help="graph: ROS domain (default: ROS_DOMAIN_ID)")
     p_bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     p_bench.set_defaults(func=_cmd_bench)
     return parser
@@ -142,8 +160,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftc_arm`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command == "bench" and args.repeat < 5:
-        parser.error(f"--repeat: at least 5 runs are needed for a median (got {args.repeat})")
+    if args.command == "bench" and args.repeat is not None:
+        least = 3 if args.graph and not args.offline else 5
+        if args.repeat < least:
+            parser.error(f"--repeat: at least {least} runs are needed for a median here (got {args.repeat})")
     try:
         code: int = args.func(args)
     except FtcArmError as exc:

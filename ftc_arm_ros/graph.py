@@ -8,6 +8,7 @@ scenario, then stop every node with SIGINT (or shutdown, when composed).
 from __future__ import annotations
 
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -18,29 +19,97 @@ from pathlib import Path
 from typing import IO, Any
 
 import rclpy
+from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from . import topics
 from .core.errors import FtcArmError
 from .nodes.common import STEP_QOS, from_stamp, make_executor, steady_clock
 
+# /rosout offers reliable, transient_local; a volatile reader matches and skips old records.
+ROSOUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                        history=HistoryPolicy.KEEP_LAST, depth=100)
+
 
 class GraphError(FtcArmError, RuntimeError):
     """A node of the graph failed or the run did not finish."""
 
 
+@dataclass(frozen=True)
+class RunStats:
+    """How a run went: exit codes and the CPU each process used while the graph stepped.
+
+    ``cpu_s`` counts user + system seconds from the first to the last control step seen by
+    the bring-up (``window_s`` wall seconds), so start-up imports and discovery are excluded.
+    """
+
+    codes: dict[str, int]
+    cpu_s: dict[str, float]
+    window_s: float
+
+    def cpu_percent(self) -> dict[str, float]:
+        """CPU use per process over the stepping window, in percent of one core."""
+        return {n: 100.0 * c / self.window_s for n, c in self.cpu_s.items()} if self.window_s > 0 else {}
+
+
+_TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def process_cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a live process (Linux /proc; 0 when unavailable)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / _TICK
+
+
+def own_cpu_s() -> float:
+    """User + system CPU seconds of this process, all threads."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+class CpuWindow:
+    """Samples CPU counters at the first and at the last control step."""
+
+    def __init__(self, sample: Callable[[], dict[str, float]]) -> None:
+        self._sample = sample
+        self._start: dict[str, float] | None = None
+        self._start_wall = 0.0
+        self.stats: dict[str, float] = {}
+        self.window_s = 0.0
+
+    def update(self, progress: Progress) -> None:
+        """Call often: starts at the first step seen, ends once the run is done."""
+        if self._start is None and progress.first_wall is not None:
+            self._start, self._start_wall = self._sample(), time.monotonic()
+        if self._start is not None and progress.done and not self.stats:
+            end = self._sample()
+            self.window_s = time.monotonic() - self._start_wall
+            self.stats = {n: end[n] - self._start.get(n, 0.0) for n in end}
+
+
 @dataclass
 class Progress:
-    """Watches the controller's reference to know how far the run got."""
+    """Follows a run from /clock and the controller's log, with no per-step subscription.
+
+    Progress and the real-time factor come from /clock (every ``clock_period``); the run is
+    done when ftc_controller logs that the trajectory ended, which it does on the first state
+    past the end, i.e. after answering the last step. Subscribing to a per-step topic would
+    cost this process a wake-up per step on the same cores as the graph.
+    """
 
     duration: float
     dt: float
     out: IO[str] | None = sys.stderr
     sim_time: float = -1.0
-    references: int = 0
+    finished: bool = False
     started_wall: float = field(default_factory=time.monotonic)
     first_wall: float | None = None
     last_wall: float = 0.0
@@ -50,16 +119,24 @@ class Progress:
 
     @property
     def done(self) -> bool:
-        """True once the reference of the last sample has been seen."""
-        return self.sim_time >= self.duration - 0.5 * self.dt
+        """True once the controller has answered its last step."""
+        return self.finished
 
-    def on_reference(self, msg: JointState) -> None:
-        """Count one controller step."""
-        self.sim_time = max(self.sim_time, from_stamp(msg.header.stamp))
-        self.references += 1
-        self.last_wall = time.monotonic()
-        if self.first_wall is None:
-            self.first_wall = self.last_wall
+    def on_clock(self, msg: ClockMsg) -> None:
+        """Advance the sim time seen."""
+        t = from_stamp(msg.clock)
+        if t > self.sim_time:
+            self.sim_time = t
+            self.last_wall = time.monotonic()
+            if self.first_wall is None:
+                self.first_wall = self.last_wall
+
+    def on_log(self, msg: Log) -> None:
+        """Notice the controller's end-of-trajectory record."""
+        if msg.name == "ftc_controller" and msg.msg.startswith(topics.TRAJECTORY_ENDED):
+            self.finished = True
+            self.last_wall = time.monotonic()
+            self.sim_time = max(self.sim_time, self.duration)
 
     def on_state(self, msg: JointState) -> None:
         """Keep (t, q1, q2, qdot1, qdot2) of each plant state (tests compare them with the core)."""
@@ -67,8 +144,9 @@ class Progress:
 
     def watcher(self, context: rclpy.Context) -> Node:
         """The bring-up's own node, subscribed to what this progress tracker needs."""
-        node = Node("ftc_arm_run", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)])
-        node.create_subscription(JointState, topics.REFERENCE, self.on_reference, STEP_QOS)
+        node = Node("ftc_arm_run", context=context)
+        node.create_subscription(ClockMsg, topics.CLOCK, self.on_clock, STEP_QOS)
+        node.create_subscription(Log, topics.ROSOUT, self.on_log, ROSOUT_QOS)
         if self.collect_states:
             node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
         return node
@@ -120,8 +198,8 @@ def run_composed(
     record_to: Path | None,
     storage: str = "mcap",
     timeout_s: float = 600.0,
-) -> dict[str, Any]:
-    """All nodes in this process on one executor; returns per-node summaries."""
+) -> RunStats:
+    """All nodes in this process on one executor."""
     from .nodes.arm_plant import ArmPlant
     from .nodes.fault_injector import FaultInjector
     from .nodes.ftc_controller import FtcControllerNode
@@ -157,19 +235,25 @@ def run_composed(
         finished: Future = Future()
         deadline = time.monotonic() + timeout_s
 
+        cpu = CpuWindow(lambda: {"composed": own_cpu_s()})
+
         def tick() -> None:
             progress.report()
+            cpu.update(progress)
             if progress.done or time.monotonic() > deadline:
                 finished.set_result(progress.done)
 
         watcher.create_timer(0.25, tick, clock=steady_clock())
         while not finished.done():  # a finite timeout: EventsExecutor busy-waits without one
             executor.spin_until_future_complete(finished, timeout_sec=1.0)
+        cpu.update(progress)
         _drain(executor, DRAIN_S)
         progress.report(final=True)
         if not progress.done:
             raise GraphError(f"composed run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
-        return {"answered": getattr(controller, "answered", 0)}
+        if getattr(controller, "answered", 0) <= 0:
+            raise GraphError("ftc_controller answered no state")
+        return RunStats(codes={"composed": 0}, cpu_s=cpu.stats, window_s=cpu.window_s)
     finally:
         for node in reversed(built):
             close = getattr(node, "close", None)
@@ -216,7 +300,7 @@ def run_processes(
     env: dict[str, str],
     storage: str = "mcap",
     timeout_s: float = 600.0,
-) -> dict[str, int]:
+) -> RunStats:
     """Each node as its own process through its console script, as ``ros2 run`` would."""
     log_dir.mkdir(parents=True, exist_ok=True)
     procs: list[Proc] = []
@@ -245,16 +329,19 @@ def run_processes(
                 text=True, start_new_session=True,
             )
             procs.append(Proc(name, popen, log))
+        cpu = CpuWindow(lambda: {"ftc_arm": own_cpu_s()} | {p.name: process_cpu_s(p.popen.pid) for p in procs})
         deadline = time.monotonic() + timeout_s
         last = 0.0
         while not progress.done:
             executor.spin_once(timeout_sec=0.05)
+            cpu.update(progress)
             _check_alive(procs)
             if time.monotonic() - last > 0.25:
                 progress.report()
                 last = time.monotonic()
             if time.monotonic() > deadline:
                 raise GraphError(f"run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
+        cpu.update(progress)
         _drain(executor, DRAIN_S)  # let the last step's messages reach the recorder
         progress.report(final=True)
     finally:
@@ -269,7 +356,7 @@ def run_processes(
     if failed:
         raise GraphError("node(s) exited with an error: " + ", ".join(
             f"{n} (exit {c}; log {log_dir / (n + '.log')})" for n, c in failed.items()))
-    return codes
+    return RunStats(codes=codes, cpu_s=cpu.stats, window_s=cpu.window_s)
 
 
 def _wait_for_nodes(executor: Any, watcher: Node, names: list[str], procs: list[Proc], timeout: float) -> None:

@@ -15,6 +15,11 @@ FAULT_SCHEDULE = "/fault_injector/schedule"
 INJECT_SERVICE = "/fault_injector/inject"
 CLEAR_SERVICE = "/fault_injector/clear"
 
+ROSOUT = "/rosout"
+# ftc_controller logs this (then the end time) once it has answered the last step of the
+# trajectory; ftc_arm run's watcher ends the run on it.
+TRAJECTORY_ENDED = "trajectory ended at"
+
 JOINT_NAMES = ("joint1", "joint2")
 
 # What bag_recorder records by default, with message types.

@@ -61,8 +61,8 @@ def test_two_composed_runs_give_identical_bag_contents(tmp_path: Path) -> None:
 
 def test_separate_processes_reproduce_the_core(tmp_path: Path) -> None:
     env = isolated_env(int(os.environ["ROS_DOMAIN_ID"]))
-    codes = run_processes(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, dt=1e-3, out=None),
+    stats = run_processes(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, dt=1e-3, out=None),
                           tmp_path / "bag", tmp_path / "logs", env)
-    assert codes == dict.fromkeys(
+    assert stats.codes == dict.fromkeys(
         ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"), 0)
     _assert_bag_matches_core(tmp_path / "bag", "ftc")

@@ -36,6 +36,12 @@ class PlantConfig:
     sync: str
     real_time_factor: float
     command_timeout: float
+    clock_period: float = 0.01
+
+    @property
+    def clock_every(self) -> int:
+        """Steps between /clock messages (at least 1)."""
+        return max(1, round(self.clock_period / self.dt))
 
 
 @dataclass(frozen=True)
@@ -163,6 +169,7 @@ def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
         sync=cast(str, v["sync"]),
         real_time_factor=cast(float, v["real_time_factor"]),
         command_timeout=cast(float, v["command_timeout"]),
+        clock_period=cast(float, v["clock_period"]),
     )
 
 

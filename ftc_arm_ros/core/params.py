@@ -161,6 +161,11 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
           required=False),
     ParamSpec("disturbance_seed", "integer", 0, "Seed of the disturbance noise", low=0.0,
               read_only=True, required=False),
+    ParamSpec("clock_period", "double", 0.01,
+              "Sim seconds between /clock messages (rounded to whole steps); 0 = every step. "
+              "Nodes only need sim time for logs, timers and fault scheduling; step data carry "
+              "their own stamps",
+              low=0.0, high=1.0, required=False),
     ParamSpec("wait_for_subscribers", "integer", 1,
               "Matched /joint_states subscribers (controller, recorders) needed before the first step",
               low=1.0, required=False),
@@ -174,6 +179,9 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc")
+
+EXECUTOR_NAMES: tuple[str, ...] = ("events", "single")
+"""rclpy executors the nodes can run on (environment FTC_ARM_EXECUTOR; README, "Executor choice")."""
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("controller", "string", "ftc",

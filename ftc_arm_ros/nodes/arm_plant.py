@@ -1,6 +1,11 @@
 """arm_plant: integrates the arm under tau = diag(alpha) u + d and is the graph's sim clock.
 
-Lockstep (default): publish /clock and /joint_states for step k, wait for the command, apply
+/clock goes out every ``clock_period`` of sim time (default 10 ms, like gazebo_ros's
+publish_rate), not every step: the other nodes use sim time only for logs, timers and the
+fault schedule's bookkeeping, each step's data carry their own stamps, and a /clock message
+per step costs every node of the graph a wake-up per step.
+
+Lockstep (default): publish /clock (when due) and /joint_states for step k, wait for the command, apply
 it over [t_k, t_k+1], repeat. Sim time moves only when the controller answers, so results do
 not depend on machine load. The first state goes out once a controller is subscribed and a
 command publisher exists; pacing and start-up timers run on a steady clock because this node
@@ -115,7 +120,8 @@ class ArmPlant(Node):
 
     def _publish_state(self) -> None:
         stamp = to_stamp(self.t)
-        self._clock_pub.publish(ClockMsg(clock=stamp))
+        if self.k % self.config.clock_every == 0:
+            self._clock_pub.publish(ClockMsg(clock=stamp))
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = list(topics.JOINT_NAMES)

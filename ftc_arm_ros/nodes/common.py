@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import array
 import math
+import os
 import sys
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -15,7 +16,7 @@ from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
@@ -24,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 
 from ..core.errors import ConfigError
-from ..core.params import ParamSpec, ParamValue, validate
+from ..core.params import EXECUTOR_NAMES, ParamSpec, ParamValue, validate
 
 # Lockstep traffic: nothing may be lost, one message in flight per topic.
 STEP_QOS = QoSProfile(
@@ -187,8 +188,17 @@ def finite_pair(data: Sequence[float]) -> tuple[float, float] | str:
     return a, b
 
 
+EXECUTOR_ENV = "FTC_ARM_EXECUTOR"
+"""Environment variable naming the executor: ``events`` (default) or ``single`` (for benchmarks)."""
+
+
 def make_executor(context: rclpy.Context | None = None) -> Executor:
     """The executor every node runs on (README, "Executor choice" for the measurements)."""
+    name = os.environ.get(EXECUTOR_ENV, "events")
+    if name == "single":
+        return SingleThreadedExecutor(context=context)
+    if name != "events":
+        raise ConfigError(f"{EXECUTOR_ENV}={name!r}: expected one of {', '.join(EXECUTOR_NAMES)}")
     return EventsExecutor(context=context)
 
 

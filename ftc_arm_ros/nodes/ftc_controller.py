@@ -7,8 +7,10 @@ joint_trajectory_controller. States whose stamp lies beyond the last point are n
 the run ends there (in lockstep the plant then waits). A state that arrives before any
 trajectory is kept and answered once one arrives.
 
-Per answered state, in this order: alpha_hat, the reference (stamped with the state's time,
-effort = u) and the command, so that recorders see all three before the plant moves on.
+Per answered state, in this order: alpha_hat, the command, then the reference (stamped with
+the state's time, effort = u). The two unstamped messages go out before the plant can move
+on, so a recorder that stores them at the latest sim time it has seen stores them at this
+step; the reference carries its own stamp and leaves the plant's critical path.
 """
 
 from __future__ import annotations
@@ -143,7 +145,8 @@ class FtcControllerNode(Node):
             if self.trajectories and t > self.trajectories[-1].end:
                 if not self.finished:
                     self.finished = True
-                    self.get_logger().info(f"trajectory ended at {self.trajectories[-1].end:g} s; holding off")
+                    self.get_logger().info(f"{topics.TRAJECTORY_ENDED} {self.trajectories[-1].end:g} s "
+                                           f"after {self.answered} answered states; holding off")
             else:
                 self._pending = (t, x)
             return
@@ -152,6 +155,7 @@ class FtcControllerNode(Node):
         self.last_t = t
         self.answered += 1
         self._alpha_pub.publish(Float64MultiArray(data=list(self.law.alpha_hat)))
+        self._cmd_pub.publish(Float64MultiArray(data=[u[0], u[1]]))
         r = JointState()
         r.header.stamp = to_stamp(t)
         r.name = list(topics.JOINT_NAMES)
@@ -159,7 +163,6 @@ class FtcControllerNode(Node):
         r.velocity = [ref[2], ref[3]]
         r.effort = [u[0], u[1]]
         self._ref_pub.publish(r)
-        self._cmd_pub.publish(Float64MultiArray(data=[u[0], u[1]]))
 
     def close(self) -> None:
         """Log a summary."""
