@@ -105,7 +105,7 @@ def graph(
                 os.environ[EXECUTOR_ENV] = executor
                 try:
                     if layout == "composed":
-                        stats = run_composed(config, [], watch, bag)
+                        stats = run_composed(config, [], watch, bag, quiet=True)
                     else:
                         stats = run_processes(config, [], watch, bag, run_dir / "logs", isolated_env(domain_id))
                 finally:

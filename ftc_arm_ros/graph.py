@@ -198,15 +198,18 @@ def run_composed(
     record_to: Path | None,
     storage: str = "mcap",
     timeout_s: float = 600.0,
+    quiet: bool = False,
 ) -> RunStats:
-    """All nodes in this process on one executor."""
+    """All nodes in this process on one executor (``quiet``: only warnings and errors logged)."""
     from .nodes.arm_plant import ArmPlant
     from .nodes.fault_injector import FaultInjector
     from .nodes.ftc_controller import FtcControllerNode
     from .nodes.trajectory_generator import TrajectoryGenerator
 
     context = rclpy.Context()
-    rclpy.init(args=ros_args(config, overrides), context=context)
+    # quiet keeps ftc_controller at info: its end-of-trajectory record on /rosout ends the run
+    quiet_args = ["--log-level", "warn", "--log-level", "ftc_controller:=info"] if quiet else []
+    rclpy.init(args=ros_args(config, overrides) + quiet_args, context=context)
     built: list[Node] = []
     try:
         def make(factory: Callable[..., Node], **kw: Any) -> Node:
@@ -223,7 +226,8 @@ def run_composed(
             subscribers = 2
         make(FaultInjector)
         make(TrajectoryGenerator)
-        controller = make(FtcControllerNode)
+        controller = make(FtcControllerNode, parameter_overrides=[
+            Parameter("wait_for_recorders", value=int(record_to is not None))])
         watcher = progress.watcher(context)
         built.append(watcher)
         subscribers += int(progress.collect_states)
@@ -286,7 +290,8 @@ class Proc:
     log: Path
 
 
-def _exe(name: str) -> str:
+def executable(name: str) -> str:
+    """A console script of this install (beside the running interpreter), else from PATH."""
     beside = Path(sys.executable).with_name(name)
     return str(beside) if beside.exists() else name
 
@@ -317,15 +322,16 @@ def run_processes(
             extra = list(overrides)
             if name == "bag_recorder" and record_to is not None:
                 extra += [f"bag_recorder:output:={record_to}", f"bag_recorder:storage:={storage}"]
+            if name == "ftc_controller":
+                extra += [f"ftc_controller:wait_for_recorders:={int(record_to is not None)}"]
             if name == "arm_plant":
                 needed = 1 + int(record_to is not None) + int(progress.collect_states)
                 extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1"]
                 _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
-                _drain(executor, DRAIN_S)  # the recorder matches the controller's publishers meanwhile
             log = log_dir / f"{name}.log"
             handle = log.open("w")
             popen = subprocess.Popen(
-                [_exe(name), *ros_args(config, extra)], env=env, stdout=handle, stderr=subprocess.STDOUT,
+                [executable(name), *ros_args(config, extra)], env=env, stdout=handle, stderr=subprocess.STDOUT,
                 text=True, start_new_session=True,
             )
             procs.append(Proc(name, popen, log))

@@ -189,3 +189,88 @@ def test_fault_injector_services_and_parameters(ros: rclpy.Context) -> None:
     assert not past.successful and "already past" in past.reason
     inj.destroy_node()
     probe.destroy_node()
+
+
+def test_realtime_plant_holds_the_latest_command_and_counts_missing_ones(ros: rclpy.Context) -> None:
+    plant = ArmPlant(context=ros, parameter_overrides=[
+        Parameter("sync", value="realtime"), Parameter("real_time_factor", value=1.0),
+        Parameter("initial_positions", value=[0.2, -0.3]), Parameter("initial_velocities", value=[0.0, 0.0])])
+    probe = Node("probe", context=ros)
+    states: list[JointState] = []
+    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    spin_until(ros, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
+    u = (1.5, -0.4)
+    cmd.publish(Float64MultiArray(data=list(u)))  # one command, then silence: the plant holds it
+    spin_until(ros, [plant, probe], lambda: plant.k >= 40)
+    k = plant.k
+    assert plant.missing_commands == k - 1  # only the first step had a fresh command
+    # independent truth: k RK4 steps of the held torque from the initial state (no fault, d = 0)
+    model = ArmModel(ArmParams())
+    x = (0.2, -0.3, 0.0, 0.0)
+    for _ in range(k):
+        x = model.rk4_step(x, u[0], u[1], 1e-3)
+    assert plant.x == pytest.approx(x, abs=1e-12)
+    assert plant.t == pytest.approx(k * 1e-3)
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_realtime_plant_counts_late_steps_when_the_period_is_too_short(ros: rclpy.Context) -> None:
+    # 1 ms of sim time per 10 us of wall time cannot be kept by a Python timer: ticks run late.
+    plant = ArmPlant(context=ros, parameter_overrides=[
+        Parameter("sync", value="realtime"), Parameter("real_time_factor", value=100.0)])
+    probe = Node("probe", context=ros)
+    probe.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, STEP_QOS)
+    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    spin_until(ros, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
+    cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
+    spin_until(ros, [plant, probe], lambda: plant.k >= 50)
+    assert plant.late_steps > 0
+    assert plant.drops.total == 0
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_lockstep_plant_does_not_move_without_a_command(ros: rclpy.Context) -> None:
+    plant = ArmPlant(context=ros)
+    probe = Node("probe", context=ros)
+    states: list[JointState] = []
+    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    spin_until(ros, [plant, probe], lambda: len(states) == 1)
+    cmd.publish(Float64MultiArray(data=[0.1, 0.1]))
+    spin_until(ros, [plant, probe], lambda: len(states) == 2)
+    # one command, one step; spinning on with no command must not advance sim time
+    deadline = time.monotonic() + 0.3
+    spin_until(ros, [plant, probe], lambda: time.monotonic() > deadline)
+    assert plant.k == 1 and len(states) == 2
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_controller_holds_the_first_answer_until_the_recorder_has_matched(ros: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=ros, parameter_overrides=[Parameter("wait_for_recorders", value=1)])
+    gen = TrajectoryGenerator(context=ros)
+    plant_side = Node("plant_side", context=ros)
+    commands: list[list[float]] = []
+    plant_side.create_subscription(Float64MultiArray, topics.COMMANDS,
+                                   lambda m: commands.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
+    pub = plant_side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    nodes = [ctrl, gen, plant_side]
+    spin_until(ros, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
+    pub.publish(state_msg(0.0, [0.0, 0.0], [0.0, 0.0]))
+    spin_until(ros, nodes, lambda: ctrl._pending is not None)
+    deadline = time.monotonic() + 0.3  # a recorder is missing: nothing may go out meanwhile
+    spin_until(ros, nodes, lambda: time.monotonic() > deadline)
+    assert commands == [] and ctrl.answered == 0
+    recorder = Node("recorder", context=ros)
+    seen: dict[str, list[object]] = {t: [] for t in (topics.ALPHA_HAT, topics.REFERENCE, topics.COMMANDS)}
+    for topic, kind in ((topics.ALPHA_HAT, Float64MultiArray), (topics.REFERENCE, JointState),
+                        (topics.COMMANDS, Float64MultiArray)):
+        recorder.create_subscription(kind, topic, seen[topic].append, STEP_QOS)
+    spin_until(ros, [*nodes, recorder], lambda: all(len(v) == 1 for v in seen.values()) and len(commands) == 1)
+    ref = seen[topics.REFERENCE][0]
+    assert isinstance(ref, JointState) and ref.header.stamp.sec == 0 and ref.header.stamp.nanosec == 0
+    for n in (*nodes, recorder):
+        n.destroy_node()

@@ -197,6 +197,11 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
           low=0.0, high=1.0, low_open=True),
     _pair("alpha_initial", (1.0, 1.0), "alpha_hat at start", low=0.0, high=1.0, low_open=True,
           required=False),
+    ParamSpec("wait_for_recorders", "integer", 0,
+              "Recorders that must be subscribed to alpha_hat, the reference and the command "
+              "before the first state is answered (ftc_arm run sets 1 when recording, so the "
+              "bag has the first step)",
+              low=0.0, required=False),
     *ARM_MODEL_PARAMS,
 )
 

@@ -30,7 +30,17 @@ from ..core.errors import ConfigError
 from ..core.params import CONTROLLER_PARAMS, ParamValue
 from ..core.simulation import make_controller
 from ..core.trajectory import QuinticTrajectory
-from .common import LATCHED_QOS, STEP_QOS, DropCounter, SchemaParameters, closing_logger, from_stamp, run_node, to_stamp
+from .common import (
+    LATCHED_QOS,
+    STEP_QOS,
+    DropCounter,
+    SchemaParameters,
+    closing_logger,
+    from_stamp,
+    run_node,
+    steady_clock,
+    to_stamp,
+)
 
 
 def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | str:
@@ -84,6 +94,8 @@ class FtcControllerNode(Node):
         self._cmd_pub = self.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_QOS)
         self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
+        self._outputs_matched = False
+        self._retry_timer = self.create_timer(0.02, self._retry_pending, clock=steady_clock())
 
     def _check(self, proposed: dict[str, ParamValue]) -> None:
         check_controller(proposed)
@@ -139,7 +151,27 @@ class FtcControllerNode(Node):
             return
         self._answer(t, x)
 
+    def _outputs_ready(self) -> bool:
+        """True once the recorders asked for are subscribed to every output (then for good)."""
+        if not self._outputs_matched:
+            n = cast(int, self.params.values["wait_for_recorders"])
+            self._outputs_matched = (self._alpha_pub.get_subscription_count() >= n
+                                     and self._ref_pub.get_subscription_count() >= n
+                                     and self._cmd_pub.get_subscription_count() >= n + 1)
+        return self._outputs_matched
+
+    def _retry_pending(self) -> None:
+        if self._outputs_matched and self._pending is None:
+            self._retry_timer.cancel()
+        elif self._pending is not None and self._outputs_ready():
+            t, x = self._pending
+            self._pending = None
+            self._answer(t, x)
+
     def _answer(self, t: float, x: State) -> None:
+        if not self._outputs_ready():
+            self._pending = (t, x)  # answered by _retry_pending once the recorders have matched
+            return
         traj = self._reference_for(t)
         if traj is None:
             if self.trajectories and t > self.trajectories[-1].end:
