@@ -27,3 +27,10 @@ class BagError(FtcArmError, ValueError):
 
     The message names the bag's path (and the topic, when one is missing or malformed).
     """
+
+
+class PlotError(FtcArmError, ValueError):
+    """Run records handed to the plots do not fit: none given, mismatched lengths, no estimate.
+
+    The message names the argument (or the RunSeries field) at fault.
+    """

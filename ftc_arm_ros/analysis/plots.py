@@ -1,0 +1,435 @@
+"""The paper's Figs. 3-5 from run records (:class:`~ftc_arm_ros.analysis.runs.RunSeries`).
+
+The only module of the package that imports matplotlib. It draws on explicit Agg canvases
+(no pyplot, no global backend switch), so it works headless and leaves an interactive
+session's backend alone. Build the records with ``series_from_trace`` (core simulation) or
+``series_from_bag`` (a recorded run): the figures do not care where a run came from.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.typing import LineStyleType, RcKeyType
+
+from ..core.arm import FloatArray
+from ..core.errors import PlotError
+from ..core.metrics import estimation_metrics, settling_times, tracking_metrics
+from .paper import TABLE3
+from .runs import RunSeries
+
+DPI = 150
+FIG3_NAME = "fig3_tracking.png"
+FIG4_NAME = "fig4_alpha_hat.png"
+FIG5_NAME = "fig5_comparison.png"
+
+_RC: dict[RcKeyType, Any] = {
+    "font.size": 10,
+    "axes.titlesize": 11,
+    "axes.titleweight": "bold",
+    "axes.labelsize": 10,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "legend.fontsize": 9,
+    "legend.framealpha": 0.9,
+    "figure.titlesize": 13,
+    "figure.titleweight": "bold",
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.6,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "lines.linewidth": 1.4,
+    "savefig.facecolor": "white",
+    "figure.facecolor": "white",
+}
+
+LineStyle = LineStyleType
+
+# One colour and dash per controller, the same in every figure.
+_STYLES: dict[str, tuple[str, LineStyle]] = {
+    "ftc": ("#1f77b4", "-"),
+    "ctc": ("#d62728", "--"),
+    "pid_fc": ("#2ca02c", "-."),
+    "mrac_pid": ("#9467bd", (0.0, (1.0, 1.2))),
+    "ftsmc_fc": ("#ff7f0e", (0.0, (6.0, 1.5, 1.0, 1.5, 1.0, 1.5))),
+}
+_SPARE_COLOURS = ("#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f", "#393b79")
+_SPARE_DASHES: tuple[LineStyle, ...] = ("-", "--", "-.", (0.0, (1.0, 1.2)), (0.0, (4.0, 1.0, 1.0, 1.0)))
+_REF_STYLE: dict[str, Any] = {"color": "black", "linestyle": (0.0, (4.0, 2.0)), "linewidth": 1.1, "zorder": 5}
+_FAULT_COLOUR = "0.35"
+
+
+@contextmanager
+def _style() -> Iterator[None]:
+    with matplotlib.rc_context(_RC):
+        yield
+
+
+def _figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: Path | str) -> Path:
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=DPI)
+    return out
+
+
+def _styles(runs: Sequence[RunSeries]) -> list[tuple[str, LineStyle]]:
+    """A distinct (colour, dash) per run: the controller's own, or a spare one if taken."""
+    used: set[str] = set()
+    spare = 0
+    out: list[tuple[str, LineStyle]] = []
+    for run in runs:
+        style = _STYLES.get(run.controller)
+        if style is None or style[0] in used:
+            free = [c for c in _SPARE_COLOURS if c not in used]
+            colour = free[0] if free else _SPARE_COLOURS[spare % len(_SPARE_COLOURS)]
+            style = (colour, _SPARE_DASHES[spare % len(_SPARE_DASHES)])
+            spare += 1
+        used.add(style[0])
+        out.append(style)
+    return out
+
+
+def _check_runs(runs: Sequence[RunSeries], name: str = "runs") -> list[RunSeries]:
+    if isinstance(runs, RunSeries):
+        raise PlotError(f"{name}: expected a sequence of RunSeries, got a single RunSeries; pass [run]")
+    if isinstance(runs, (str, bytes)) or not isinstance(runs, Sequence):
+        raise PlotError(f"{name}: expected a sequence of RunSeries, got {type(runs).__name__}")
+    if len(runs) == 0:
+        raise PlotError(f"{name}: no run given; expected at least one RunSeries")
+    for i, run in enumerate(runs):
+        if not isinstance(run, RunSeries):
+            raise PlotError(f"{name}[{i}]: expected a RunSeries, got {type(run).__name__}")
+    labels = [r.label for r in runs]
+    dup = sorted({x for x in labels if labels.count(x) > 1})
+    if dup:
+        raise PlotError(f"{name}: labels must be distinct for the legend; repeated: {', '.join(map(repr, dup))}")
+    faults = sorted({r.fault_time for r in runs})
+    if len(faults) > 1:
+        raise PlotError(f"{name}: the runs have different fault_time values {faults}; "
+                        "the figures compare runs of one scenario")
+    return list(runs)
+
+
+def _fault_note(run: RunSeries) -> str:
+    """'t_f = 4 s, alpha = [0.5, 0.7]' (or 'no fault') for titles."""
+    if not run.has_fault:
+        return "no fault"
+    note = f"fault at $t_f$ = {run.fault_time:g} s"
+    if run.alpha_true is not None:
+        a = run.alpha_true[-1]
+        note += f", $\\alpha$ = [{a[0]:.3g}, {a[1]:.3g}]"
+    return note
+
+
+def _mark_fault(ax: Axes, run: RunSeries, text: bool = True, at_top: bool = True) -> None:
+    """Vertical line at t_f; with ``text``, a label just left of it, at the top or bottom."""
+    if not run.has_fault:
+        return
+    ax.axvline(run.fault_time, color=_FAULT_COLOUR, linestyle=":", linewidth=1.3, zorder=1)
+    if text:
+        ax.text(run.fault_time, 0.97 if at_top else 0.03, f"fault  \n$t_f$ = {run.fault_time:g} s  ",
+                transform=ax.get_xaxis_transform(), ha="right", va="top" if at_top else "bottom",
+                fontsize=8.5, color=_FAULT_COLOUR, zorder=6)
+
+
+def _fault_handle() -> Line2D:
+    return Line2D([], [], color=_FAULT_COLOUR, linestyle=":", linewidth=1.3, label="fault time $t_f$")
+
+
+def _xlim(ax: Axes, runs: Sequence[RunSeries]) -> None:
+    ax.set_xlim(min(float(r.t[0]) for r in runs), max(float(r.t[-1]) for r in runs))
+
+
+def fig3_tracking(runs: Sequence[RunSeries], path: Path) -> Path:
+    """Fig. 3: joint positions and velocities of every run against the reference.
+
+    A 3 x 2 grid: q_i (rad), qdot_i (rad/s) and the position error e_i (rad) per joint over
+    t (s), the fault time marked. Returns ``path``.
+    """
+    checked = _check_runs(runs)
+    styles = _styles(checked)
+    first = checked[0]
+    with _style():
+        fig = _figure(12.0, 9.2)
+        grid = fig.add_gridspec(3, 2, height_ratios=[1.0, 1.0, 0.75])
+        axes = [[fig.add_subplot(grid[r, c]) for c in range(2)] for r in range(3)]
+        for c in range(2):
+            axes[1][c].sharex(axes[0][c])
+            axes[2][c].sharex(axes[0][c])
+        rows: tuple[tuple[str, str, str, str], ...] = (
+            ("q", "q_d", "$q_{j}$ (rad)", "position"),
+            ("qdot", "qdot_d", "$\\dot q_{j}$ (rad/s)", "velocity"),
+        )
+        for r, (name, ref_name, ylabel, what) in enumerate(rows):
+            for c in range(2):
+                ax = axes[r][c]
+                ax.plot(first.t, getattr(first, ref_name)[:, c], **_REF_STYLE)
+                for run, (colour, dash) in zip(checked, styles, strict=True):
+                    ax.plot(run.t, getattr(run, name)[:, c], color=colour, linestyle=dash)
+                ax.set_ylabel(ylabel.replace("{j}", str(c + 1)))
+                ax.set_title(f"Joint {c + 1} {what}")
+                _mark_fault(ax, first, text=(r == 0))
+        for c in range(2):
+            ax = axes[2][c]
+            ax.axhline(0.0, color="black", linewidth=0.8, zorder=1)
+            for run, (colour, dash) in zip(checked, styles, strict=True):
+                ax.plot(run.t, run.e_q[:, c], color=colour, linestyle=dash)
+            ax.set_title(f"Joint {c + 1} position error")
+            ax.set_ylabel(f"$e_{c + 1} = q_{c + 1} - q_{{d,{c + 1}}}$ (rad)")
+            ax.set_xlabel("t (s)")
+            _mark_fault(ax, first, text=False)
+            _xlim(ax, checked)
+        for r in range(2):
+            for c in range(2):
+                axes[r][c].tick_params(labelbottom=False)
+        handles = [Line2D([], [], **{**_REF_STYLE, "zorder": None}, label="reference $q_d$, $\\dot q_d$")]
+        handles += [Line2D([], [], color=col, linestyle=dash, label=run.label)
+                    for run, (col, dash) in zip(checked, styles, strict=True)]
+        if first.has_fault:
+            handles.append(_fault_handle())
+        fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 8), frameon=False)
+        fig.suptitle(f"Fig. 3 - Joint tracking under actuator loss of effectiveness ({_fault_note(first)})")
+        return _save(fig, path)
+
+
+def _zoom_limits(values: list[FloatArray]) -> tuple[float, float]:
+    lo = min(float(np.min(v)) for v in values if v.size)
+    hi = max(float(np.max(v)) for v in values if v.size)
+    pad = max(0.08 * (hi - lo), 0.02)
+    return lo - pad, hi + pad
+
+
+def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
+    """Fig. 4: the estimate alpha_hat_i of ``run`` against the true alpha_i per actuator.
+
+    The +-``band`` settling band around the true value after the fault is shaded and the
+    settling time (core.metrics ``settling_times``) annotated with the MAE over the last 2 s;
+    a lower row zooms on the fault transient. Returns ``path``.
+    """
+    if not isinstance(run, RunSeries):
+        raise PlotError(f"run: expected a RunSeries, got {type(run).__name__}")
+    if run.alpha_hat is None:
+        raise PlotError(f"run: {run.label!r} (controller {run.controller!r}) has no alpha_hat; "
+                        "Fig. 4 needs a controller that estimates it, such as 'ftc'")
+    try:
+        band = float(band)
+    except (TypeError, ValueError):
+        raise PlotError(f"band: expected a positive number, got {band!r}") from None
+    if not (np.isfinite(band) and band > 0.0):
+        raise PlotError(f"band: expected a positive number, got {band!r}")
+    alpha_hat, truth, t = run.alpha_hat, run.alpha_true, run.t
+    fault = run.has_fault
+    settle: list[float | None] = [None, None]
+    mae: list[float] | None = None
+    rel: list[float] | None = None
+    if truth is not None and fault:
+        settle = settling_times(t, alpha_hat, truth, run.fault_time, band)
+        em = estimation_metrics(t, alpha_hat, truth, run.fault_time, band=band)
+        mae, rel = em.alpha_mae, em.alpha_rel_mae_pct
+    colour = _STYLES["ftc"][0] if run.controller not in _STYLES else _STYLES[run.controller][0]
+    band_colour = "#2ca02c"
+    with _style():
+        zoom = fault
+        fig = _figure(12.0, 8.0 if zoom else 4.8)
+        grid = fig.add_gridspec(2 if zoom else 1, 2, height_ratios=[1.0, 0.85] if zoom else [1.0])
+        post = t >= run.fault_time - 1e-9 if fault else np.zeros(t.size, dtype=bool)
+        end = float(t[-1])
+        known = [s for s in settle if s is not None]
+        width = min(max(0.5, 2.5 * max(known)) if known else 1.5, end - run.fault_time) if fault else 0.0
+        window = (run.fault_time - 0.15 * max(width, 0.2), run.fault_time + max(width, 1e-3))
+        for c in range(2):
+            top = fig.add_subplot(grid[0, c])
+            panels = [top]
+            if zoom:
+                panels.append(fig.add_subplot(grid[1, c]))
+            for k, ax in enumerate(panels):
+                if truth is not None and fault:
+                    ax.fill_between(t[post], truth[post, c] - band, truth[post, c] + band, color=band_colour,
+                                    alpha=0.15, linewidth=0, zorder=0)
+                if truth is not None:
+                    ax.plot(t, truth[:, c], **_REF_STYLE)
+                ax.plot(t, alpha_hat[:, c], color=colour, linewidth=1.6, zorder=4)
+                _mark_fault(ax, run, text=(k == 0), at_top=False)
+                s = settle[c]
+                if s is not None and k == 1:
+                    ax.axvline(run.fault_time + s, color=band_colour, linestyle="--", linewidth=1.1, zorder=2)
+                ax.set_ylabel(f"$\\alpha_{c + 1}$ (-)")
+            top.set_xlim(float(t[0]), end)
+            top.set_title(f"Actuator {c + 1}: estimate $\\hat\\alpha_{c + 1}$ vs true $\\alpha_{c + 1}$")
+            lines = []
+            if fault and truth is not None:
+                s = settle[c]
+                lines.append(f"settling: {s:.3f} s after $t_f$" if s is not None
+                             else f"settling: not within $\\pm${band:g} by the end")
+                if mae is not None and rel is not None:
+                    lines.append(f"MAE (last 2 s): {mae[c]:.4f} ({rel[c]:.1f} %)")
+            elif not fault:
+                lines.append("no fault in this run")
+            else:
+                lines.append("true $\\alpha$ not recorded")
+            top.text(0.98, 0.96, "\n".join(lines), transform=top.transAxes, ha="right", va="top", fontsize=9,
+                     bbox={"boxstyle": "round,pad=0.35", "facecolor": "white", "edgecolor": "0.7"}, zorder=7)
+            if zoom:
+                ax = panels[1]
+                ax.set_xlim(*window)
+                sel = (t >= window[0]) & (t <= window[1])
+                vals = [alpha_hat[sel, c]]
+                if truth is not None:
+                    vals.append(truth[sel, c])
+                    vals += [truth[sel & post, c] - band, truth[sel & post, c] + band]
+                ax.set_ylim(*_zoom_limits(vals))
+                ax.set_title(f"Actuator {c + 1}: fault transient (zoom)")
+                ax.set_xlabel("t (s)")
+                s = settle[c]
+                if s is not None:
+                    y = ax.get_ylim()
+                    ax.annotate(f"settled\n$t_f$ + {s:.3f} s", xy=(run.fault_time + s, y[0] + 0.5 * (y[1] - y[0])),
+                                xytext=(8, 0), textcoords="offset points", ha="left", va="center", fontsize=9,
+                                color="#1a6e1a")
+            else:
+                top.set_xlabel("t (s)")
+        handles: list[Line2D | Patch] = [Line2D([], [], color=colour, linewidth=1.6,
+                                                label="estimate $\\hat\\alpha_i$")]
+        if truth is not None:
+            handles.append(Line2D([], [], **{**_REF_STYLE, "zorder": None}, label="true $\\alpha_i$"))
+            if fault:
+                handles.append(Patch(color=band_colour, alpha=0.15, label=f"$\\pm${band:g} settling band"))
+                handles.append(Line2D([], [], color=band_colour, linestyle="--", linewidth=1.1,
+                                      label="settling time"))
+        if fault:
+            handles.append(_fault_handle())
+        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
+        fig.suptitle(f"Fig. 4 - Estimated actuator effectiveness, {run.label}: {_fault_note(run)}")
+        return _save(fig, path)
+
+
+def _post_fault_rmse(run: RunSeries) -> float:
+    return tracking_metrics(run.t, run.q, run.q_d, run.qdot, run.qdot_d, run.fault_time).rmse_q
+
+
+def _positive_floor(values: list[FloatArray]) -> float:
+    """A lower y limit for |e| on a log axis: the 2nd percentile of the positive values.
+
+    The downward spikes at the zero crossings would otherwise squash the plot.
+    """
+    pos = np.concatenate([v[v > 0] for v in values])
+    if pos.size == 0:
+        return 1e-12
+    return float(10.0 ** np.floor(np.log10(max(np.percentile(pos, 2.0), 1e-15))))
+
+
+def _rmse_bars(ax: Axes, runs: list[RunSeries], styles: list[tuple[str, LineStyle]], rmse: list[float],
+               first: RunSeries) -> None:
+    """Horizontal RMSE(q) bars, one group per run, top to bottom in run order.
+
+    Each group: ours, and the paper's Table 3 value (hatched) when the controller has one;
+    log axis, values written beside the bars.
+    """
+    paper = [TABLE3[r.controller].rmse_q if r.controller in TABLE3 else None for r in runs]
+    has_paper = any(p is not None for p in paper)
+    y = -np.arange(len(runs), dtype=float)
+    height = 0.38 if has_paper else 0.6
+    ours_y = y + height / 2 if has_paper else y
+    ax.barh(ours_y, rmse, height=height, color=[s[0] for s in styles], edgecolor="black", linewidth=0.6, zorder=3)
+    for yi, v in zip(ours_y, rmse, strict=True):
+        ax.annotate(f"{v:.2g}", (v, yi), xytext=(3, 0), textcoords="offset points", ha="left", va="center",
+                    fontsize=8.5)
+    if has_paper:
+        for yi, p, (colour, _) in zip(y - height / 2, paper, styles, strict=True):
+            if p is None:
+                continue
+            ax.barh(yi, p, height=height, facecolor="white", edgecolor=colour, hatch="///", linewidth=1.2, zorder=3)
+            ax.annotate(f"{p:.2g}", (p, yi), xytext=(3, 0), textcoords="offset points", ha="left", va="center",
+                        fontsize=8.5, color="0.35")
+    ax.set_xscale("log")
+    values = [v for v in rmse if v > 0] + [p for p in paper if p is not None and p > 0]
+    if values:
+        ax.set_xlim(10.0 ** np.floor(np.log10(min(values)) - 0.5), 10.0 ** (np.log10(max(values)) + 1.0))
+    ax.set_yticks(y, [r.label for r in runs])
+    ax.set_ylim(float(y[-1]) - 0.7, 0.7 + (0.55 if has_paper else 0.0))
+    ax.grid(axis="y", visible=False)
+    window = f"t $\\geq$ {first.fault_time:g} s" if first.has_fault else "the whole run"
+    ax.set_xlabel("RMSE(q) (rad, log scale)")
+    ax.set_title(f"RMSE(q) over {window}")
+    if has_paper:
+        ax.legend(handles=[Patch(facecolor="0.55", edgecolor="black", label="this package"),
+                           Patch(facecolor="white", edgecolor="0.3", hatch="///", label="paper, Table 3")],
+                  loc="upper right", ncol=2, fontsize=8.5)
+
+
+def fig5_comparison(runs: Sequence[RunSeries], path: Path) -> Path:
+    """Fig. 5: tracking of every method compared.
+
+    |q_i - q_d,i| per joint on a log scale for every run, and a bar chart of the post-fault
+    RMSE(q) per method beside the paper's Table 3 value where it has one. Returns ``path``.
+    """
+    checked = _check_runs(runs)
+    styles = _styles(checked)
+    first = checked[0]
+    rmse = [_post_fault_rmse(r) for r in checked]
+    with _style():
+        fig = _figure(13.0, 7.4)
+        grid = fig.add_gridspec(2, 2, width_ratios=[2.5, 1.0])
+        err_axes = [fig.add_subplot(grid[0, 0])]
+        err_axes.append(fig.add_subplot(grid[1, 0], sharex=err_axes[0]))
+        errs = [np.abs(r.e_q) for r in checked]
+        floor = _positive_floor([e.ravel() for e in errs])
+        top = max(float(np.max(e)) for e in errs)
+        for c, ax in enumerate(err_axes):
+            for run, err, (colour, dash) in zip(checked, errs, styles, strict=True):
+                ax.plot(run.t, np.maximum(err[:, c], floor), color=colour, linestyle=dash, linewidth=1.1)
+            ax.set_yscale("log")
+            ax.set_ylim(floor, 10.0 ** np.ceil(np.log10(max(top, floor * 10.0)) + 0.3))
+            ax.set_ylabel(f"$|q_{c + 1} - q_{{d,{c + 1}}}|$ (rad)")
+            ax.set_title(f"Joint {c + 1} position error")
+            _mark_fault(ax, first, text=(c == 0))
+            _xlim(ax, checked)
+        err_axes[0].tick_params(labelbottom=False)
+        err_axes[1].set_xlabel("t (s)")
+
+        _rmse_bars(fig.add_subplot(grid[:, 1]), checked, styles, rmse, first)
+
+        handles: list[Line2D] = [Line2D([], [], color=col, linestyle=dash, label=run.label)
+                                 for run, (col, dash) in zip(checked, styles, strict=True)]
+        if first.has_fault:
+            handles.append(_fault_handle())
+        fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 8), frameon=False)
+        fig.suptitle(f"Fig. 5 - Tracking error of the compared methods ({_fault_note(first)})")
+        return _save(fig, path)
+
+
+def write_figures(runs: Sequence[RunSeries], out_dir: Path) -> list[Path]:
+    """Write Figs. 3-5 into ``out_dir`` (created if needed) as PNGs at about 150 dpi.
+
+    ``fig3_tracking.png`` and ``fig5_comparison.png`` show every run;
+    ``fig4_alpha_hat.png`` shows the first run with an alpha_hat (skipped, not an error,
+    when no run estimates it, e.g. a ctc-only run). Returns the paths written.
+    """
+    checked = _check_runs(runs)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise PlotError(f"out_dir: {out} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    written = [fig3_tracking(checked, out / FIG3_NAME)]
+    estimating = [r for r in checked if r.alpha_hat is not None]
+    if estimating:
+        written.append(fig4_alpha(estimating[0], out / FIG4_NAME))
+    written.append(fig5_comparison(checked, out / FIG5_NAME))
+    return written

@@ -1,0 +1,207 @@
+"""Plain, typed run records for the figures, from a core Trace or from a recorded bag.
+
+No matplotlib here (and no rclpy): :mod:`ftc_arm_ros.analysis.plots` draws these records, and
+anything else (tables, notebooks) may use them without loading a plotting library.
+
+A :class:`RunSeries` holds one run sampled at its control steps: time, measured state,
+reference, commanded torque and, optionally, the effectiveness estimate and the true
+effectiveness. Its arrays are read-only float64 copies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.arm import FloatArray
+from ..core.errors import BagError, PlotError
+from .paper import method_label
+
+if TYPE_CHECKING:  # only for the annotations: this module must not need rosbags at import
+    from ..core.simulation import Trace
+    from .bag import BagData, Series
+
+ESTIMATING_CONTROLLERS: frozenset[str] = frozenset({"ftc"})
+"""Controllers whose alpha_hat is an estimate; the others publish a constant [1, 1]."""
+
+_LABELS = {"ftc": "FTC (proposed)", "ctc": "no FTC (CTC)"}
+
+
+def default_label(controller: str) -> str:
+    """The legend label of a controller: ours for ftc/ctc, the paper's method name otherwise."""
+    return _LABELS.get(controller) or method_label(controller)
+
+
+def _column_pair(name: str, value: ArrayLike, n: int | None) -> FloatArray:
+    arr = np.array(value, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise PlotError(f"RunSeries.{name}: expected shape (N, 2), got {arr.shape}")
+    if n is not None and arr.shape[0] != n:
+        raise PlotError(f"RunSeries.{name}: has {arr.shape[0]} samples, t has {n}")
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class RunSeries:
+    """One run at its control steps; arrays have shape (N,) (``t``) or (N, 2), read-only.
+
+    ``u`` is the commanded torque (before the actuators' effectiveness). ``alpha_hat`` is
+    None for a controller that does not estimate; ``alpha_true`` is None when unknown.
+    ``fault_time`` is in s; a negative value means the run has no fault.
+    Raises :class:`PlotError` naming the field when the arrays do not fit together.
+    """
+
+    label: str
+    controller: str
+    t: FloatArray
+    q: FloatArray
+    qdot: FloatArray
+    q_d: FloatArray
+    qdot_d: FloatArray
+    u: FloatArray
+    alpha_hat: FloatArray | None = None
+    alpha_true: FloatArray | None = None
+    fault_time: float = -1.0
+
+    def __post_init__(self) -> None:
+        t = np.array(self.t, dtype=np.float64)
+        if t.ndim != 1 or t.size < 2:
+            raise PlotError(f"RunSeries.t: expected a 1-D array of at least 2 samples, got shape {t.shape}")
+        if not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+            raise PlotError("RunSeries.t: must be finite and strictly increasing")
+        t.flags.writeable = False
+        object.__setattr__(self, "t", t)
+        n = t.size
+        for name in ("q", "qdot", "q_d", "qdot_d", "u"):
+            object.__setattr__(self, name, _column_pair(name, getattr(self, name), n))
+        for name in ("alpha_hat", "alpha_true"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _column_pair(name, value, n))
+        if not self.label:
+            raise PlotError("RunSeries.label: must not be empty")
+        try:
+            fault_time = float(self.fault_time)
+        except (TypeError, ValueError):
+            raise PlotError(f"RunSeries.fault_time: expected a number of seconds, got {self.fault_time!r}") from None
+        if not np.isfinite(fault_time):
+            raise PlotError(f"RunSeries.fault_time: must be finite, got {fault_time}")
+        object.__setattr__(self, "fault_time", fault_time)
+
+    @property
+    def has_fault(self) -> bool:
+        """True if the run has a fault within its time span."""
+        return self.fault_time >= 0.0 and self.fault_time <= float(self.t[-1])
+
+    @property
+    def e_q(self) -> FloatArray:
+        """Position tracking error q - q_d, (N, 2)."""
+        err: FloatArray = self.q - self.q_d
+        return err
+
+    @property
+    def e_qdot(self) -> FloatArray:
+        """Velocity tracking error qdot - qdot_d, (N, 2)."""
+        err: FloatArray = self.qdot - self.qdot_d
+        return err
+
+
+def _estimates(controller: str, estimates: bool | None) -> bool:
+    return controller in ESTIMATING_CONTROLLERS if estimates is None else estimates
+
+
+def series_from_trace(
+    trace: Trace,
+    controller: str,
+    fault_time: float,
+    *,
+    label: str | None = None,
+    estimates: bool | None = None,
+) -> RunSeries:
+    """The run record of a core simulation trace (``simulate(...).trace``).
+
+    ``alpha_hat`` is kept if ``estimates`` (default: the controller is one of
+    :data:`ESTIMATING_CONTROLLERS`); the label defaults to :func:`default_label`.
+    """
+    return RunSeries(
+        label=label or default_label(controller),
+        controller=controller,
+        t=trace.t,
+        q=trace.q,
+        qdot=trace.qdot,
+        q_d=trace.q_ref,
+        qdot_d=trace.qdot_ref,
+        u=trace.u,
+        alpha_hat=trace.alpha_hat if _estimates(controller, estimates) else None,
+        alpha_true=trace.alpha,
+        fault_time=fault_time,
+    )
+
+
+def true_alpha(step_t_ns: ArrayLike, effectiveness: Series) -> FloatArray:
+    """The true alpha at each control step (N x 2).
+
+    The last /fault_injector/actuator_effectiveness value recorded at or before the step's
+    stamp; [1, 1] before the first. The one place that decides what "true alpha" is in a bag.
+    """
+    steps = np.asarray(step_t_ns, dtype=np.int64)
+    alpha = np.ones((steps.size, 2))
+    if effectiveness.t_ns.size == 0:
+        return alpha
+    if effectiveness.values.shape[1] != 2:
+        raise BagError(f"actuator_effectiveness: {effectiveness.values.shape[1]} values per message, expected 2")
+    order = np.argsort(effectiveness.t_ns, kind="stable")
+    stamps, values = effectiveness.t_ns[order], effectiveness.values[order]
+    last = np.searchsorted(stamps, steps, side="right") - 1
+    known = last >= 0
+    alpha[known] = values[last[known]]
+    return alpha
+
+
+def series_from_bag(
+    data: BagData,
+    controller: str,
+    fault_time: float,
+    *,
+    label: str | None = None,
+    estimates: bool | None = None,
+) -> RunSeries:
+    """The run record of a recorded run, aligned as :func:`analysis.report.bag_report` does.
+
+    Samples are the control steps (/ftc_controller/reference stamps, with q_d, qdot_d and the
+    commanded u); the measured state is the /joint_states sample with the same stamp;
+    alpha_hat is one message per step; the true alpha comes from :func:`true_alpha`.
+    Raises :class:`BagError` naming the bag when the topics do not line up.
+    """
+    ref, js = data.reference, data.joint_states
+    if ref.t_ns.size == 0:
+        raise BagError(f"{data.path}: no message on /ftc_controller/reference")
+    index = {int(t): i for i, t in enumerate(js.t_ns)}
+    missing = [int(t) for t in ref.t_ns if int(t) not in index]
+    if missing:
+        raise BagError(f"{data.path}: {len(missing)} control steps have no /joint_states with the same stamp "
+                       f"(first at {missing[0] * 1e-9:.3f} s)")
+    rows = np.array([index[int(t)] for t in ref.t_ns], dtype=np.int64)
+    alpha_hat: FloatArray | None = None
+    if _estimates(controller, estimates):
+        if data.alpha_hat.values.shape[0] != ref.t_ns.size:
+            raise BagError(f"{data.path}: {data.alpha_hat.values.shape[0]} alpha_hat messages for "
+                           f"{ref.t_ns.size} control steps; the bag lost messages")
+        alpha_hat = data.alpha_hat.values
+    return RunSeries(
+        label=label or default_label(controller),
+        controller=controller,
+        t=ref.t,
+        q=js.q[rows],
+        qdot=js.qdot[rows],
+        q_d=ref.q_d,
+        qdot_d=ref.qdot_d,
+        u=ref.u,
+        alpha_hat=alpha_hat,
+        alpha_true=true_alpha(ref.t_ns, data.actuator_effectiveness),
+        fault_time=fault_time,
+    )
