@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
+import yaml
 
 from ftc_arm_ros.analysis.paper import TABLE3
 from ftc_arm_ros.cli import main
@@ -56,3 +58,32 @@ def test_bench_refuses_too_few_runs(capsys: pytest.CaptureFixture[str]) -> None:
         main(["bench", "--repeat", "2"])
     assert exc.value.code == 2
     assert "at least 5 runs" in capsys.readouterr().err
+
+
+def test_bench_graph_refuses_fewer_than_three_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "--graph", "--repeat", "2"])
+    assert exc.value.code == 2
+    assert "at least 3 runs" in capsys.readouterr().err
+
+
+def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> None:
+    from ftc_arm_ros import bench
+
+    doc = yaml.safe_load(PAPER_YAML.read_text())
+    doc["trajectory_generator"]["ros__parameters"]["duration"] = 0.4
+    doc["fault_injector"]["ros__parameters"]["fault_time"] = 0.2
+    short = tmp_path / "short.yaml"
+    short.write_text(yaml.safe_dump(doc))
+    res = bench.graph(short, repeat=1, executors=("events",), domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+                      progress=None)
+    rows = {r["layout"]: r for r in res["graph"]}
+    assert set(rows) == {"separate", "composed"}
+    assert all(r["real_time_factor"] > 0 and r["recording"] for r in rows.values())
+    assert set(rows["separate"]["cpu_percent"]) == {
+        "ftc_arm", "bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"}
+    assert set(rows["composed"]["cpu_percent"]) == {"composed"}
+    assert rows["composed"]["cpu_percent"]["composed"] > 0
+    assert res["offline_core"]["median_s"] > 0
+    text = bench.format_graph(res)
+    assert "separate" in text and "composed" in text and "offline core" in text
