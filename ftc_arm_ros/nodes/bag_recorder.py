@@ -35,15 +35,18 @@ periodic commit does not fsync on the 1 kHz path (a power loss may lose more).
 
 from __future__ import annotations
 
+import functools
 import importlib
 import struct
 import sys
+from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
@@ -76,10 +79,10 @@ DISCOVERY_PERIOD_S = 0.2
 
 # Published latched (common.LATCHED_QOS): a late subscriber must still get the current value.
 LATCHED_TOPICS = frozenset({topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE, topics.JOINT_TRAJECTORY})
-# Lockstep traffic at 1 kHz: a deep queue so a slow disk never makes DDS drop a sample.
+# Lockstep traffic at 1-2 kHz: as deep as the writers' history, so a stall never drops a sample.
 VOLATILE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    history=HistoryPolicy.KEEP_LAST, depth=common.STEP_DEPTH,
 )
 _STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 # A Header starts with its stamp; Clock's only field is a Time: both put sec, nanosec first.
@@ -135,7 +138,7 @@ def offered_qos(infos: Sequence[TopicEndpointInfo]) -> list[Qos]:
 
 
 def subscription_qos(topic: str, infos: Sequence[TopicEndpointInfo]) -> QoSProfile:
-    """Reliable, depth 1000, volatile; transient_local for latched topics; matched to the offers.
+    """Reliable, depth STEP_DEPTH, volatile; transient_local for latched topics; matched to the offers.
 
     A best-effort publisher would never match a reliable subscription, nor a volatile one a
     transient_local subscription, so those are relaxed as rosbag2 does instead of recording
@@ -179,6 +182,8 @@ class BagRecorder(Node):
         self._warned: set[str] = set()
         self.unreadable_stamps = 0
         self.write_errors = 0
+        self.lost: Counter[str] = Counter()
+        """Messages DDS reports lost per topic (the writer dropped them before we read them)."""
         self._flushed_total = 0
         self._closed = False
         self._writer = self._open_writer()
@@ -269,7 +274,9 @@ class BagRecorder(Node):
                                                offered_qos_profiles=offered_qos(infos))
             qos = subscription_qos(topic, infos)
             callback = self._stamped_callback(topic, conn) if stamped(msgtype) else self._plain_callback(topic, conn)
-            self._subs.append(self.create_subscription(cls, topic, callback, qos, raw=True))
+            events = SubscriptionEventCallbacks(message_lost=functools.partial(self._on_lost, topic))
+            self._subs.append(self.create_subscription(cls, topic, callback, qos, raw=True,
+                                                       event_callbacks=events))
         except Exception as exc:  # unknown type, bad definition: skip this topic, keep the rest
             self._given_up[topic] = f"{type(exc).__name__}: {exc}"
             self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
@@ -355,6 +362,12 @@ class BagRecorder(Node):
         except Exception as exc:
             self.get_logger().error(f"flush of {self.path} failed: {exc}", throttle_duration_sec=5.0)
 
+    def _on_lost(self, topic: str, info: QoSMessageLostInfo) -> None:
+        self.lost[topic] += int(info.total_count_change)
+        self.get_logger().error(
+            f"{topic}: {self.lost[topic]} message(s) lost before they could be recorded "
+            "(the recorder fell behind the writers' history)", throttle_duration_sec=1.0)
+
     def close(self) -> None:
         """Stop recording, write the index and metadata.yaml, log what was recorded. Idempotent."""
         if self._closed:
@@ -377,6 +390,8 @@ class BagRecorder(Node):
         extra = ""
         if self.unreadable_stamps or self.write_errors:
             extra = f"; {self.unreadable_stamps} unreadable stamps, {self.write_errors} write errors"
+        if self.lost:
+            extra += f"; LOST before recording: {dict(self.lost)}"
         common.closing_logger(self).info(
             f"wrote {sum(counts.values())} messages to {self.path}: {', '.join(parts)}{extra}")
 

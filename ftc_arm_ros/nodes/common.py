@@ -27,10 +27,14 @@ from rclpy.task import Future
 from ..core.errors import ConfigError
 from ..core.params import EXECUTOR_NAMES, ParamSpec, ParamValue, validate
 
-# Lockstep traffic: nothing may be lost, one message in flight per topic.
+STEP_DEPTH = 10_000
+"""History of per-step topics: 5 s of steps at 2 kHz. The plant never waits for a recorder,
+so a recorder that stalls (a flush, a busy machine) must find every step it has not read
+yet still in the writers' history; at depth 100 a 50-ms stall lost steps."""
+# Lockstep traffic: nothing may be lost.
 STEP_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST, depth=100,
+    history=HistoryPolicy.KEEP_LAST, depth=STEP_DEPTH,
 )
 # State a late joiner must still get (true alpha, fault schedule, trajectory).
 LATCHED_QOS = QoSProfile(
