@@ -5,14 +5,23 @@ or ``ros2 bag record``, or a single ``.mcap`` / ``.db3`` file. Messages are deco
 bag's own definitions, falling back to the ROS 2 Jazzy typestore.
 
 Times: /joint_states and /ftc_controller/reference use their header stamps (the step's sim
-time, whatever recorded the bag); the Float64MultiArray topics have no stamp and use the bag
-timestamp, which ``bag_recorder`` sets to the latest sim time it had seen. Every series keeps
-the exact integer nanoseconds (``t_ns``) besides float seconds (``t``).
+time, whatever recorded the bag). The Float64MultiArray topics (alpha_hat, commands,
+actuator_effectiveness, schedule) have no stamp. ``bag_recorder`` sets their bag timestamp to
+the latest sim time it had seen, and then the bag timestamp is used. ``ros2 bag record``
+stores wall-clock receive times instead (unless run with --use-sim-time), so the time of such
+a message is derived with the recorder's own rule, offline: the largest /clock value or
+/joint_states or /ftc_controller/reference header stamp among the messages before it in bag
+order (0 before the first). Which rule applies is decided from /joint_states: if every one
+of its messages has a bag timestamp equal to its header stamp, the bag timestamps are sim
+time; otherwise they are not and the times are derived (``BagData.derived_times``). Every
+series keeps the exact integer nanoseconds (``t_ns``) besides float seconds (``t``).
 """
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Collection, Mapping
+from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -31,6 +40,7 @@ IntArray = NDArray[np.int64]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
+CLOCK = "rosgraph_msgs/msg/Clock"
 
 REQUIRED: tuple[str, ...] = (
     topics.JOINT_STATES, topics.REFERENCE, topics.ALPHA_HAT, topics.ACTUATOR_EFFECTIVENESS,
@@ -44,7 +54,11 @@ _EXPECTED_TYPE = {
     topics.ALPHA_HAT: FLOAT_ARRAY,
     topics.ACTUATOR_EFFECTIVENESS: FLOAT_ARRAY,
     topics.COMMANDS: FLOAT_ARRAY,
+    topics.FAULT_SCHEDULE: FLOAT_ARRAY,
 }
+_UNSTAMPED = (topics.ALPHA_HAT, topics.ACTUATOR_EFFECTIVENESS, topics.COMMANDS, topics.FAULT_SCHEDULE)
+_STAMP_LE = struct.Struct("<iI").unpack_from
+_STAMP_BE = struct.Struct(">iI").unpack_from
 
 
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
@@ -101,6 +115,11 @@ class BagData:
     alpha_hat: Series
     actuator_effectiveness: Series
     commands: Series
+    schedule: Series
+    """/fault_injector/schedule events ``[t_f, alpha1, alpha2]`` (t_f < 0: no fault pending);
+    an empty series (0 columns) if the bag has none."""
+    derived_times: bool
+    """The bag timestamps are not sim time, so the unstamped topics' times were derived."""
 
 
 def _times(t_ns: list[int]) -> tuple[IntArray, FloatArray]:
@@ -162,19 +181,27 @@ class _ArrayCollector:
     def __init__(self, where: str) -> None:
         self.where = where
         self.t_ns: list[int] = []
+        self.derived_ns: list[int] = []
         self.rows: list[Any] = []
 
-    def add(self, msg: Any, t_ns: int) -> None:
+    def add(self, msg: Any, t_ns: int, derived_ns: int) -> None:
         data = msg.data
         if self.rows and len(data) != len(self.rows[0]):
             raise BagError(f"{self.where}: message {len(self.rows)} has {len(data)} values, "
                            f"the first had {len(self.rows[0])}")
         self.rows.append(data)
         self.t_ns.append(t_ns)
+        self.derived_ns.append(derived_ns)
 
-    def series(self) -> Series:
-        t_ns, t = _times(self.t_ns)
+    def series(self, derived: bool) -> Series:
+        t_ns, t = _times(self.derived_ns if derived else self.t_ns)
         return Series(t_ns, t, _rows(self.rows, len(self.rows[0]) if self.rows else 0))
+
+
+def _clock_ns(raw: bytes) -> int:
+    """A rosgraph_msgs/Clock value from its CDR bytes (sec, nanosec after the 4-byte header)."""
+    sec, nsec = (_STAMP_LE if raw[1] & 1 else _STAMP_BE)(raw, 4)
+    return int(sec) * 1_000_000_000 + int(nsec)
 
 
 def read_bag(path: str | Path, required: Collection[str] = REQUIRED) -> BagData:
@@ -211,6 +238,9 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str]) -> BagData:
         counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
     wanted = []
     for conn in reader.connections:
+        if conn.topic == topics.CLOCK and conn.msgtype == CLOCK:
+            wanted.append(conn)  # only for the derived times
+            continue
         expected = _EXPECTED_TYPE.get(conn.topic)
         if expected is None:
             continue
@@ -223,27 +253,38 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str]) -> BagData:
             raise BagError(f"{bag}: topic {topic} is not in the bag (needed for the analysis); "
                            f"the bag has {sorted(counts) or 'no topics'}")
     joints = {t: _JointCollector(f"{bag}: topic {t}") for t in (topics.JOINT_STATES, topics.REFERENCE)}
-    arrays = {t: _ArrayCollector(f"{bag}: topic {t}")
-              for t in (topics.ALPHA_HAT, topics.ACTUATOR_EFFECTIVENESS, topics.COMMANDS)}
+    arrays = {t: _ArrayCollector(f"{bag}: topic {t}") for t in _UNSTAMPED}
     deserialize = reader.deserialize
+    latest = 0  # the recorder's rule: the largest sim time seen so far in bag order
+    bag_is_sim_time = True
+    js = joints[topics.JOINT_STATES]
     for conn, t_ns, raw in reader.messages(connections=wanted):
+        if conn.topic == topics.CLOCK:
+            with suppress(struct.error, IndexError):  # a malformed /clock only loses one time hint
+                latest = max(latest, _clock_ns(raw))
+            continue
         msg = deserialize(raw, conn.msgtype)
-        if conn.topic in joints:
-            joints[conn.topic].add(msg)
+        col = joints.get(conn.topic)
+        if col is not None:
+            col.add(msg)
+            latest = max(latest, col.t_ns[-1])
+            if col is js and t_ns != col.t_ns[-1]:
+                bag_is_sim_time = False
         else:
-            arrays[conn.topic].add(msg, t_ns)
+            arrays[conn.topic].add(msg, t_ns, latest)
     for topic in required:
-        col = joints.get(topic) or arrays.get(topic)
-        if col is not None and not col.t_ns:
+        found = joints.get(topic) or arrays.get(topic)
+        if found is not None and not found.t_ns:
             raise BagError(f"{bag}: topic {topic} has no messages (needed for the analysis)")
-    js = JointStates(*joints[topics.JOINT_STATES].arrays())
-    ref = Reference(*joints[topics.REFERENCE].arrays())
+    derived = bool(js.t_ns) and not bag_is_sim_time
     return BagData(
         path=bag,
         counts=MappingProxyType(counts),
-        joint_states=js,
-        reference=ref,
-        alpha_hat=arrays[topics.ALPHA_HAT].series(),
-        actuator_effectiveness=arrays[topics.ACTUATOR_EFFECTIVENESS].series(),
-        commands=arrays[topics.COMMANDS].series(),
+        joint_states=JointStates(*js.arrays()),
+        reference=Reference(*joints[topics.REFERENCE].arrays()),
+        alpha_hat=arrays[topics.ALPHA_HAT].series(derived),
+        actuator_effectiveness=arrays[topics.ACTUATOR_EFFECTIVENESS].series(derived),
+        commands=arrays[topics.COMMANDS].series(derived),
+        schedule=arrays[topics.FAULT_SCHEDULE].series(derived),
+        derived_times=derived,
     )

@@ -8,7 +8,41 @@ import numpy as np
 
 from ..core.errors import BagError
 from ..core.metrics import report
-from .bag import BagData
+from .bag import BagData, FloatArray, IntArray, Series
+
+
+def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> FloatArray:
+    """The effectiveness the plant applied at each control step (rows follow ``step_ns``).
+
+    This replays arm_plant's rule rather than trusting one topic, because the fault
+    injector's own copy on /fault_injector/actuator_effectiveness is published when its /clock
+    passes t_f and can reach the bag a few steps late. At each step t, in order: the latest
+    schedule event recorded at or before t replaces the pending one (t_f < 0 clears it); a
+    pending event whose t_f (rounded to the ns, as stamps are) is <= t takes effect and is
+    used up; then the latest actuator_effectiveness value recorded at or before t and not yet
+    applied overrides it. alpha is [1, 1] until something sets it.
+    """
+    out = np.ones((step_ns.size, 2))
+    sched_t, sched = schedule.t_ns, schedule.values
+    eff_t, eff = effectiveness.t_ns, effectiveness.values
+    si = ei = 0
+    alpha = np.ones(2)
+    pending: tuple[int, FloatArray] | None = None
+    for k, t in enumerate(step_ns):
+        while si < sched_t.size and sched_t[si] <= t:
+            row = sched[si]
+            pending = None if row[0] < 0 else (round(float(row[0]) * 1e9), row[1:3])
+            si += 1
+        incoming = None
+        while ei < eff_t.size and eff_t[ei] <= t:
+            incoming = eff[ei]
+            ei += 1
+        if pending is not None and t >= pending[0]:
+            alpha, pending = pending[1], None
+        if incoming is not None:
+            alpha = incoming
+        out[k] = alpha
+    return out
 
 
 def bag_report(data: BagData, controller: str, fault_time: float) -> dict[str, Any]:
@@ -16,8 +50,7 @@ def bag_report(data: BagData, controller: str, fault_time: float) -> dict[str, A
 
     Samples are the control steps (/ftc_controller/reference stamps); the plant state with the
     same stamp is the measured q. alpha_hat is one message per step, in step order. The true
-    alpha at a step is the last /fault_injector/actuator_effectiveness value recorded at or
-    before it ([1, 1] before the first).
+    alpha per step is :func:`true_alpha` of the bag's schedule and actuator_effectiveness.
     """
     ref, js = data.reference, data.joint_states
     if ref.t_ns.size == 0:
@@ -31,10 +64,12 @@ def bag_report(data: BagData, controller: str, fault_time: float) -> dict[str, A
     if data.alpha_hat.values.shape[0] != ref.t_ns.size:
         raise BagError(f"{data.path}: {data.alpha_hat.values.shape[0]} alpha_hat messages for "
                        f"{ref.t_ns.size} control steps; the bag lost messages")
-    eff = data.actuator_effectiveness
-    alpha = np.ones((ref.t_ns.size, 2))
-    for t_ns, value in zip(eff.t_ns, eff.values, strict=True):
-        alpha[ref.t_ns >= t_ns] = value
+    for name, series, width in (("/fault_injector/schedule", data.schedule, 3),
+                                ("/fault_injector/actuator_effectiveness", data.actuator_effectiveness, 2)):
+        if series.t_ns.size and series.values.shape[1] != width:
+            raise BagError(f"{data.path}: topic {name} has {series.values.shape[1]} values per message, "
+                           f"expected {width}")
+    alpha = true_alpha(ref.t_ns, data.schedule, data.actuator_effectiveness)
     return report(
         controller, ref.t, js.q[rows], ref.q_d, js.qdot[rows], ref.qdot_d,
         data.alpha_hat.values, alpha, fault_time, None,
