@@ -250,3 +250,24 @@ def test_ros2_bag_record_style_bag_gives_the_same_metrics(tmp_path: Path, paper:
 
 def _empty_schedule() -> tuple[Any, Any, Any]:
     return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 3))
+
+
+def _series(rows: list[tuple[float, list[float]]]) -> Series:
+    t_ns = np.array([round(t * 1e9) for t, _ in rows], dtype=np.int64)
+    return Series(t_ns, t_ns / 1e9, np.array([v for _, v in rows], dtype=np.float64).reshape(len(rows), -1))
+
+
+def test_true_alpha_replays_schedule_and_service_events() -> None:
+    steps = np.arange(0, 8_000_000_001, 500_000_000, dtype=np.int64)  # 0, 0.5, ..., 8 s
+    schedule = _series([(0.0, [4.0, 0.5, 0.7]),  # the start-up schedule ...
+                        (1.0, [2.25, 0.6, 0.8]),  # ... moved to 2.25 s by a parameter change at 1 s
+                        (2.5, [-1.0, 0.6, 0.8])])  # used up: the injector publishes "none pending"
+    eff = _series([(0.0, [1.0, 1.0]), (2.6, [0.6, 0.8]),  # the injector's own (late) copy
+                   (5.2, [1.0, 1.0]),  # clear service
+                   (7.0, [0.3, 0.9])])  # inject service with another alpha_fault
+    want = [[1.0, 1.0]] * 5 + [[0.6, 0.8]] * 6 + [[1.0, 1.0]] * 3 + [[0.3, 0.9]] * 3  # steps 0..4, 2.5..5, ...
+    np.testing.assert_array_equal(true_alpha(steps, schedule, eff), want)
+    cancelled = _series([(0.0, [4.0, 0.5, 0.7]), (3.9, [-1.0, 0.5, 0.7])])  # fault_time set to -1 before t_f
+    np.testing.assert_array_equal(true_alpha(steps, cancelled, _series([(0.0, [1.0, 1.0])])), np.ones((17, 2)))
+    at_start = _series([(0.0, [0.0, 0.5, 0.7])])  # a fault from t = 0
+    np.testing.assert_array_equal(true_alpha(steps, at_start, Series(*_empty_schedule())), [[0.5, 0.7]] * 17)

@@ -31,6 +31,7 @@ Reading what is on disk:
   temporary folder and opened there, so SQLite rolls back a hot journal on the copy, never on
   the original. rosbags' reader opens databases as immutable, which would ignore the journal
   and could read half-written pages of the last, uncommitted transaction.
+Each storage file is read into memory whole (a 10 s run at 1 kHz is a few MB).
 Type hashes: sqlite3 keeps them; rosbags' mcap does not, so they are computed from the stored
 definition (RIHS01), falling back to the ROS 2 Jazzy typestore.
 """
@@ -45,6 +46,7 @@ import struct
 import tempfile
 import zlib
 from collections.abc import Iterator, Mapping, Sequence
+from contextlib import suppress
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -191,21 +193,15 @@ class _McapScanner:
             digest=meta.get("topic_type_hash", meta.get("type_description_hash", "")),
             serialization_format=encoding, qos=meta.get("offered_qos_profiles", ""))
 
-    def records(self, data: memoryview, base: int, in_chunk: bool) -> int:
-        """Handle every complete record in ``data``; return where the complete ones end."""
+    def records(self, data: memoryview) -> int:
+        """Handle every complete record inside a chunk; return where the complete ones end."""
         pos = 0
         while pos + _RECORD_HEAD.size <= len(data):
             op, length = _RECORD_HEAD.unpack_from(data, pos)
             end = pos + _RECORD_HEAD.size + length
             if end > len(data):
                 break
-            body = data[pos + _RECORD_HEAD.size:end]
-            if op == 0x06 and not in_chunk:
-                self.chunk(body, base + pos, complete=True)
-            elif op == 0x02 and not in_chunk:
-                return -1  # the Footer: a finished file
-            else:
-                self.record(op, body)
+            self.record(op, data[pos + _RECORD_HEAD.size:end])
             pos = end
         return pos
 
@@ -221,14 +217,14 @@ class _McapScanner:
             elif crc and zlib.crc32(raw) != crc:
                 self.notes.append(f"{self.where}: the Chunk at offset {offset} fails its CRC; "
                                   "its records are kept as they are")
-            self.records(raw, offset, in_chunk=True)
+            self.records(raw)
             return
         if compression:
             self.notes.append(f"{self.where}: the {compression} Chunk at offset {offset} is cut short; "
                               "a compressed chunk cannot be read in part, its messages are lost")
             return
         before = len(self.messages)
-        used = self.records(raw, offset, in_chunk=True)
+        used = self.records(raw)
         self.notes.append(
             f"{self.where}: the Chunk at offset {offset} is cut short ({len(raw)} of {rlen} record bytes "
             f"on disk): kept its {len(self.messages) - before} complete messages, dropped "
@@ -580,8 +576,13 @@ def recover_bag(bag: str | Path) -> Recovery:
         if SOURCE_KEY not in custom:
             raise BagError(f"{dst}: exists but is not a recovered copy of {src} (its metadata.yaml has no "
                            f"{SOURCE_KEY}); move it away to recover {src}")
-        if custom[SOURCE_KEY] == fingerprint and needs_recovery(dst) is None:
-            kept = scan_bag(dst)
+        up_to_date = False
+        if custom[SOURCE_KEY] == fingerprint:
+            with suppress(BagError):  # a damaged copy of ours is simply rebuilt
+                kept_storage, kept_files = storage_files(dst)
+                kept = scan_bag(dst)
+                up_to_date = _reason(dst, kept_storage, kept_files, kept) is None
+        if up_to_date:
             why = str(custom.get(REASON_KEY, ""))
             return Recovery(
                 src, dst, storage, len(kept.messages), MappingProxyType(kept.per_topic()),
@@ -607,8 +608,7 @@ def recover_bag(bag: str | Path) -> Recovery:
     topics, prep_notes = _prepare(scan)
     notes.extend(prep_notes)
     try:
-        custom = {SOURCE_KEY: fingerprint, REASON_KEY: reason, NOTES_KEY: json.dumps(notes)}
-        counts = _write(tmp, scan, topics, custom)
+        counts = _write(tmp, scan, topics, {SOURCE_KEY: fingerprint, REASON_KEY: reason, NOTES_KEY: json.dumps(notes)})
         _install(tmp, dst)
     except Exception as exc:
         if isinstance(exc, BagError):

@@ -16,31 +16,46 @@ def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> Fl
 
     This replays arm_plant's rule rather than trusting one topic, because the fault
     injector's own copy on /fault_injector/actuator_effectiveness is published when its /clock
-    passes t_f and can reach the bag a few steps late. At each step t, in order: the latest
-    schedule event recorded at or before t replaces the pending one (t_f < 0 clears it); a
-    pending event whose t_f (rounded to the ns, as stamps are) is <= t takes effect and is
-    used up; then the latest actuator_effectiveness value recorded at or before t and not yet
-    applied overrides it. alpha is [1, 1] until something sets it.
+    passes t_f and can reach the bag a few steps late. At each step t, in order:
+
+    1. schedule events recorded before t replace the pending one (t_f < 0: none);
+    2. the pending event takes effect, and is used up, if its t_f (rounded to the ns, as
+       stamps are) is <= t;
+    3. schedule events recorded at t itself replace the pending one, which takes effect at
+       once if its t_f <= t;
+    4. the latest actuator_effectiveness value recorded at or before t (not applied yet)
+       overrides alpha, as the plant lets it override the schedule.
+
+    Steps 2 before 3: a schedule message recorded in the very step its predecessor fires
+    (the injector's "none pending" after a service call) reached the plant after that step
+    had begun. A message's time is its sim time (bag time, or derived: see analysis.bag);
+    alpha is [1, 1] until something sets it.
     """
     out = np.ones((step_ns.size, 2))
     sched_t, sched = schedule.t_ns, schedule.values
     eff_t, eff = effectiveness.t_ns, effectiveness.values
     si = ei = 0
-    alpha = np.ones(2)
+    alpha: FloatArray = np.ones(2)
     pending: tuple[int, FloatArray] | None = None
-    for k, t in enumerate(step_ns):
-        while si < sched_t.size and sched_t[si] <= t:
-            row = sched[si]
-            pending = None if row[0] < 0 else (round(float(row[0]) * 1e9), row[1:3])
+
+    def take(upto: int, inclusive: bool) -> None:
+        nonlocal si, pending
+        start = si
+        while si < sched_t.size and (sched_t[si] <= upto if inclusive else sched_t[si] < upto):
             si += 1
-        incoming = None
-        while ei < eff_t.size and eff_t[ei] <= t:
-            incoming = eff[ei]
-            ei += 1
-        if pending is not None and t >= pending[0]:
-            alpha, pending = pending[1], None
-        if incoming is not None:
-            alpha = incoming
+        if si > start:
+            row = sched[si - 1]
+            pending = None if row[0] < 0 else (round(float(row[0]) * 1e9), row[1:3])
+
+    for k, t in enumerate(step_ns):
+        for inclusive in (False, True):
+            take(int(t), inclusive)
+            if pending is not None and t >= pending[0]:
+                alpha, pending = pending[1], None
+        if ei < eff_t.size and eff_t[ei] <= t:
+            while ei < eff_t.size and eff_t[ei] <= t:
+                ei += 1
+            alpha = eff[ei - 1]
         out[k] = alpha
     return out
 
