@@ -30,7 +30,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.bag import Series, read_bag
-from ftc_arm_ros.analysis.report import bag_report, true_alpha
+from ftc_arm_ros.analysis.report import bag_report
+from ftc_arm_ros.analysis.runs import true_alpha
 from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.simulation import SimulationResult, result_report, simulate
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder

@@ -214,7 +214,7 @@ def _bag_from_trace(tr: Trace, fault_time: float, alpha_fault: tuple[float, floa
     eff = Series(np.array([0, fault_ns]), np.array([0.0, fault_time]), np.array([[1.0, 1.0], alpha_fault]))
     empty = Series(np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 0)))
     return BagData(Path("/nowhere/bag"), MappingProxyType({}), js, ref, Series(ns, ns / 1e9, tr.alpha_hat), eff,
-                   empty)
+                   empty, schedule=empty, derived_times=False)
 
 
 def test_series_from_bag_agrees_with_the_trace(paper: Scenario, traces: dict[str, Trace]) -> None:
@@ -244,13 +244,13 @@ def test_series_from_bag_refuses_misaligned_bags(paper: Scenario, traces: dict[s
     assert series_from_bag(short, "ctc", 4.0).alpha_hat is None  # not needed, not checked
 
 
-def test_true_alpha_is_the_last_value_at_or_before_each_step() -> None:
+def test_true_alpha_without_a_schedule_is_the_last_value_at_or_before_each_step() -> None:
     steps = np.array([0, 10, 20, 30, 40])
-    eff = Series(np.array([30, 10]), np.array([3e-8, 1e-8]), np.array([[0.5, 0.7], [0.9, 0.8]]))
-    np.testing.assert_array_equal(
-        true_alpha(steps, eff), [[1, 1], [0.9, 0.8], [0.9, 0.8], [0.5, 0.7], [0.5, 0.7]])
+    eff = Series(np.array([10, 30]), np.array([1e-8, 3e-8]), np.array([[0.9, 0.8], [0.5, 0.7]]))
     none = Series(np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 0)))
-    np.testing.assert_array_equal(true_alpha(steps, none), np.ones((5, 2)))
+    np.testing.assert_array_equal(
+        true_alpha(steps, none, eff), [[1, 1], [0.9, 0.8], [0.9, 0.8], [0.5, 0.7], [0.5, 0.7]])
+    np.testing.assert_array_equal(true_alpha(steps, none, none), np.ones((5, 2)))
 
 
 def test_series_from_a_recorded_run_agrees_with_the_core(tmp_path: Path) -> None:

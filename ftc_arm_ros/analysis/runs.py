@@ -22,7 +22,7 @@ from .paper import method_label
 
 if TYPE_CHECKING:  # only for the annotations: this module must not need rosbags at import
     from ..core.simulation import Trace
-    from .bag import BagData, Series
+    from .bag import BagData, IntArray, Series
 
 ESTIMATING_CONTROLLERS: frozenset[str] = frozenset({"ftc"})
 """Controllers whose alpha_hat is an estimate; the others publish a constant [1, 1]."""
@@ -142,24 +142,53 @@ def series_from_trace(
     )
 
 
-def true_alpha(step_t_ns: ArrayLike, effectiveness: Series) -> FloatArray:
-    """The true alpha at each control step (N x 2).
+def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> FloatArray:
+    """The effectiveness the plant applied at each control step (rows follow ``step_ns``).
 
-    The last /fault_injector/actuator_effectiveness value recorded at or before the step's
-    stamp; [1, 1] before the first. The one place that decides what "true alpha" is in a bag.
+    This replays arm_plant's rule rather than trusting one topic, because the fault
+    injector's own copy on /fault_injector/actuator_effectiveness is published when its /clock
+    passes t_f and can reach the bag a few steps late. At each step t, in order:
+
+    1. schedule events recorded before t replace the pending one (t_f < 0: none);
+    2. the pending event takes effect, and is used up, if its t_f (rounded to the ns, as
+       stamps are) is <= t;
+    3. schedule events recorded at t itself replace the pending one, which takes effect at
+       once if its t_f <= t;
+    4. the latest actuator_effectiveness value recorded at or before t (not applied yet)
+       overrides alpha, as the plant lets it override the schedule.
+
+    Steps 2 before 3: a schedule message recorded in the very step its predecessor fires
+    (the injector's "none pending" after a service call) reached the plant after that step
+    had begun. A message's time is its sim time (bag time, or derived: see analysis.bag);
+    alpha is [1, 1] until something sets it.
     """
-    steps = np.asarray(step_t_ns, dtype=np.int64)
-    alpha = np.ones((steps.size, 2))
-    if effectiveness.t_ns.size == 0:
-        return alpha
-    if effectiveness.values.shape[1] != 2:
-        raise BagError(f"actuator_effectiveness: {effectiveness.values.shape[1]} values per message, expected 2")
-    order = np.argsort(effectiveness.t_ns, kind="stable")
-    stamps, values = effectiveness.t_ns[order], effectiveness.values[order]
-    last = np.searchsorted(stamps, steps, side="right") - 1
-    known = last >= 0
-    alpha[known] = values[last[known]]
-    return alpha
+    out = np.ones((step_ns.size, 2))
+    sched_t, sched = schedule.t_ns, schedule.values
+    eff_t, eff = effectiveness.t_ns, effectiveness.values
+    si = ei = 0
+    alpha: FloatArray = np.ones(2)
+    pending: tuple[int, FloatArray] | None = None
+
+    def take(upto: int, inclusive: bool) -> None:
+        nonlocal si, pending
+        start = si
+        while si < sched_t.size and (sched_t[si] <= upto if inclusive else sched_t[si] < upto):
+            si += 1
+        if si > start:
+            row = sched[si - 1]
+            pending = None if row[0] < 0 else (round(float(row[0]) * 1e9), row[1:3])
+
+    for k, t in enumerate(step_ns):
+        for inclusive in (False, True):
+            take(int(t), inclusive)
+            if pending is not None and t >= pending[0]:
+                alpha, pending = pending[1], None
+        if ei < eff_t.size and eff_t[ei] <= t:
+            while ei < eff_t.size and eff_t[ei] <= t:
+                ei += 1
+            alpha = eff[ei - 1]
+        out[k] = alpha
+    return out
 
 
 def series_from_bag(
@@ -186,6 +215,11 @@ def series_from_bag(
         raise BagError(f"{data.path}: {len(missing)} control steps have no /joint_states with the same stamp "
                        f"(first at {missing[0] * 1e-9:.3f} s)")
     rows = np.array([index[int(t)] for t in ref.t_ns], dtype=np.int64)
+    for name, series, width in (("/fault_injector/schedule", data.schedule, 3),
+                                ("/fault_injector/actuator_effectiveness", data.actuator_effectiveness, 2)):
+        if series.t_ns.size and series.values.shape[1] != width:
+            raise BagError(f"{data.path}: topic {name} has {series.values.shape[1]} values per message, "
+                           f"expected {width}")
     alpha_hat: FloatArray | None = None
     if _estimates(controller, estimates):
         if data.alpha_hat.values.shape[0] != ref.t_ns.size:
@@ -202,6 +236,6 @@ def series_from_bag(
         qdot_d=ref.qdot_d,
         u=ref.u,
         alpha_hat=alpha_hat,
-        alpha_true=true_alpha(ref.t_ns, data.actuator_effectiveness),
+        alpha_true=true_alpha(ref.t_ns, data.schedule, data.actuator_effectiveness),
         fault_time=fault_time,
     )
