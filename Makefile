@@ -15,13 +15,19 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 		|| { tail -n 40 $(VENV)/pip.log; exit 1; }
 	@touch $(STAMP)
 
-RUN_DIR ?= runs/$(shell date +%Y%m%d-%H%M%S)
+# One folder per demo run (:= so the date is taken once, not at every use).
+ifndef RUN_DIR
+RUN_DIR := runs/$(shell date +%Y%m%d-%H%M%S)
+endif
 
 demo: $(STAMP)
 	$(VENV)/bin/ftc_arm run --config config/paper.yaml --controller ftc --out $(RUN_DIR)/ftc
 	$(VENV)/bin/ftc_arm run --config config/paper.yaml --controller ctc --out $(RUN_DIR)/ctc
+	@echo "both runs from their bags (Figs. 3-5 of FTC against no FTC, metrics.json):"
+	$(VENV)/bin/ftc_arm metrics $(RUN_DIR)/ftc/bag $(RUN_DIR)/ctc/bag --plots $(RUN_DIR)
 	@echo "offline core for comparison:"
 	$(VENV)/bin/ftc_arm sim --config config/paper.yaml --controller ftc ctc
+	@echo "everything is in $(RUN_DIR)"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check ftc_arm_ros test setup.py

@@ -18,7 +18,7 @@ setup(
     python_requires=">=3.10",
     # ROS wheels are deliberately absent: on a ROS machine rclpy comes from the ROS install;
     # the Makefile installs the PyPI wheels where ROS is absent (requirements.txt).
-    install_requires=["numpy", "PyYAML", "setuptools"],
+    install_requires=["numpy", "PyYAML", "rosbags>=0.11", "matplotlib>=3.8", "setuptools"],
     zip_safe=True,
     maintainer="ftc_arm_ros developers",
     maintainer_email="dev@ftc-arm-ros.invalid",

@@ -42,8 +42,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .analysis.bag import read_bag
-    from .analysis.report import bag_report
+    from .analysis.analyse import RUN_INFO, analyse_bag
+    from .analysis.plots import write_figures
     from .graph import Progress, isolated_env, run_composed, run_processes
 
     config = (args.config or default_config_path()).resolve()
@@ -65,15 +65,52 @@ def _cmd_run(args: argparse.Namespace) -> int:
                               isolated_env(args.domain_id, args.network))
     cpu = ", ".join(f"{n} {p:.0f} %" for n, p in sorted(stats.cpu_percent().items(), key=lambda kv: -kv[1]))
     print(f"real-time factor {progress.real_time_factor:.2f}; CPU while stepping: {cpu}", file=sys.stderr)
-    data = read_bag(bag)
-    rep = bag_report(data, args.controller, scenario.fault.fault_time)
-    rep["exec_time_s"] = None
-    (out / "metrics.json").write_text(json.dumps(rep, indent=2) + "\n")
-    print(table3([rep]))
-    if args.controller == "ftc":
-        print()
-        print(table2(rep))
-    print(f"\nbag: {bag}\nmetrics: {out / 'metrics.json'}", file=sys.stderr)
+    (out / RUN_INFO).write_text(json.dumps({
+        "controller": args.controller, "config": str(config),
+        "layout": "composed" if args.composed else "separate", "domain_id": args.domain_id,
+    }, indent=2) + "\n")
+    result = analyse_bag(bag, args.controller, scenario.fault.fault_time)
+    (out / "metrics.json").write_text(json.dumps(result.report, indent=2) + "\n")
+    figures = write_figures([result.run], out)
+    _print_tables([result.report])
+    print(f"\nbag: {bag}\nmetrics: {out / 'metrics.json'}\nfigures: "
+          + ", ".join(str(f) for f in figures), file=sys.stderr)
+    return 0
+
+
+def _print_tables(reports: Sequence[dict[str, object]]) -> None:
+    print(table3(reports))
+    for rep in reports:
+        if rep["controller"] == "ftc":
+            print()
+            print(table2(rep))
+
+
+def _cmd_metrics(args: argparse.Namespace) -> int:
+    from .analysis.analyse import analyse_bag, recovery_line
+
+    controllers = args.controller or [None] * len(args.bags)
+    if len(controllers) != len(args.bags):
+        raise FtcArmError(f"--controller: {len(controllers)} names for {len(args.bags)} bags; give one per bag")
+    scenario = load_scenario(args.config or default_config_path())
+    results = []
+    for bag, name in zip(args.bags, controllers, strict=True):
+        result = analyse_bag(bag, name, scenario.fault.fault_time)
+        if result.recovery is not None:
+            print(recovery_line(result.recovery), file=sys.stderr)
+        results.append(result)
+    reports = [r.report for r in results]
+    if args.plots is not None:
+        from .analysis.plots import write_figures
+
+        figures = write_figures([r.run for r in results], args.plots)
+        (args.plots / "metrics.json").write_text(json.dumps(reports, indent=2) + "\n")
+        print("figures: " + ", ".join(str(f) for f in figures) + f"\nmetrics: {args.plots / 'metrics.json'}",
+              file=sys.stderr)
+    if args.json:
+        print(json.dumps(reports[0] if len(reports) == 1 else reports, indent=2))
+    else:
+        _print_tables(reports)
     return 0
 
 
@@ -130,6 +167,19 @@ def build_parser() -> argparse.ArgumentParser:
                        help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
     p_run.add_argument("--network", action="store_true", help="discover beyond localhost (default: localhost only)")
     p_run.set_defaults(func=_cmd_run)
+
+    p_metrics = sub.add_parser(
+        "metrics", help="Tables 2 and 3 (and Figs. 3-5) from recorded bags, one bag per controller run")
+    p_metrics.add_argument("bags", type=Path, nargs="+", metavar="BAG",
+                           help="rosbag2 folder (or .mcap / .db3 file); one killed mid-run is recovered first")
+    p_metrics.add_argument("--controller", choices=CONTROLLER_NAMES, nargs="+",
+                           help="the controller of each bag, in order (default: from run.json beside each bag)")
+    _add_config(p_metrics)
+    p_metrics.add_argument("--json", action="store_true", help="print the metrics as JSON (DESIGN.md section 6 keys)")
+    p_metrics.add_argument("--plots", type=Path, metavar="DIR",
+                           help="write fig3_tracking.png, fig4_alpha_hat.png, fig5_comparison.png and "
+                                "metrics.json into DIR")
+    p_metrics.set_defaults(func=_cmd_metrics)
 
     p_fault = sub.add_parser("fault", help="inject, clear or show the fault of a running graph")
     p_fault.add_argument("action", choices=("inject", "clear", "status"))
