@@ -64,7 +64,8 @@ def format_offline(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-GRAPH_LAYOUTS = ("separate", "composed")
+GRAPH_LAYOUTS = ("separate", "pinned", "composed")
+"""Separate processes; separate with the lockstep pair on one CPU (``ftc_arm run --pin``); one process."""
 
 
 def graph(
@@ -107,7 +108,8 @@ def graph(
                     if layout == "composed":
                         stats = run_composed(config, [], watch, bag, quiet=True)
                     else:
-                        stats = run_processes(config, [], watch, bag, run_dir / "logs", isolated_env(domain_id))
+                        stats = run_processes(config, [], watch, bag, run_dir / "logs", isolated_env(domain_id),
+                                              pin_cpu=max(os.sched_getaffinity(0)) if layout == "pinned" else None)
                 finally:
                     if old is None:
                         os.environ.pop(EXECUTOR_ENV, None)
@@ -136,7 +138,7 @@ def graph(
     }
 
 
-GRAPH_TARGETS = {"separate": 3.0, "composed": 5.0}
+GRAPH_TARGETS = {"separate": 3.0, "pinned": 3.0, "composed": 5.0}
 """Real-time factors the issue asks for on this machine (lockstep, 10-s paper scenario)."""
 
 

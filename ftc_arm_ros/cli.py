@@ -56,13 +56,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = [f"ftc_controller:controller:={args.controller}"]
     progress = Progress(duration=scenario.duration, dt=scenario.plant.dt)
     where = "network-wide discovery" if args.network else "discovery limited to localhost"
+    if args.pin is not None and args.composed:
+        raise FtcArmError("--pin: only for separate processes (a composed run is one process)")
     mode = "one composed process" if args.composed else "separate processes"
+    if args.pin is not None:
+        mode += f", arm_plant and ftc_controller on CPU {args.pin}"
     print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
     if args.composed:
         stats = run_composed(config, overrides, progress, bag)
     else:
         stats = run_processes(config, overrides, progress, bag, out / "logs",
-                              isolated_env(args.domain_id, args.network))
+                              isolated_env(args.domain_id, args.network), pin_cpu=args.pin)
     cpu = ", ".join(f"{n} {p:.0f} %" for n, p in sorted(stats.cpu_percent().items(), key=lambda kv: -kv[1]))
     print(f"real-time factor {progress.real_time_factor:.2f}; CPU while stepping: {cpu}", file=sys.stderr)
     (out / RUN_INFO).write_text(json.dumps({
@@ -166,6 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--domain-id", type=int, default=None,
                        help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
     p_run.add_argument("--network", action="store_true", help="discover beyond localhost (default: localhost only)")
+    p_run.add_argument("--pin", type=int, metavar="CPU", default=None,
+                       help="separate processes: run arm_plant and ftc_controller (which take turns in "
+                            "lockstep) on this CPU and the other nodes on the others; faster here, see README")
     p_run.set_defaults(func=_cmd_run)
 
     p_metrics = sub.add_parser(

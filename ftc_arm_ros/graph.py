@@ -112,6 +112,8 @@ class Progress:
     finished: bool = False
     started_wall: float = field(default_factory=time.monotonic)
     first_wall: float | None = None
+    first_sim: float = 0.0
+    """Sim time of the first /clock seen (discovery may have missed the first ones)."""
     last_wall: float = 0.0
     _last_line: float = -1e9
     collect_states: bool = False
@@ -129,14 +131,12 @@ class Progress:
             self.sim_time = t
             self.last_wall = time.monotonic()
             if self.first_wall is None:
-                self.first_wall = self.last_wall
+                self.first_wall, self.first_sim = self.last_wall, t
 
     def on_log(self, msg: Log) -> None:
         """Notice the controller's end-of-trajectory record."""
         if msg.name == "ftc_controller" and msg.msg.startswith(topics.TRAJECTORY_ENDED):
             self.finished = True
-            self.last_wall = time.monotonic()
-            self.sim_time = max(self.sim_time, self.duration)
 
     def on_state(self, msg: JointState) -> None:
         """Keep (t, q1, q2, qdot1, qdot2) of each plant state (tests compare them with the core)."""
@@ -154,9 +154,9 @@ class Progress:
     @property
     def real_time_factor(self) -> float:
         """Sim seconds per wall second from the first step to the latest one."""
-        if self.first_wall is None or self.sim_time <= 0:
+        if self.first_wall is None or self.sim_time <= self.first_sim:
             return 0.0
-        return self.sim_time / max(self.last_wall - self.first_wall, 1e-9)
+        return (self.sim_time - self.first_sim) / max(self.last_wall - self.first_wall, 1e-9)
 
     def report(self, final: bool = False) -> None:
         """One progress line: overwritten in place on a terminal, a new line every 2 s in a log."""
@@ -305,8 +305,12 @@ def run_processes(
     env: dict[str, str],
     storage: str = "mcap",
     timeout_s: float = 600.0,
+    pin_cpu: int | None = None,
 ) -> RunStats:
-    """Each node as its own process through its console script, as ``ros2 run`` would."""
+    """Each node as its own process through its console script, as ``ros2 run`` would.
+
+    ``pin_cpu``: put the lockstep pair on that CPU and the other nodes on the rest (see :func:`pin`).
+    """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs: list[Proc] = []
     context = rclpy.Context()
@@ -335,6 +339,8 @@ def run_processes(
                 text=True, start_new_session=True,
             )
             procs.append(Proc(name, popen, log))
+            if pin_cpu is not None:
+                pin(popen.pid, name, pin_cpu)
         cpu = CpuWindow(lambda: {"ftc_arm": own_cpu_s()} | {p.name: process_cpu_s(p.popen.pid) for p in procs})
         deadline = time.monotonic() + timeout_s
         last = 0.0
@@ -363,6 +369,23 @@ def run_processes(
         raise GraphError("node(s) exited with an error: " + ", ".join(
             f"{n} (exit {c}; log {log_dir / (n + '.log')})" for n, c in failed.items()))
     return RunStats(codes=codes, cpu_s=cpu.stats, window_s=cpu.window_s)
+
+
+LOCKSTEP_PAIR = frozenset({"arm_plant", "ftc_controller"})
+
+
+def pin(pid: int, name: str, cpu: int) -> None:
+    """CPU affinity of a just-started node: the lockstep pair on ``cpu``, the others elsewhere.
+
+    In lockstep the plant and the controller take turns, so one CPU serves both, and a wake-up
+    on the same CPU is cheaper than one across CPUs (README, "Speed"). Set right after the
+    process starts, before it creates its DDS threads, which inherit it.
+    """
+    allowed = os.sched_getaffinity(0)
+    if cpu not in allowed:
+        raise GraphError(f"--pin: CPU {cpu} is not available here; choose one of {sorted(allowed)}")
+    others = allowed - {cpu} or {cpu}
+    os.sched_setaffinity(pid, {cpu} if name in LOCKSTEP_PAIR else others)
 
 
 def _wait_for_nodes(executor: Any, watcher: Node, names: list[str], procs: list[Proc], timeout: float) -> None:

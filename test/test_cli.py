@@ -78,12 +78,13 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
     res = bench.graph(short, repeat=1, executors=("events",), domain_id=int(os.environ["ROS_DOMAIN_ID"]),
                       progress=None)
     rows = {r["layout"]: r for r in res["graph"]}
-    assert set(rows) == {"separate", "composed"}
+    assert set(rows) == {"separate", "pinned", "composed"}
     assert all(r["real_time_factor"] > 0 and r["recording"] for r in rows.values())
-    assert set(rows["separate"]["cpu_percent"]) == {
-        "ftc_arm", "bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"}
+    for layout in ("separate", "pinned"):
+        assert set(rows[layout]["cpu_percent"]) == {
+            "ftc_arm", "bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"}
     assert set(rows["composed"]["cpu_percent"]) == {"composed"}
     assert rows["composed"]["cpu_percent"]["composed"] > 0
     assert res["offline_core"]["median_s"] > 0
     text = bench.format_graph(res)
-    assert "separate" in text and "composed" in text and "offline core" in text
+    assert all(name in text for name in ("separate", "pinned", "composed", "offline core"))

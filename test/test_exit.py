@@ -64,3 +64,22 @@ def test_every_node_exits_cleanly_within_two_seconds(sig: signal.Signals, tmp_pa
                 p.stderr.close()
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_pin_puts_the_lockstep_pair_on_one_cpu_and_the_rest_elsewhere() -> None:
+    from ftc_arm_ros.graph import GraphError, pin
+
+    allowed = os.sched_getaffinity(0)
+    cpu = max(allowed)
+    procs = [subprocess.Popen(["sleep", "30"]) for _ in range(2)]
+    try:
+        pin(procs[0].pid, "arm_plant", cpu)
+        pin(procs[1].pid, "bag_recorder", cpu)
+        assert os.sched_getaffinity(procs[0].pid) == {cpu}
+        assert os.sched_getaffinity(procs[1].pid) == (allowed - {cpu} or {cpu})
+        with pytest.raises(GraphError, match="not available here"):
+            pin(procs[0].pid, "arm_plant", 10_000)
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()

@@ -75,6 +75,8 @@ class ArmPlant(Node):
         self.missing_commands = 0
         self.late_steps = 0
 
+        self._state_msg = JointState()
+        self._state_msg.name = list(topics.JOINT_NAMES)
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STEP_QOS)
         self._state_pub = self.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
         self._command_sub = self.create_subscription(
@@ -122,12 +124,12 @@ class ArmPlant(Node):
         stamp = to_stamp(self.t)
         if self.k % self.config.clock_every == 0:
             self._clock_pub.publish(ClockMsg(clock=stamp))
-        msg = JointState()
+        msg = self._state_msg  # reused: publish copies it
         msg.header.stamp = stamp
-        msg.name = list(topics.JOINT_NAMES)
-        msg.position = [self.x[0], self.x[1]]
-        msg.velocity = [self.x[2], self.x[3]]
-        msg.effort = [self.last_tau[0], self.last_tau[1]]
+        x = self.x
+        msg.position = x[0:2]
+        msg.velocity = x[2:4]
+        msg.effort = self.last_tau
         self._state_pub.publish(msg)
         self.waiting = True
 

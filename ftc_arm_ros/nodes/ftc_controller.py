@@ -15,7 +15,7 @@ step; the reference carries its own stamp and leaves the plant's critical path.
 
 from __future__ import annotations
 
-import math
+from math import isfinite
 from typing import Any, cast
 
 from rclpy.node import Node
@@ -63,7 +63,7 @@ def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | st
             values = getattr(p, field)
             if len(values) != 2:
                 return f"point {i}: {field} has {len(values)} values, expected 2"
-            if not all(math.isfinite(v) for v in values):
+            if not all(isfinite(v) for v in values):
                 return f"point {i}: non-finite {field}"
         t = start + from_stamp(p.time_from_start)
         if times and t <= times[-1]:
@@ -73,6 +73,9 @@ def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | st
         vel.append((p.velocities[order[0]], p.velocities[order[1]]))
         acc.append((p.accelerations[order[0]], p.accelerations[order[1]]))
     return QuinticTrajectory(times, pos, vel, acc)
+
+
+_JOINT_ORDER = list(topics.JOINT_NAMES)
 
 
 class FtcControllerNode(Node):
@@ -89,6 +92,8 @@ class FtcControllerNode(Node):
         self.answered = 0
         self.finished = False
         self._pending: tuple[float, State] | None = None
+        self._alpha_msg, self._cmd_msg, self._ref_msg = Float64MultiArray(), Float64MultiArray(), JointState()
+        self._ref_msg.name = list(topics.JOINT_NAMES)
         self._alpha_pub = self.create_publisher(Float64MultiArray, topics.ALPHA_HAT, STEP_QOS)
         self._ref_pub = self.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
         self._cmd_pub = self.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
@@ -133,16 +138,20 @@ class FtcControllerNode(Node):
         return None
 
     def _on_state(self, msg: JointState) -> None:
-        names = list(msg.name)
-        if sorted(names) != sorted(topics.JOINT_NAMES):
-            self.drops.drop(topics.JOINT_STATES, f"joint names {names} are not {list(topics.JOINT_NAMES)}")
+        names = msg.name
+        if names == _JOINT_ORDER:  # the usual case, checked without building anything
+            i1, i2 = 0, 1
+        elif sorted(names) != sorted(topics.JOINT_NAMES):
+            self.drops.drop(topics.JOINT_STATES, f"joint names {list(names)} are not {list(topics.JOINT_NAMES)}")
             return
-        if len(msg.position) != len(names) or len(msg.velocity) != len(names):
+        else:
+            i1, i2 = names.index("joint1"), names.index("joint2")
+        pos, vel = msg.position, msg.velocity
+        if len(pos) != len(names) or len(vel) != len(names):
             self.drops.drop(topics.JOINT_STATES, "position/velocity lengths do not match the names")
             return
-        i1, i2 = names.index("joint1"), names.index("joint2")
-        x = cast(State, (msg.position[i1], msg.position[i2], msg.velocity[i1], msg.velocity[i2]))
-        if not all(math.isfinite(v) for v in x):
+        x = cast(State, (pos[i1], pos[i2], vel[i1], vel[i2]))
+        if not (isfinite(x[0]) and isfinite(x[1]) and isfinite(x[2]) and isfinite(x[3])):
             self.drops.drop(topics.JOINT_STATES, f"non-finite state {list(x)}")
             return
         t = from_stamp(msg.header.stamp)
@@ -186,14 +195,16 @@ class FtcControllerNode(Node):
         u = self.law.command(t, x, ref)
         self.last_t = t
         self.answered += 1
-        self._alpha_pub.publish(Float64MultiArray(data=list(self.law.alpha_hat)))
-        self._cmd_pub.publish(Float64MultiArray(data=[u[0], u[1]]))
-        r = JointState()
+        # the three messages are reused: publishing copies them, building them costs a step's µs
+        alpha_msg, cmd_msg, r = self._alpha_msg, self._cmd_msg, self._ref_msg
+        alpha_msg.data = self.law.alpha_hat
+        self._alpha_pub.publish(alpha_msg)
+        cmd_msg.data = u
+        self._cmd_pub.publish(cmd_msg)
         r.header.stamp = to_stamp(t)
-        r.name = list(topics.JOINT_NAMES)
-        r.position = [ref[0], ref[1]]
-        r.velocity = [ref[2], ref[3]]
-        r.effort = [u[0], u[1]]
+        r.position = ref[0:2]
+        r.velocity = ref[2:4]
+        r.effort = u
         self._ref_pub.publish(r)
 
     def close(self) -> None:
