@@ -40,6 +40,20 @@ ftc_controller:
     link_lengths: [0.5, 0.4]
     gravity: 9.81
     coriolis: consistent
+    # Comparison methods of Table 3 (README, "Comparison methods"; tools/tune_comparison.py):
+    # the same feedback budget as ftc (stiffness <= Ks Lambda, damping <= Ks + Lambda M_ii),
+    # free parameters from a grid search for the lowest post-fault RMSE(q).
+    pid_kp: [40.0, 40.0]
+    pid_ki: [429.2, 3849.8]          # 0.5 of each joint's Routh limit Kp Kd / M_ii
+    pid_kd: [10.43, 8.213]
+    mrac_gamma: [300.0, 300.0]
+    mrac_theta_max: 10.0             # 1 / alpha_bounds[0]
+    mrac_model_frequency: 2.0
+    smc_lambda: [40.0, 40.0]
+    smc_k1: [0.0, 23.44]
+    smc_k2: [20.0, 20.0]
+    smc_power: 0.3
+    smc_boundary: 0.002
 
 fault_injector:
   ros__parameters:

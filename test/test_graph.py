@@ -10,6 +10,7 @@ import pytest
 
 from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.analysis.report import bag_report
+from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.simulation import result_report, simulate
 from ftc_arm_ros.graph import Progress, isolated_env, run_composed, run_processes
 
@@ -32,13 +33,15 @@ def _assert_bag_matches_core(bag: Path, controller: str) -> None:
     js = data.joint_states
     rows = [int(np.flatnonzero(js.t_ns == t)[0]) for t in ref.t_ns]
     assert np.max(np.abs(js.q[rows] - sim.trace.q)) < 1e-9
-    assert np.max(np.abs(ref.u - sim.trace.u)) < 1e-6
+    # u to 1e-6 relative: the node's t comes from stamps (sec + nanosec 1e-9), the core's is k dt,
+    # and MRAC-PID's integrators amplify that last-bit difference to about 1e-7 of u
+    np.testing.assert_allclose(ref.u, sim.trace.u, rtol=1e-6, atol=1e-9)
     ours, core = bag_report(data, controller, sc.fault.fault_time), result_report(sim, sc.fault.fault_time)
     for key in ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q"):
         assert ours[key] == pytest.approx(core[key], rel=1e-9)
 
 
-@pytest.mark.parametrize("controller", ["ftc", "ctc"])
+@pytest.mark.parametrize("controller", CONTROLLER_NAMES)
 def test_composed_run_reproduces_the_core(tmp_path: Path, controller: str) -> None:
     progress = Progress(duration=SHORT, dt=1e-3, out=None, collect_states=True)
     run_composed(PAPER_YAML, _overrides(controller), progress, tmp_path / "bag")

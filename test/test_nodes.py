@@ -17,6 +17,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ftc_arm_ros import topics
 from ftc_arm_ros.core.arm import ArmModel, ArmParams
+from ftc_arm_ros.core.faults import StepFault
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.common import LATCHED_QOS, STEP_QOS, make_executor, to_stamp
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
@@ -112,7 +113,8 @@ def test_controller_refuses_a_switch_mid_run_and_bad_gains(ros: rclpy.Context) -
     res = ctrl.set_parameters([Parameter("alpha_bounds", value=[0.9, 0.5])])[0]
     assert not res.successful and "min must be below max" in res.reason
     res = ctrl.set_parameters([Parameter("controller", value="pid")])[0]
-    assert not res.successful and "expected one of 'ftc', 'ctc'" in res.reason
+    assert not res.successful
+    assert "expected one of 'ftc', 'ctc', 'pid_fc', 'mrac_pid', 'ftsmc_fc'" in res.reason
     ctrl.answered = 1
     res = ctrl.set_parameters([Parameter("controller", value="ctc")])[0]
     assert not res.successful and "mid-run" in res.reason
@@ -274,3 +276,25 @@ def test_controller_holds_the_first_answer_until_the_recorder_has_matched(ros: r
     assert isinstance(ref, JointState) and ref.header.stamp.sec == 0 and ref.header.stamp.nanosec == 0
     for n in (*nodes, recorder):
         n.destroy_node()
+
+
+def test_controller_takes_the_known_fault_of_the_fc_laws_from_the_schedule(ros: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=ros, parameter_overrides=[Parameter("controller", value="pid_fc")])
+    probe = Node("probe", context=ros)
+    pub = probe.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
+    spin_until(ros, [ctrl, probe], lambda: pub.get_subscription_count() > 0)
+    pub.publish(Float64MultiArray(data=[2.5, 0.5, 0.7]))
+    spin_until(ros, [ctrl, probe], lambda: ctrl.known_fault is not None)
+    assert ctrl.known_fault is not None and ctrl.known_fault.fault_time == 2.5
+    assert ctrl.law.known_fault == ctrl.known_fault  # type: ignore[attr-defined]
+    pub.publish(Float64MultiArray(data=[1.0, 1.5, 0.7]))  # alpha outside (0, 1]: dropped
+    pub.publish(Float64MultiArray(data=[-1.0, 0.5, 0.7]))  # cancels the fault still to come
+    spin_until(ros, [ctrl, probe], lambda: ctrl.known_fault is None)
+    assert ctrl.drops.counts[topics.FAULT_SCHEDULE] == 1
+    # a gain change rebuilds the law; it keeps what is known about the fault
+    pub.publish(Float64MultiArray(data=[3.0, 0.6, 0.6]))
+    spin_until(ros, [ctrl, probe], lambda: ctrl.known_fault is not None)
+    assert ctrl.set_parameters([Parameter("pid_kp", value=[30.0, 30.0])])[0].successful
+    assert ctrl.law.known_fault == StepFault(alpha_fault=(0.6, 0.6), fault_time=3.0)  # type: ignore[attr-defined]
+    ctrl.destroy_node()
+    probe.destroy_node()

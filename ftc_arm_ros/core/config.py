@@ -14,6 +14,7 @@ from typing import Any, cast
 import yaml
 
 from .arm import ArmParams, CoriolisForm
+from .comparison import DEFAULT_FTSMC, DEFAULT_MRAC, DEFAULT_PID, FtsmcGains, MracGains, PidGains
 from .controllers import AdaptationGains, CtcGains
 from .errors import ConfigError
 from .faults import DisturbanceParams, StepFault
@@ -52,6 +53,9 @@ class ControllerConfig:
     arm: ArmParams
     gains: CtcGains
     adaptation: AdaptationGains
+    pid: PidGains = DEFAULT_PID
+    mrac: MracGains = DEFAULT_MRAC
+    ftsmc: FtsmcGains = DEFAULT_FTSMC
 
 
 @dataclass(frozen=True)
@@ -184,6 +188,12 @@ def controller_from(v: dict[str, ParamValue]) -> ControllerConfig:
             gamma=cast(Pair, v["gamma"]), bounds=cast(Pair, v["alpha_bounds"]),
             initial=cast(Pair, v["alpha_initial"]),
         ),
+        pid=PidGains(kp=cast(Pair, v["pid_kp"]), ki=cast(Pair, v["pid_ki"]), kd=cast(Pair, v["pid_kd"])),
+        mrac=MracGains(lam=cast(Pair, v["lambda"]), gamma=cast(Pair, v["mrac_gamma"]),
+                       theta_max=cast(float, v["mrac_theta_max"]),
+                       model_frequency=cast(float, v["mrac_model_frequency"])),
+        ftsmc=FtsmcGains(lam=cast(Pair, v["smc_lambda"]), k1=cast(Pair, v["smc_k1"]), k2=cast(Pair, v["smc_k2"]),
+                         power=cast(float, v["smc_power"]), boundary=cast(float, v["smc_boundary"])),
     )
 
 

@@ -26,9 +26,38 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 from .arm import ArmModel, State
+from .faults import StepFault
 from .trajectory import Reference
+
+
+class ControlLaw(Protocol):
+    """What the simulation and ftc_controller need from a control law."""
+
+    name: str
+
+    @property
+    def alpha_hat(self) -> tuple[float, float]:
+        """The actuator effectiveness the law assumes or estimates now."""
+        ...
+
+    def command(self, t: float, x: State, ref: Reference) -> tuple[float, float]:
+        """Commanded torque u for the sample at time t (called once per control step)."""
+        ...
+
+    def reset(self) -> None:
+        """Forget internal state."""
+        ...
+
+    def carry_over(self, previous: Any) -> None:
+        """Continue from ``previous``'s internal state after a gain change."""
+        ...
+
+    def know_fault(self, fault: StepFault | None) -> None:
+        """The fault schedule, for laws that assume the post-fault alpha known (FC)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -65,8 +94,11 @@ class CtcController:
     def reset(self) -> None:
         """Forget any internal state (none for CTC)."""
 
-    def carry_over(self, previous: CtcController) -> None:
+    def carry_over(self, previous: Any) -> None:
         """Continue from ``previous``'s internal state after a gain change (none for CTC)."""
+
+    def know_fault(self, fault: StepFault | None) -> None:
+        """CTC and FTC do not use a known fault."""
 
     def desired_torque(self, x: State, ref: Reference) -> tuple[float, float, float, float]:
         """tau_des (eq. 10-11) and the filtered error s (eq. 8): (tau1, tau2, s1, s2)."""
@@ -123,7 +155,7 @@ class FtcController(CtcController):
         self._alpha = self.adaptation.initial
         self._last_t = None
 
-    def carry_over(self, previous: CtcController) -> None:
+    def carry_over(self, previous: Any) -> None:
         """Keep the estimate and its time base of the FTC this one replaces."""
         if isinstance(previous, FtcController):
             self._alpha, self._last_t = previous._alpha, previous._last_t

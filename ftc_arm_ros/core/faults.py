@@ -8,6 +8,16 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def reached(t: float, t_event: float) -> bool:
+    """Whether t >= t_event, compared as whole nanoseconds, the resolution of ROS stamps.
+
+    Sim time is k dt in the core and the plant, but a node that reads it back from a stamp
+    gets the nearest nanosecond; comparing both at that resolution keeps every node's "has
+    the fault happened" answer the same at every step.
+    """
+    return round(t * 1e9) >= round(t_event * 1e9)
+
+
 @dataclass(frozen=True)
 class StepFault:
     """alpha(t) = 1 before ``fault_time`` and ``alpha_fault`` from it on (eq. 6).
@@ -20,7 +30,7 @@ class StepFault:
 
     def active(self, t: float) -> bool:
         """True from the first instant t >= fault_time."""
-        return self.fault_time >= 0.0 and t >= self.fault_time
+        return self.fault_time >= 0.0 and reached(t, self.fault_time)
 
     def alpha(self, t: float) -> tuple[float, float]:
         """True actuator effectiveness at time t."""

@@ -178,14 +178,15 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               low=0.0, low_open=True, required=False),
 )
 
-CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc")
+CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc")
 
 EXECUTOR_NAMES: tuple[str, ...] = ("events", "single")
 """rclpy executors the nodes can run on (environment FTC_ARM_EXECUTOR; README, "Executor choice")."""
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("controller", "string", "ftc",
-              "Control law: 'ftc' (eq. 13-14, adaptive effectiveness) or 'ctc' (eq. 17, no FTC)",
+              "Control law: 'ftc' (eq. 13-14, adaptive effectiveness), 'ctc' (eq. 17, no FTC), or the "
+              "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (README, 'Comparison methods')",
               choices=CONTROLLER_NAMES),
     _pair("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s",
           low=0.0, low_open=True),
@@ -197,6 +198,24 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
           low=0.0, high=1.0, low_open=True),
     _pair("alpha_initial", (1.0, 1.0), "alpha_hat at start", low=0.0, high=1.0, low_open=True,
           required=False),
+    _pair("pid_kp", (400.0, 400.0), "PID+FC and MRAC-PID: proportional gain, N m/rad", low=0.0, required=False),
+    _pair("pid_ki", (800.0, 800.0), "PID+FC and MRAC-PID: integral gain, N m/(rad s)", low=0.0, required=False),
+    _pair("pid_kd", (40.0, 40.0), "PID+FC and MRAC-PID: derivative gain, N m s/rad", low=0.0, required=False),
+    _pair("mrac_gamma", (1.0, 1.0), "MRAC-PID: adaptation gain of theta", low=0.0, required=False),
+    ParamSpec("mrac_theta_max", "double", 10.0,
+              "MRAC-PID: upper projection bound of theta (1/theta is the implied effectiveness)",
+              low=1.0, required=False),
+    ParamSpec("mrac_model_frequency", "double", 20.0,
+              "MRAC-PID: natural frequency of the critically damped reference model, rad/s",
+              low=0.0, low_open=True, required=False),
+    _pair("smc_lambda", (5.0, 5.0), "FTSMC-FC: slope of the sliding surface sigma = edot + Lambda e, 1/s",
+          low=0.0, low_open=True, required=False),
+    _pair("smc_k1", (10.0, 10.0), "FTSMC-FC: linear reaching gain, 1/s", low=0.0, required=False),
+    _pair("smc_k2", (10.0, 10.0), "FTSMC-FC: terminal (power) reaching gain", low=0.0, required=False),
+    ParamSpec("smc_power", "double", 0.5, "FTSMC-FC: terminal power rho of |sigma|^rho",
+              low=0.0, high=1.0, low_open=True, high_open=True, required=False),
+    ParamSpec("smc_boundary", "double", 0.01, "FTSMC-FC: boundary layer phi of sat(sigma / phi), rad/s",
+              low=0.0, low_open=True, required=False),
     ParamSpec("wait_for_recorders", "integer", 0,
               "Recorders that must be subscribed to alpha_hat, the reference and the command "
               "before the first state is answered (ftc_arm run sets 1 when recording, so the "

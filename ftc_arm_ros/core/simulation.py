@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 
 from .arm import ArmModel, FloatArray, State
+from .comparison import FtsmcFcController, MracPidController, PidFcController
 from .config import ControllerConfig, Scenario
-from .controllers import CtcController, FtcController
+from .controllers import ControlLaw, CtcController, FtcController
 from .errors import ConfigError, SimulationError
 from .faults import Disturbance
 from .metrics import report
@@ -48,7 +49,7 @@ class SimulationResult:
     exec_time_s: float
 
 
-def make_controller(config: ControllerConfig, name: str | None = None) -> CtcController:
+def make_controller(config: ControllerConfig, name: str | None = None) -> ControlLaw:
     """Build the control law ``name`` (default: the config's) from its configuration."""
     chosen = config.controller if name is None else name
     model = ArmModel(config.arm)
@@ -56,6 +57,12 @@ def make_controller(config: ControllerConfig, name: str | None = None) -> CtcCon
         return CtcController(model, config.gains)
     if chosen == "ftc":
         return FtcController(model, config.gains, config.adaptation)
+    if chosen == "pid_fc":
+        return PidFcController(config.pid)
+    if chosen == "mrac_pid":
+        return MracPidController(config.pid, config.mrac)
+    if chosen == "ftsmc_fc":
+        return FtsmcFcController(model, config.ftsmc)
     raise ConfigError(f"controller: unknown name {chosen!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
 
 
@@ -78,6 +85,7 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
     plant = scenario.plant
     dt = plant.dt
     ctrl = make_controller(scenario.controller, controller)
+    ctrl.know_fault(scenario.fault)  # the FC laws assume the scheduled fault known (Table 3)
     model = ArmModel(plant.arm)
     reference = scenario.trajectory.sample
     alpha_of = scenario.fault.alpha

@@ -33,7 +33,7 @@ from std_msgs.msg import Float64MultiArray
 from .. import topics
 from ..core.arm import ArmModel
 from ..core.config import plant_from
-from ..core.faults import Disturbance
+from ..core.faults import Disturbance, reached
 from ..core.params import PLANT_PARAMS
 from ..core.simulation import applied_torque
 from .common import (
@@ -171,7 +171,7 @@ class ArmPlant(Node):
     def step(self, u: tuple[float, float]) -> None:
         """Apply u over one step from the current state (the core's step, exactly)."""
         t = self.t
-        if self._scheduled is not None and t >= self._scheduled[0]:
+        if self._scheduled is not None and reached(t, self._scheduled[0]):
             self.alpha = (self._scheduled[1], self._scheduled[2])
             self._scheduled = None
         if self._incoming_alpha is not None:

@@ -27,6 +27,7 @@ from .. import topics
 from ..core.arm import State
 from ..core.config import check_controller, controller_from
 from ..core.errors import ConfigError
+from ..core.faults import StepFault
 from ..core.params import CONTROLLER_PARAMS, ParamValue
 from ..core.simulation import make_controller
 from ..core.trajectory import QuinticTrajectory
@@ -36,6 +37,7 @@ from .common import (
     DropCounter,
     SchemaParameters,
     closing_logger,
+    finite_pair,
     from_stamp,
     run_node,
     steady_clock,
@@ -99,6 +101,8 @@ class FtcControllerNode(Node):
         self._cmd_pub = self.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_QOS)
         self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
+        self.known_fault: StepFault | None = None
         self._outputs_matched = False
         self._retry_timer = self.create_timer(0.02, self._retry_pending, clock=steady_clock())
 
@@ -111,9 +115,28 @@ class FtcControllerNode(Node):
                 "mid-run; set it before the run starts"
             )
 
+    def _on_schedule(self, msg: Float64MultiArray) -> None:
+        """The fault schedule, which the fault-compensated laws (pid_fc, ftsmc_fc) assume known.
+
+        A new time-tagged event replaces the known fault; a cancellation (t < 0) only removes
+        a fault still in the future: one that has happened stays known.
+        """
+        data = list(msg.data)
+        alpha = finite_pair(data[1:]) if len(data) == 3 else "expected [t, alpha1, alpha2]"
+        if isinstance(alpha, str) or not all(0.0 < a <= 1.0 for a in alpha) or not isfinite(data[0]):
+            self.drops.drop(topics.FAULT_SCHEDULE, alpha if isinstance(alpha, str) else f"invalid event {data}")
+            return
+        now = self.last_t if self.last_t is not None else 0.0
+        if data[0] >= 0.0:
+            self.known_fault = StepFault(alpha_fault=alpha, fault_time=data[0])
+        elif self.known_fault is not None and not self.known_fault.active(now):
+            self.known_fault = None
+        self.law.know_fault(self.known_fault)
+
     def _reconfigure(self, changed: set[str]) -> None:
         old = self.law
         self.law = make_controller(controller_from(self.params.values))
+        self.law.know_fault(self.known_fault)
         if "controller" not in changed:  # gains or model changed: keep the estimate and its clock
             self.law.carry_over(old)
 
