@@ -160,3 +160,81 @@ def format_graph(result: dict[str, Any]) -> str:
     lines.append(f"offline core (ftc, same run): {core['median_s']:.4f} s, "
                  f"real-time factor {core['real_time_factor']:.0f}")
     return "\n".join(lines)
+
+
+def table3(
+    config: Path,
+    out_dir: Path,
+    repeat: int = 5,
+    graph: bool = True,
+    progress: TextIO | None = sys.stderr,
+) -> dict[str, Any]:
+    """All five methods on the paper scenario: offline and through the composed graph, one run.
+
+    Offline: the Table 3 metrics, the median loop time over ``repeat`` interleaved runs and its
+    ratio to ctc, and the chattering figure (total variation of u per second). Through the
+    graph (``graph``): one recorded composed run per method, its metrics from the bag and the
+    largest relative difference to the offline ones. Writes Fig. 5 with all five into
+    ``out_dir``.
+    """
+    import tempfile
+
+    from .analysis.analyse import analyse_bag
+    from .analysis.plots import fig5_comparison
+    from .analysis.runs import series_from_trace
+    from .core.comparison import total_variation_rate
+    from .core.config import load_scenario
+    from .core.params import CONTROLLER_NAMES
+    from .core.simulation import result_report
+
+    scenario = load_scenario(config)
+    t_f = scenario.fault.fault_time
+    timing = offline(scenario, CONTROLLER_NAMES, repeat=repeat, progress=progress)
+    rows: dict[str, dict[str, Any]] = {}
+    runs = []
+    for name in CONTROLLER_NAMES:
+        res = simulate(scenario, name)
+        rep = result_report(res, t_f)
+        rep["exec_time_s"] = timing["controllers"][name]["median_s"]
+        rows[name] = {"report": rep, "ratio_to_ctc": timing["ratio_to_ctc"][name],
+                      "chattering_nm_per_s": total_variation_rate(res.trace.u, scenario.duration)}
+        runs.append(series_from_trace(res.trace, name, t_f))
+    if graph:
+        from .graph import Progress, run_composed
+
+        with tempfile.TemporaryDirectory(prefix="ftc_arm_table3_") as tmp:
+            for i, name in enumerate(CONTROLLER_NAMES):
+                if progress is not None:
+                    print(f"  table3 bench: graph run {i + 1}/{len(CONTROLLER_NAMES)} ({name})",
+                          file=progress, flush=True)
+                watch = Progress(duration=scenario.duration, dt=scenario.plant.dt, out=None)
+                bag = Path(tmp) / name / "bag"
+                run_composed(config, [f"ftc_controller:controller:={name}"], watch, bag, quiet=True)
+                from_bag = analyse_bag(bag, name, t_f).report
+                offline_rep = rows[name]["report"]
+                diff = max(abs(from_bag[k] - offline_rep[k]) / abs(offline_rep[k])
+                           for k in ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q"))
+                rows[name]["graph"] = {"rmse_q": from_bag["rmse_q"], "max_rel_diff": diff,
+                                       "real_time_factor": watch.real_time_factor}
+    figure = fig5_comparison(runs, Path(out_dir) / "fig5_comparison.png")
+    return {"repeat": repeat, "methods": rows, "fig5": str(figure)}
+
+
+def format_table3(result: dict[str, Any]) -> str:
+    """Table 3 beside the paper's, then times, ratios, chattering and the graph check."""
+    from .analysis.paper import TABLE3
+    from .analysis.tables import table3 as table3_text
+
+    methods = result["methods"]
+    lines = [table3_text([m["report"] for m in methods.values()]), "",
+             f"{'method':<10}{'time (s)':>10}{'ratio/ctc':>11}{'paper ratio':>13}{'TV(u) N m/s':>13}"
+             f"{'graph RMSE(q)':>15}{'graph vs core':>15}{'graph RTF':>11}"]
+    paper_ctc = TABLE3["ctc"].exec_time_s
+    for name, m in methods.items():
+        g = m.get("graph")
+        graph_cols = (f"{g['rmse_q']:>15.4g}{g['max_rel_diff']:>15.1e}{g['real_time_factor']:>11.2f}"
+                      if g else f"{'-':>15}{'-':>15}{'-':>11}")
+        lines.append(f"{name:<10}{m['report']['exec_time_s']:>10.4f}{m['ratio_to_ctc']:>11.2f}"
+                     f"{TABLE3[name].exec_time_s / paper_ctc:>13.2f}{m['chattering_nm_per_s']:>13.2f}{graph_cols}")
+    lines.append(f"\nFig. 5 with all five methods: {result['fig5']}")
+    return "\n".join(lines)

@@ -131,10 +131,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     config = (args.config or default_config_path()).resolve()
     results: dict[str, object] = {}
     texts = []
-    if args.offline or not args.graph:
+    if args.offline or not (args.graph or args.table3):
         offline = bench.offline(load_scenario(config), repeat=args.repeat or 7)
         results["offline"] = offline
         texts.append(bench.format_offline(offline))
+    if args.table3:
+        t3 = bench.table3(config, args.plots, repeat=args.repeat or 5, graph=not args.offline_only)
+        results["table3"] = t3
+        texts.append(bench.format_table3(t3))
     if args.graph:
         graph = bench.graph(config, repeat=args.repeat or 3, executors=args.executor or ("events", "single"),
                             record=not args.no_record, domain_id=args.domain_id)
@@ -202,6 +206,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_bench.add_argument("--graph", action="store_true",
                          help="real-time factor and CPU per process of the lockstep node graph, separate "
                               "processes and composed, beside the offline core")
+    p_bench.add_argument("--table3", action="store_true",
+                         help="all five methods offline and through the graph: Table 3 beside the paper's, "
+                              "time ratios to ctc, chattering, Fig. 5")
+    p_bench.add_argument("--offline-only", action="store_true", help="table3: skip the graph runs")
+    p_bench.add_argument("--plots", type=Path, default=Path("runs/table3"),
+                         help="table3: folder for fig5_comparison.png (default runs/table3)")
     p_bench.add_argument("--repeat", type=int, default=None,
                          help="runs per case (offline: at least 5, default 7; graph: at least 3, default 3)")
     p_bench.add_argument("--executor", action="append", choices=EXECUTOR_NAMES,
@@ -218,7 +228,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "bench" and args.repeat is not None:
-        least = 3 if args.graph and not args.offline else 5
+        least = 3 if args.graph and not (args.offline or args.table3) else 5
         if args.repeat < least:
             parser.error(f"--repeat: at least {least} runs are needed for a median here (got {args.repeat})")
     try:

@@ -200,15 +200,16 @@ def run_composed(
     timeout_s: float = 600.0,
     quiet: bool = False,
 ) -> RunStats:
-    """All nodes in this process on one executor (``quiet``: only warnings and errors logged)."""
+    """All nodes in this process on one executor (``quiet``: no node logs on the console)."""
     from .nodes.arm_plant import ArmPlant
     from .nodes.fault_injector import FaultInjector
     from .nodes.ftc_controller import FtcControllerNode
     from .nodes.trajectory_generator import TrajectoryGenerator
 
     context = rclpy.Context()
-    # quiet keeps ftc_controller at info: its end-of-trajectory record on /rosout ends the run
-    quiet_args = ["--log-level", "warn", "--log-level", "ftc_controller:=info"] if quiet else []
+    # quiet only silences the console: /rosout keeps every record (the controller's
+    # end-of-trajectory record there ends the run)
+    quiet_args = ["--disable-stdout-logs"] if quiet else []
     rclpy.init(args=ros_args(config, overrides) + quiet_args, context=context)
     built: list[Node] = []
     try:

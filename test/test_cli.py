@@ -88,3 +88,13 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
     assert res["offline_core"]["median_s"] > 0
     text = bench.format_graph(res)
     assert all(name in text for name in ("separate", "pinned", "composed", "offline core"))
+
+
+def test_bench_table3_has_all_five_methods_ratios_and_fig5(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "--table3", "--offline-only", "--repeat", "5", "--plots", str(tmp_path), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)["table3"]
+    methods = res["methods"]
+    assert list(methods) == ["ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc"]
+    assert methods["ctc"]["ratio_to_ctc"] == 1.0
+    assert all(m["report"]["exec_time_s"] > 0 and m["chattering_nm_per_s"] > 0 for m in methods.values())
+    assert (tmp_path / "fig5_comparison.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
