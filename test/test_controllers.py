@@ -103,3 +103,37 @@ def test_unknown_controller_lists_the_valid_names(paper: object) -> None:
     assert isinstance(paper, Scenario)
     with pytest.raises(ConfigError, match=r"unknown name 'pid'; expected one of ftc, ctc"):
         make_controller(paper.controller, "pid")
+
+
+def test_command_limit_clips_and_freezes_the_adaptation_while_clipping() -> None:
+    limit = 16.0
+    sc = scenario_with(arm_plant__torque_limit=[limit, limit], ftc_controller__torque_limit=[limit, limit])
+    tr = simulate(sc, "ftc").trace
+    assert np.abs(tr.u).max() <= limit + 1e-12
+    lo, hi = sc.controller.adaptation.bounds
+    assert tr.alpha_hat.min() >= lo and tr.alpha_hat.max() <= hi  # the projection still holds
+    # without the anti-windup the estimate overshoots further down in the same transient
+    free = simulate(scenario_with(arm_plant__torque_limit=[limit, limit]), "ftc").trace
+    assert tr.alpha_hat[:, 0].min() > free.alpha_hat[:, 0].min()
+
+
+def test_mrac_command_limit_clips_its_command() -> None:
+    limit = 12.0
+    sc = scenario_with(arm_plant__torque_limit=[limit, limit], ftc_controller__torque_limit=[limit, limit])
+    tr = simulate(sc, "mrac_pid").trace
+    assert np.abs(tr.u).max() <= limit + 1e-12
+    assert (1.0 / tr.alpha_hat).max() <= sc.controller.mrac.theta_max + 1e-12
+
+
+def test_a_command_beyond_the_limit_keeps_alpha_hat_and_is_clipped() -> None:
+    model = ArmModel(ArmParams())
+    law = FtcController(model, CtcGains((5.0, 5.0), (8.0, 8.0)), AdaptationGains((50.0, 50.0)), (3.0, 100.0))
+    ref = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    x = (0.0, 0.0, 0.0, 0.0)  # at rest on the reference: tau_des = G(0), joint 1 about 8 N m > 3
+    law.command(0.0, x, ref)
+    before = law.alpha_hat
+    x = (-0.01, -0.01, 0.0, 0.0)  # lagging below the reference: both estimates would drop
+    u = law.command(0.001, x, ref)
+    assert u[0] == pytest.approx(3.0) and law.alpha_hat[0] == before[0]  # clipped, frozen
+    assert law.alpha_hat[1] != before[1]  # joint 2 is within its limit and adapts
+    assert law.frozen_steps == [2, 0]

@@ -21,7 +21,8 @@ arm follow a reference model, the healthy closed loop, without knowing alpha:
     reference model   qddot_m = qddot_d + 2 w_m (qdot_d - qdot_m) + w_m^2 (q_d - q_m)
     model error       e_m = q - q_m,  s_m = edot_m + Lambda e_m
     control           u = theta o u_pid
-    adaptation        theta_dot = -Gamma_m (s_m o u_pid),  theta projected onto [1, theta_max]
+    adaptation        theta_dot = -Gamma_m (s_m o u_pid),  theta projected onto [1, theta_max],
+                      frozen (and u clipped) on a joint whose command would exceed the limit
 
 The model starts at the measured state; started on the reference (as in the paper scenario)
 it equals q_d. Argument (Lyapunov MRAC for an unknown input gain of known sign): per joint,
@@ -174,9 +175,10 @@ class MracPidController(PidFcController):
     name = "mrac_pid"
     uses_known_fault = False
 
-    def __init__(self, gains: PidGains, mrac: MracGains) -> None:
+    def __init__(self, gains: PidGains, mrac: MracGains, torque_limit: Pair = (0.0, 0.0)) -> None:
         super().__init__(gains)
         self.mrac = mrac
+        self.torque_limit = torque_limit
         self._theta: Pair = (1.0, 1.0)
         self._model: State | None = None
         self._model_t = 0.0
@@ -218,11 +220,17 @@ class MracPidController(PidFcController):
         lam, gam, hi = self.mrac.lam, self.mrac.gamma, self.mrac.theta_max
         s1 = (x[2] - vm1) + lam[0] * (x[0] - qm1)
         s2 = (x[3] - vm2) + lam[1] * (x[1] - qm2)
-        th1, th2 = self._theta
-        th1 = min(max(th1 - dt * gam[0] * s1 * u1, 1.0), hi)
-        th2 = min(max(th2 - dt * gam[1] * s2 * u2, 1.0), hi)
-        self._theta = (th1, th2)
-        return th1 * u1, th2 * u2
+        old = self._theta
+        new = [min(max(old[0] - dt * gam[0] * s1 * u1, 1.0), hi),
+               min(max(old[1] - dt * gam[1] * s2 * u2, 1.0), hi)]
+        out = [new[0] * u1, new[1] * u2]
+        for i, limit in enumerate(self.torque_limit):
+            # anti-windup: a command beyond the limit keeps theta and is clipped
+            if limit > 0.0 and abs(out[i]) > limit:
+                new[i] = old[i]
+                out[i] = max(-limit, min(limit, old[i] * (u1, u2)[i]))
+        self._theta = (new[0], new[1])
+        return out[0], out[1]
 
 
 def _sat(x: float) -> float:

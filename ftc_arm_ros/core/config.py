@@ -56,6 +56,7 @@ class ControllerConfig:
     pid: PidGains = DEFAULT_PID
     mrac: MracGains = DEFAULT_MRAC
     ftsmc: FtsmcGains = DEFAULT_FTSMC
+    torque_limit: Pair = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -192,6 +193,7 @@ def controller_from(v: dict[str, ParamValue]) -> ControllerConfig:
         mrac=MracGains(lam=cast(Pair, v["lambda"]), gamma=cast(Pair, v["mrac_gamma"]),
                        theta_max=cast(float, v["mrac_theta_max"]),
                        model_frequency=cast(float, v["mrac_model_frequency"])),
+        torque_limit=cast(Pair, v["torque_limit"]),
         ftsmc=FtsmcGains(lam=cast(Pair, v["smc_lambda"]), k1=cast(Pair, v["smc_k1"]), k2=cast(Pair, v["smc_k2"]),
                          power=cast(float, v["smc_power"]), boundary=cast(float, v["smc_boundary"])),
     )

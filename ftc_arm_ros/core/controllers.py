@@ -139,11 +139,15 @@ class FtcController(CtcController):
 
     name = "ftc"
 
-    def __init__(self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains) -> None:
+    def __init__(self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains,
+                 torque_limit: tuple[float, float] = (0.0, 0.0)) -> None:
         super().__init__(model, gains)
         self.adaptation = adaptation
+        self.torque_limit = torque_limit
         self._alpha = adaptation.initial
         self._last_t: float | None = None
+        self.frozen_steps = [0, 0]
+        """Samples per joint at which the adaptation was frozen by the torque limit."""
 
     @property
     def alpha_hat(self) -> tuple[float, float]:
@@ -164,6 +168,9 @@ class FtcController(CtcController):
         """Update alpha_hat over the time since the last sample, then u = diag(1/alpha_hat) tau_des.
 
         The first sample integrates over no time: alpha_hat(0) is ``adaptation.initial``.
+        With a command limit L_i > 0 (``torque_limit``), a joint whose command would exceed it
+        is clipped to +-L_i and keeps its previous alpha_hat (adaptation frozen, counted in
+        ``frozen_steps``): anti-windup.
         """
         t1, t2, s1, s2 = self.desired_torque(x, ref)
         dt = 0.0 if self._last_t is None else t - self._last_t
@@ -171,7 +178,23 @@ class FtcController(CtcController):
         g1, g2 = self.adaptation.gamma
         lo, hi = self.adaptation.bounds
         a1, a2 = self._alpha
-        a1 = _adapt(a1, dt * g1 * t1 * s1, lo, hi)
-        a2 = _adapt(a2, dt * g2 * t2 * s2, lo, hi)
-        self._alpha = (a1, a2)
-        return t1 / a1, t2 / a2
+        n1 = _adapt(a1, dt * g1 * t1 * s1, lo, hi)
+        n2 = _adapt(a2, dt * g2 * t2 * s2, lo, hi)
+        u1, u2 = self._limited(0, t1, a1, n1), self._limited(1, t2, a2, n2)
+        return u1, u2
+
+    def _limited(self, i: int, tau: float, old: float, new: float) -> float:
+        """u_i = tau_i / alpha_hat_i, with the anti-windup of the command limit.
+
+        A command beyond the limit means the shortfall is the limit's, not lost effectiveness:
+        alpha_hat_i keeps its previous value and the command is clipped to the limit.
+        """
+        limit = self.torque_limit[i]
+        u = tau / new
+        if limit > 0.0 and abs(u) > limit:
+            self.frozen_steps[i] += 1
+            new, u = old, math.copysign(min(abs(tau / old), limit), u)
+        alpha = list(self._alpha)
+        alpha[i] = new
+        self._alpha = (alpha[0], alpha[1])
+        return u

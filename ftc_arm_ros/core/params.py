@@ -216,6 +216,10 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               low=0.0, high=1.0, low_open=True, high_open=True, required=False),
     ParamSpec("smc_boundary", "double", 0.01, "FTSMC-FC: boundary layer phi of sat(sigma / phi), rad/s",
               low=0.0, low_open=True, required=False),
+    _pair("torque_limit", (0.0, 0.0),
+          "Command limit per joint in N m (0 = none): ftc and mrac_pid clip their command to it "
+          "and freeze their adaptation while they do (anti-windup)",
+          low=0.0, required=False),
     ParamSpec("wait_for_recorders", "integer", 0,
               "Recorders that must be subscribed to alpha_hat, the reference and the command "
               "before the first state is answered (ftc_arm run sets 1 when recording, so the "

@@ -56,11 +56,11 @@ def make_controller(config: ControllerConfig, name: str | None = None) -> Contro
     if chosen == "ctc":
         return CtcController(model, config.gains)
     if chosen == "ftc":
-        return FtcController(model, config.gains, config.adaptation)
+        return FtcController(model, config.gains, config.adaptation, config.torque_limit)
     if chosen == "pid_fc":
         return PidFcController(config.pid)
     if chosen == "mrac_pid":
-        return MracPidController(config.pid, config.mrac)
+        return MracPidController(config.pid, config.mrac, config.torque_limit)
     if chosen == "ftsmc_fc":
         return FtsmcFcController(model, config.ftsmc)
     raise ConfigError(f"controller: unknown name {chosen!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
