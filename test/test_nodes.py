@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.node import Node
@@ -16,7 +18,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from ftc_arm_ros import topics
-from ftc_arm_ros.core.arm import ArmModel, ArmParams
+from ftc_arm_ros.core.arm import ArmModel, ArmParams, gravity_vector
 from ftc_arm_ros.core.faults import StepFault
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.common import LATCHED_QOS, STEP_QOS, make_executor, to_stamp
@@ -298,3 +300,58 @@ def test_controller_takes_the_known_fault_of_the_fc_laws_from_the_schedule(ros: 
     assert ctrl.law.known_fault == StepFault(alpha_fault=(0.6, 0.6), fault_time=3.0)  # type: ignore[attr-defined]
     ctrl.destroy_node()
     probe.destroy_node()
+
+
+def _realtime_plant(ros: rclpy.Context, action: str) -> tuple[ArmPlant, Node, list[JointState], Any]:
+    plant = ArmPlant(context=ros, parameter_overrides=[
+        Parameter("sync", value="realtime"), Parameter("real_time_factor", value=1.0),
+        Parameter("command_timeout", value=0.05), Parameter("watchdog_action", value=action),
+        Parameter("initial_positions", value=[0.3, -0.2])])
+    probe = Node("probe", context=ros)
+    states: list[JointState] = []
+    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    spin_until(ros, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
+    return plant, probe, states, cmd
+
+
+@pytest.mark.parametrize("action", ["zero", "gravity", "hold"])
+def test_realtime_watchdog_applies_its_safe_action_and_releases(ros: rclpy.Context, action: str) -> None:
+    plant, probe, states, cmd = _realtime_plant(ros, action)
+    u = (2.0, -1.0)
+    cmd.publish(Float64MultiArray(data=list(u)))
+    spin_until(ros, [plant, probe], lambda: plant.watchdog_active)  # silence > command_timeout
+    first = len(states)
+    spin_until(ros, [plant, probe], lambda: len(states) >= first + 20)
+    model = ArmModel(ArmParams())
+    for prev, msg in zip(states[first:-1], states[first + 1:], strict=True):  # effort = torque over the step
+        if action == "zero":
+            want: tuple[float, ...] = (0.0, 0.0)
+        elif action == "gravity":  # G(q) at the state the step started from
+            want = tuple(gravity_vector(model, np.array(prev.position)))
+        else:
+            want = u
+        assert list(msg.effort) == pytest.approx(list(want), abs=1e-12)
+    assert plant.watchdog_trips == 1
+    cmd.publish(Float64MultiArray(data=[0.5, 0.5]))  # commands resume: the watchdog lets go
+    spin_until(ros, [plant, probe], lambda: not plant.watchdog_active)
+    assert plant.watchdog_steps > 0
+    plant.destroy_node()
+    probe.destroy_node()
+
+
+def test_lockstep_run_continues_after_the_controller_is_restarted(ros: rclpy.Context) -> None:
+    plant = ArmPlant(context=ros, parameter_overrides=[Parameter("initial_velocities", value=[0.5, 0.5])])
+    gen = TrajectoryGenerator(context=ros, parameter_overrides=[
+        Parameter("amplitude", value=[0.5, 0.5]), Parameter("duration", value=2.0)])
+    ctrl = FtcControllerNode(context=ros)
+    spin_until(ros, [plant, gen, ctrl], lambda: plant.k >= 200)
+    ctrl.destroy_node()  # the controller dies mid-run
+    spin_until(ros, [plant, gen], lambda: plant.controller_lost)
+    k_lost = plant.k
+    ctrl = FtcControllerNode(context=ros)  # and is restarted
+    spin_until(ros, [plant, gen, ctrl], lambda: plant.k >= k_lost + 200)
+    assert plant.resent_states == 1 and not plant.controller_lost
+    assert ctrl.drops.total == 0  # the resent state was new to it, not a duplicate
+    for n in (plant, gen, ctrl):
+        n.destroy_node()

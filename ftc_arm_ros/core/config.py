@@ -38,6 +38,7 @@ class PlantConfig:
     real_time_factor: float
     command_timeout: float
     clock_period: float = 0.01
+    watchdog_action: str = "hold"
 
     @property
     def clock_every(self) -> int:
@@ -175,6 +176,7 @@ def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
         real_time_factor=cast(float, v["real_time_factor"]),
         command_timeout=cast(float, v["command_timeout"]),
         clock_period=cast(float, v["clock_period"]),
+        watchdog_action=cast(str, v["watchdog_action"]),
     )
 
 

@@ -173,6 +173,10 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "1 = take the first step only after the fault schedule and alpha have arrived "
               "(ftc_arm run sets it, so a scheduled fault cannot be missed at start-up)",
               low=0.0, high=1.0, required=False),
+    ParamSpec("watchdog_action", "string", "hold",
+              "Realtime sync: what the plant applies once no valid command arrived for command_timeout: "
+              "'hold' the last command, 'zero' torque, or 'gravity' compensation G(q) only",
+              choices=("hold", "zero", "gravity"), required=False),
     ParamSpec("command_timeout", "double", 0.05,
               "Wall seconds without a valid command before the realtime watchdog acts",
               low=0.0, low_open=True, required=False),

@@ -12,7 +12,13 @@ command publisher exists; pacing and start-up timers run on a steady clock becau
 is the /clock source.
 
 Realtime: a steady timer steps every dt / real_time_factor wall seconds with the latest valid
-command, counting steps without a fresh command (missing) and late ticks.
+command, counting steps without a fresh command (missing) and late ticks. The watchdog: once
+no valid command came for ``command_timeout`` wall seconds, the plant applies
+``watchdog_action`` (hold the last command, zero, or gravity compensation G(q)) and says so;
+the next valid command releases it.
+
+Controller restart (lockstep): a controller that goes away is reported; when one is back and
+reads /joint_states, the state the plant waits on is sent again and the run continues.
 
 Faults: a time-tagged event on /fault_injector/schedule applies at the first step with
 t >= t_effective; a value on /fault_injector/actuator_effectiveness applies at the next step
@@ -74,6 +80,12 @@ class ArmPlant(Node):
         self.drops = DropCounter(self)
         self.missing_commands = 0
         self.late_steps = 0
+        self.watchdog_active = False
+        self.watchdog_trips = 0
+        self.watchdog_steps = 0
+        self.controller_lost = False
+        self.resent_states = 0
+        self._last_command_wall = time.monotonic()
 
         self._state_msg = JointState()
         self._state_msg.name = list(topics.JOINT_NAMES)
@@ -87,6 +99,7 @@ class ArmPlant(Node):
         steady = steady_clock()
         self._start_timer = self.create_timer(0.02, self._try_start, clock=steady)
         self._tick_timer = None
+        self._watch_timer = self.create_timer(0.1, self._check_controller, clock=steady)
         if self.config.sync == "realtime":
             rtf = self.config.real_time_factor or 1.0
             self._period = self.config.dt / rtf
@@ -140,6 +153,7 @@ class ArmPlant(Node):
             return
         self._latest_command = u
         self._fresh_command = True
+        self._last_command_wall = time.monotonic()
         if self.config.sync == "lockstep" and self.started and self.waiting and self.context.ok():
             self.waiting = False
             self.step(u)
@@ -191,15 +205,62 @@ class ArmPlant(Node):
         if not self._fresh_command:
             self.missing_commands += 1
         self._fresh_command = False
-        self.step(self._latest_command)
+        self.step(self._watchdog(now))
         self._publish_state()
+
+    def _watchdog(self, now: float) -> tuple[float, float]:
+        """The command to apply: the latest, or the safe action once commands stopped coming."""
+        assert self._latest_command is not None
+        silent = now - self._last_command_wall
+        if silent <= self.config.command_timeout:
+            if self.watchdog_active:
+                self.watchdog_active = False
+                self.get_logger().warning(f"commands resumed at t = {self.t:.3f} s; watchdog released")
+            return self._latest_command
+        if not self.watchdog_active:
+            self.watchdog_active = True
+            self.watchdog_trips += 1
+            self.get_logger().error(
+                f"no valid command for {silent:.3f} s (command_timeout {self.config.command_timeout:g} s) "
+                f"at t = {self.t:.3f} s: applying '{self.config.watchdog_action}' until commands resume")
+        self.watchdog_steps += 1
+        action = self.config.watchdog_action
+        if action == "zero":
+            return (0.0, 0.0)
+        if action == "gravity":
+            q1, q2 = self.x[0], self.x[1]
+            terms = self.model.terms(q1, q2, 0.0, 0.0)
+            return (terms[5], terms[6])
+        return self._latest_command
+
+    def _check_controller(self) -> None:
+        """Lockstep: notice a controller that went away, and resend the state when one is back.
+
+        A restarted controller has missed the state the plant is waiting on (volatile), so the
+        plant publishes it again, same stamp, once the new one reads /joint_states.
+        """
+        if not self.started or self.config.sync != "lockstep":
+            return
+        publishers = self._command_sub.get_publisher_count()
+        if publishers == 0 and not self.controller_lost:
+            self.controller_lost = True
+            self.get_logger().error(f"no command publisher at t = {self.t:.3f} s: waiting for a controller")
+        elif publishers > 0 and self.controller_lost and self.waiting:
+            needed = cast(int, self.params.values["wait_for_subscribers"])
+            if self._state_pub.get_subscription_count() >= needed:
+                self.controller_lost = False
+                self.resent_states += 1
+                self.get_logger().warning(f"a controller is back; resending the state at t = {self.t:.3f} s")
+                self._publish_state()
 
     def close(self) -> None:
         """Log what happened to inputs."""
         closing_logger(self).info(
             f"stopped at t = {self.t:.3f} s after {self.k} steps; dropped inputs: {dict(self.drops.counts)}"
-            + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}"
+            + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}, "
+               f"watchdog trips {self.watchdog_trips} ({self.watchdog_steps} steps)"
                if self.config.sync == "realtime" else "")
+            + (f"; states resent to a restarted controller: {self.resent_states}" if self.resent_states else "")
         )
 
 
