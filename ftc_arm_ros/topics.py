@@ -16,6 +16,7 @@ INJECT_SERVICE = "/fault_injector/inject"
 CLEAR_SERVICE = "/fault_injector/clear"
 
 ROSOUT = "/rosout"
+DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from arm_plant and ftc_controller, 1 Hz
 # ftc_controller logs this (then the end time) once it has answered the last step of the
 # trajectory; ftc_arm run's watcher ends the run on it.
 TRAJECTORY_ENDED = "trajectory ended at"

@@ -355,3 +355,32 @@ def test_lockstep_run_continues_after_the_controller_is_restarted(ros: rclpy.Con
     assert ctrl.drops.total == 0  # the resent state was new to it, not a duplicate
     for n in (plant, gen, ctrl):
         n.destroy_node()
+
+
+def test_diagnostics_show_a_failing_actuator_and_the_watchdog(ros: rclpy.Context) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    ctrl = FtcControllerNode(context=ros)
+    ctrl.law._alpha = (0.5, 0.7)  # type: ignore[attr-defined]  # as after the paper's fault
+    probe = Node("probe", context=ros)
+    got: list[DiagnosticArray] = []
+    probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got.append, 10)
+    spin_until(ros, [ctrl, probe], lambda: any(s.name.startswith("ftc_controller") for m in got for s in m.status))
+    status = {s.name: s for m in got for s in m.status}
+    assert status["ftc_controller: actuator joint1"].level == DiagnosticStatus.ERROR  # 0.5 < 0.6
+    assert status["ftc_controller: actuator joint2"].level == DiagnosticStatus.WARN  # 0.6 <= 0.7 < 0.9
+    assert "failing" in status["ftc_controller: actuator joint1"].message
+    res = ctrl.set_parameters([Parameter("alpha_error", value=0.95)])[0]
+    assert not res.successful and "below alpha_warn" in res.reason
+    assert ctrl.set_parameters([Parameter("alpha_error", value=0.4)])[0].successful
+    assert ctrl.effectiveness_level(0.5) == "WARN"
+    ctrl.destroy_node()
+
+    plant, probe2, _states, cmd = _realtime_plant(ros, "zero")
+    cmd.publish(Float64MultiArray(data=[1.0, 1.0]))
+    spin_until(ros, [plant, probe2], lambda: plant.watchdog_active)
+    levels = {s.name: s.level for s in plant.diagnostics()}
+    assert levels["arm_plant: commands"] == DiagnosticStatus.ERROR
+    assert levels["arm_plant: inputs"] == DiagnosticStatus.OK
+    for n in (plant, probe, probe2):
+        n.destroy_node()

@@ -149,6 +149,11 @@ def check_controller(v: dict[str, ParamValue]) -> None:
             f"ftc_controller.alpha_bounds: min must be below max (got {[lo, hi]}); "
             "expected [min, max] with 0 < min < max <= 1"
         )
+    if cast(float, v["alpha_error"]) >= cast(float, v["alpha_warn"]):
+        raise ConfigError(
+            f"ftc_controller.alpha_error: must be below alpha_warn ({v['alpha_error']} >= {v['alpha_warn']}); "
+            "ERROR is the worse state"
+        )
     initial = cast(Pair, v["alpha_initial"])
     if not all(lo <= a <= hi for a in initial):
         raise ConfigError(

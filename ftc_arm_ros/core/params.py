@@ -224,6 +224,12 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
           "Command limit per joint in N m (0 = none): ftc and mrac_pid clip their command to it "
           "and freeze their adaptation while they do (anti-windup)",
           low=0.0, required=False),
+    ParamSpec("alpha_warn", "double", 0.9,
+              "/diagnostics: an actuator whose alpha_hat is below this is WARN (degraded)",
+              low=0.0, high=1.0, required=False),
+    ParamSpec("alpha_error", "double", 0.6,
+              "/diagnostics: an actuator whose alpha_hat is below this is ERROR (failing); < alpha_warn",
+              low=0.0, high=1.0, required=False),
     ParamSpec("wait_for_recorders", "integer", 0,
               "Recorders that must be subscribed to alpha_hat, the reference and the command "
               "before the first state is answered (ftc_arm run sets 1 when recording, so the "

@@ -31,6 +31,7 @@ from __future__ import annotations
 import time
 from typing import Any, cast
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -48,6 +49,8 @@ from .common import (
     DropCounter,
     SchemaParameters,
     closing_logger,
+    diagnostic,
+    diagnostics_publisher,
     finite_pair,
     run_node,
     steady_clock,
@@ -100,6 +103,9 @@ class ArmPlant(Node):
         self._start_timer = self.create_timer(0.02, self._try_start, clock=steady)
         self._tick_timer = None
         self._watch_timer = self.create_timer(0.1, self._check_controller, clock=steady)
+        self.saturated_steps = [0, 0]
+        self._reported: dict[str, int] = {}
+        diagnostics_publisher(self, self.diagnostics)
         if self.config.sync == "realtime":
             rtf = self.config.real_time_factor or 1.0
             self._period = self.config.dt / rtf
@@ -191,6 +197,9 @@ class ArmPlant(Node):
         if self._incoming_alpha is not None:
             self.alpha, self._incoming_alpha = self._incoming_alpha, None
         tau = applied_torque(self.alpha, u, self.disturbance.at(t), self.config.torque_limit)
+        for i, limit in enumerate(self.config.torque_limit):
+            if limit > 0.0 and abs(tau[i]) >= limit:
+                self.saturated_steps[i] += 1
         self.x = self.model.rk4_step(self.x, tau[0], tau[1], self.config.dt)
         self.last_tau = tau
         self.k += 1
@@ -252,6 +261,35 @@ class ArmPlant(Node):
                 self.resent_states += 1
                 self.get_logger().warning(f"a controller is back; resending the state at t = {self.t:.3f} s")
                 self._publish_state()
+
+    def _new_since_report(self, key: str, count: int) -> int:
+        new = count - self._reported.get(key, 0)
+        self._reported[key] = count
+        return new
+
+    def diagnostics(self) -> list[DiagnosticStatus]:
+        """Commands (watchdog), saturation and dropped inputs, for /diagnostics."""
+        if self.watchdog_active:
+            cmd = ("ERROR", f"watchdog: no command, applying '{self.config.watchdog_action}'")
+        elif self.controller_lost:
+            cmd = ("ERROR", "no controller: waiting for a command publisher")
+        else:
+            cmd = ("OK", "commands arriving" if self.started else "waiting to start")
+        statuses = [diagnostic(self, "commands", *cmd, {
+            "sim_time_s": f"{self.t:.3f}", "sync": self.config.sync, "watchdog_trips": self.watchdog_trips,
+            "watchdog_steps": self.watchdog_steps, "missing_commands": self.missing_commands,
+            "late_steps": self.late_steps, "resent_states": self.resent_states})]
+        new_sat = self._new_since_report("saturated", sum(self.saturated_steps))
+        statuses.append(diagnostic(
+            self, "torque saturation", "WARN" if new_sat else "OK",
+            f"{new_sat} saturated steps since the last report" if new_sat else "within limits",
+            {"limit_nm": list(self.config.torque_limit), "saturated_steps": self.saturated_steps}))
+        new_drops = self._new_since_report("drops", self.drops.total)
+        statuses.append(diagnostic(
+            self, "inputs", "WARN" if new_drops else "OK",
+            f"{new_drops} inputs dropped since the last report" if new_drops else "no bad input",
+            {"dropped": dict(self.drops.counts)}))
+        return statuses
 
     def close(self) -> None:
         """Log what happened to inputs."""

@@ -13,6 +13,7 @@ from typing import Any
 import rclpy
 import rclpy.logging
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
@@ -24,6 +25,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
+from .. import topics
 from ..core.errors import ConfigError
 from ..core.params import EXECUTOR_NAMES, ParamSpec, ParamValue, validate
 
@@ -180,6 +182,32 @@ class DropCounter:
             f"dropped a message on {topic}: {reason} ({self.counts[topic]} dropped there so far)",
             throttle_duration_sec=1.0,
         )
+
+
+DIAGNOSTICS_PERIOD_S = 1.0
+"""Steady seconds between /diagnostics reports (diagnostic_updater's usual rate)."""
+LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
+
+
+def diagnostic(node: Node, what: str, level: str, message: str, values: dict[str, object]) -> DiagnosticStatus:
+    """One status of ``node`` for /diagnostics; ``level`` is OK, WARN or ERROR."""
+    return DiagnosticStatus(
+        level=LEVELS[level], name=f"{node.get_name()}: {what}", message=message, hardware_id="ftc_arm",
+        values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+    )
+
+
+def diagnostics_publisher(node: Node, report: Callable[[], list[DiagnosticStatus]]) -> None:
+    """Publish ``report()`` on /diagnostics every DIAGNOSTICS_PERIOD_S of steady time."""
+    pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+
+    def tick() -> None:
+        if node.context.ok():
+            msg = DiagnosticArray(status=report())
+            msg.header.stamp = node.get_clock().now().to_msg()
+            pub.publish(msg)
+
+    node.create_timer(DIAGNOSTICS_PERIOD_S, tick, clock=steady_clock())
 
 
 def finite_pair(data: Sequence[float]) -> tuple[float, float] | str:

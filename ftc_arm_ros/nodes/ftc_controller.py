@@ -18,6 +18,7 @@ from __future__ import annotations
 from math import isfinite
 from typing import Any, cast
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -37,6 +38,8 @@ from .common import (
     DropCounter,
     SchemaParameters,
     closing_logger,
+    diagnostic,
+    diagnostics_publisher,
     finite_pair,
     from_stamp,
     run_node,
@@ -105,6 +108,8 @@ class FtcControllerNode(Node):
         self.known_fault: StepFault | None = None
         self._outputs_matched = False
         self._retry_timer = self.create_timer(0.02, self._retry_pending, clock=steady_clock())
+        self._drops_reported = 0
+        diagnostics_publisher(self, self.diagnostics)
 
     def _check(self, proposed: dict[str, ParamValue]) -> None:
         check_controller(proposed)
@@ -229,6 +234,32 @@ class FtcControllerNode(Node):
         r.velocity = ref[2:4]
         r.effort = u
         self._ref_pub.publish(r)
+
+    def effectiveness_level(self, alpha_hat: float) -> str:
+        """OK, WARN or ERROR of one actuator from its alpha_hat and the thresholds."""
+        if alpha_hat < cast(float, self.params.values["alpha_error"]):
+            return "ERROR"
+        if alpha_hat < cast(float, self.params.values["alpha_warn"]):
+            return "WARN"
+        return "OK"
+
+    def diagnostics(self) -> list[DiagnosticStatus]:
+        """Per-actuator effectiveness from alpha_hat, and dropped inputs, for /diagnostics."""
+        statuses = []
+        words = {"OK": "healthy", "WARN": "degraded", "ERROR": "failing"}
+        for name, a in zip(topics.JOINT_NAMES, self.law.alpha_hat, strict=True):
+            level = self.effectiveness_level(a)
+            statuses.append(diagnostic(
+                self, f"actuator {name}", level, f"{words[level]}: effectiveness estimate {a:.3f}",
+                {"alpha_hat": f"{a:.4f}", "controller": self.law.name,
+                 "alpha_warn": self.params.values["alpha_warn"], "alpha_error": self.params.values["alpha_error"]}))
+        new_drops = self.drops.total - self._drops_reported
+        self._drops_reported = self.drops.total
+        statuses.append(diagnostic(
+            self, "inputs", "WARN" if new_drops else "OK",
+            f"{new_drops} inputs dropped since the last report" if new_drops else "no bad input",
+            {"answered": self.answered, "dropped": dict(self.drops.counts)}))
+        return statuses
 
     def close(self) -> None:
         """Log a summary."""
