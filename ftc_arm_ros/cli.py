@@ -63,7 +63,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         mode += f", arm_plant and ftc_controller on CPU {args.pin}"
     print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
     if args.composed:
-        stats = run_composed(config, overrides, progress, bag)
+        stats = run_composed(config, overrides, progress, bag, env=isolated_env(args.domain_id, args.network))
     else:
         stats = run_processes(config, overrides, progress, bag, out / "logs",
                               isolated_env(args.domain_id, args.network), pin_cpu=args.pin)

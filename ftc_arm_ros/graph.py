@@ -199,14 +199,19 @@ def run_composed(
     storage: str = "mcap",
     timeout_s: float = 600.0,
     quiet: bool = False,
+    env: dict[str, str] | None = None,
 ) -> RunStats:
-    """All nodes in this process on one executor (``quiet``: no node logs on the console)."""
+    """All nodes in this process on one executor (``quiet``: no node logs on the console).
+
+    ``env`` (from :func:`isolated_env`) sets the ROS domain and discovery range of the run.
+    """
     from .nodes.arm_plant import ArmPlant
     from .nodes.fault_injector import FaultInjector
     from .nodes.ftc_controller import FtcControllerNode
     from .nodes.trajectory_generator import TrajectoryGenerator
 
     context = rclpy.Context()
+    restore = _apply_ros_env(env)
     # quiet only silences the console: /rosout keeps every record (the controller's
     # end-of-trajectory record there ends the run)
     quiet_args = ["--disable-stdout-logs"] if quiet else []
@@ -266,6 +271,33 @@ def run_composed(
                 close()
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+        restore()
+
+
+_ROS_ENV = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")
+
+
+def _apply_ros_env(env: dict[str, str] | None) -> Callable[[], None]:
+    """Put the run's domain and discovery range into this environment; returns the undo.
+
+    rclpy.init reads both from the environment, so they must be set before it runs.
+    """
+    if env is None:
+        return lambda: None
+    old = {k: os.environ.get(k) for k in _ROS_ENV}
+    for k in _ROS_ENV:
+        if k in env:
+            os.environ[k] = env[k]
+        else:
+            os.environ.pop(k, None)
+
+    def restore() -> None:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return restore
 
 
 # Once the last step is seen the lockstep graph is idle; this long lets the recorder take in
@@ -315,8 +347,7 @@ def run_processes(
     log_dir.mkdir(parents=True, exist_ok=True)
     procs: list[Proc] = []
     context = rclpy.Context()
-    old_domain = os.environ.get("ROS_DOMAIN_ID")
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
+    restore = _apply_ros_env(env)
     rclpy.init(args=["--ros-args"], context=context)
     watcher = progress.watcher(context)
     executor = make_executor(context)
@@ -361,10 +392,7 @@ def run_processes(
         codes = stop_processes(procs)
         watcher.destroy_node()
         rclpy.try_shutdown(context=context)
-        if old_domain is None:
-            os.environ.pop("ROS_DOMAIN_ID", None)
-        else:
-            os.environ["ROS_DOMAIN_ID"] = old_domain
+        restore()
     failed = {n: c for n, c in codes.items() if c != 0}
     if failed:
         raise GraphError("node(s) exited with an error: " + ", ".join(

@@ -1,0 +1,53 @@
+"""Two graphs on two ROS domains on this host at the same time do not hear each other.
+
+Both run as ``ftc_arm run --composed`` processes concurrently, with different controllers;
+each bag must reproduce its own controller on the core, which cross-talk (a command or state
+of the other graph) would break at once.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ftc_arm_ros.analysis.bag import read_bag
+from ftc_arm_ros.core.config import load_scenario
+from ftc_arm_ros.core.simulation import simulate
+
+from .conftest import PAPER_YAML
+
+
+def test_two_graphs_on_two_domains_run_side_by_side(tmp_path: Path) -> None:
+    doc = yaml.safe_load(PAPER_YAML.read_text())
+    doc["trajectory_generator"]["ros__parameters"]["duration"] = 4.5
+    config = tmp_path / "short.yaml"
+    config.write_text(yaml.safe_dump(doc))
+    base = int(os.environ["ROS_DOMAIN_ID"])
+    # two other domains in 10..99, clear of this run's own and of the ephemeral-port range
+    runs = {"ftc": (base - 10 + 37) % 90 + 10, "ctc": (base - 10 + 38) % 90 + 10}
+    procs = {
+        name: subprocess.Popen(
+            [sys.executable, "-m", "ftc_arm_ros.cli", "run", "--composed", "--config", str(config),
+             "--controller", name, "--out", str(tmp_path / name), "--domain-id", str(domain)],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for name, domain in runs.items()
+    }
+    outputs = {}
+    for name, p in procs.items():
+        outputs[name], _ = p.communicate(timeout=180)
+        assert p.returncode == 0, f"{name} run failed:\n{outputs[name][-3000:]}"
+        assert "discovery limited to localhost" in outputs[name]
+    scenario = load_scenario(config)
+    for name in runs:
+        data = read_bag(tmp_path / name / "bag")
+        sim = simulate(scenario, name).trace
+        js = data.joint_states
+        rows = [int(np.flatnonzero(js.t_ns == t)[0]) for t in data.reference.t_ns]
+        assert data.reference.t_ns.size == sim.t.size
+        assert np.max(np.abs(js.q[rows] - sim.q)) < 1e-9, name
+        assert data.counts["/effort_controller/commands"] == sim.t.size  # no command of the other graph
