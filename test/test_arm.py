@@ -145,3 +145,10 @@ def test_rk4_is_fourth_order() -> None:
 def test_array_functions_name_a_bad_shape() -> None:
     with pytest.raises(ValueError, match=r"qdot must have shape \(2,\)"):
         coriolis_matrix(TABLE1, [0.0, 0.0], [1.0, 2.0, 3.0])
+
+
+def test_fault_time_comparison_copes_with_huge_and_infinite_times() -> None:
+    from ftc_arm_ros.core.faults import reached
+
+    assert reached(4.0, 4.0) and not reached(3.9999999994, 4.0) and reached(3.9999999996, 4.0)  # to the ns
+    assert not reached(10.0, math.inf) and reached(10.0, -math.inf) and not reached(10.0, 1e308)

@@ -106,3 +106,12 @@ def test_every_default_passes_its_own_validation() -> None:
     for node, specs in NODE_PARAMS.items():
         for spec in specs:
             assert validate(spec, spec.default, f"{node}.") == spec.default
+
+
+def test_masses_and_lengths_that_break_the_inertia_matrix_are_refused() -> None:
+    from .conftest import scenario_with
+
+    with pytest.raises(ConfigError, match=r"arm_plant.link_masses/link_lengths: .* singular or non-finite"):
+        scenario_with(arm_plant__link_masses=[1.0, 5e-324])
+    with pytest.raises(ConfigError, match=r"ftc_controller.link_masses/link_lengths"):
+        scenario_with(ftc_controller__link_lengths=[1e200, 0.4])

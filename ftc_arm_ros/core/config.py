@@ -7,6 +7,7 @@ schema in :mod:`ftc_arm_ros.core.params`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, cast
@@ -39,6 +40,7 @@ class PlantConfig:
     command_timeout: float
     clock_period: float = 0.01
     watchdog_action: str = "hold"
+    max_command: float = 1000.0
 
     @property
     def clock_every(self) -> int:
@@ -141,8 +143,34 @@ def arm_from(v: dict[str, ParamValue]) -> ArmParams:
     return ArmParams(m1, m2, l1, l2, cast(float, v["gravity"]), cast(CoriolisForm, v["coriolis"]))
 
 
+def check_arm(v: dict[str, ParamValue], node: str) -> None:
+    """Masses and lengths must give a finite, positive-definite inertia matrix at every q.
+
+    Each value alone may pass its range (> 0) and still break the model: a mass of 5e-324
+    makes M singular, lengths of 1e200 overflow it. det M is smallest at q2 = 0.
+    """
+    try:
+        from .arm import ArmModel
+
+        model = ArmModel(arm_from(v))
+        worst = [model.terms(0.0, q2, 0.0, 0.0) for q2 in (0.0, 3.141592653589793)]
+        ok = all(
+            all(math.isfinite(x) for x in t) and t[0] > 0 and t[0] * t[2] - t[1] * t[1] > 1e-12 * t[0] * t[2]
+            for t in worst
+        )
+    except (ValueError, OverflowError, ZeroDivisionError):
+        ok = False
+    if not ok:
+        raise ConfigError(
+            f"{node}.link_masses/link_lengths: {list(cast(Pair, v['link_masses']))} kg and "
+            f"{list(cast(Pair, v['link_lengths']))} m give a singular or non-finite inertia matrix; "
+            "expected physical sizes (e.g. Table 1: [1.0, 0.8] kg, [0.5, 0.4] m)"
+        )
+
+
 def check_controller(v: dict[str, ParamValue]) -> None:
     """Rules across ftc_controller parameters that single-value checks cannot see."""
+    check_arm(v, "ftc_controller")
     lo, hi = cast(Pair, v["alpha_bounds"])
     if lo >= hi:
         raise ConfigError(
@@ -182,6 +210,7 @@ def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
         command_timeout=cast(float, v["command_timeout"]),
         clock_period=cast(float, v["clock_period"]),
         watchdog_action=cast(str, v["watchdog_action"]),
+        max_command=cast(float, v["max_command"]),
     )
 
 
@@ -227,7 +256,9 @@ def scenario_from_mapping(document: object, source: str = "<config>") -> Scenari
     for required in ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector"):
         if required not in sections:
             raise ConfigError(f"{source}: missing node section {required!r}")
-    plant = plant_from(node_values("arm_plant", sections["arm_plant"]))
+    plant_values = node_values("arm_plant", sections["arm_plant"])
+    check_arm(plant_values, "arm_plant")
+    plant = plant_from(plant_values)
     traj = node_values("trajectory_generator", sections["trajectory_generator"])
     rec = node_values("bag_recorder", sections.get("bag_recorder", {}))
     duration = cast(float, traj["duration"])

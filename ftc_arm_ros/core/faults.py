@@ -15,6 +15,8 @@ def reached(t: float, t_event: float) -> bool:
     gets the nearest nanosecond; comparing both at that resolution keeps every node's "has
     the fault happened" answer the same at every step.
     """
+    if not (abs(t) < 1e9 and abs(t_event) < 1e9):  # beyond 30 years (or inf): no rounding needed
+        return t >= t_event
     return round(t * 1e9) >= round(t_event * 1e9)
 
 

@@ -173,6 +173,9 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "1 = take the first step only after the fault schedule and alpha have arrived "
               "(ftc_arm run sets it, so a scheduled fault cannot be missed at start-up)",
               low=0.0, high=1.0, required=False),
+    ParamSpec("max_command", "double", 1000.0,
+              "Commands with any |u_i| above this (N m) are refused as unsafe, dropped and counted",
+              low=0.0, low_open=True, required=False),
     ParamSpec("watchdog_action", "string", "hold",
               "Realtime sync: what the plant applies once no valid command arrived for command_timeout: "
               "'hold' the last command, 'zero' torque, or 'gravity' compensation G(q) only",

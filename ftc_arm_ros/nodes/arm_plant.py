@@ -28,6 +28,7 @@ at the state's stamp (zero at t = 0).
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, cast
 
@@ -39,7 +40,7 @@ from std_msgs.msg import Float64MultiArray
 
 from .. import topics
 from ..core.arm import ArmModel
-from ..core.config import plant_from
+from ..core.config import check_arm, plant_from
 from ..core.faults import Disturbance, reached
 from ..core.params import PLANT_PARAMS
 from ..core.simulation import applied_torque
@@ -63,7 +64,7 @@ class ArmPlant(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("arm_plant", **kwargs)
-        self.params = SchemaParameters(self, PLANT_PARAMS)
+        self.params = SchemaParameters(self, PLANT_PARAMS, check=lambda v: check_arm(v, "arm_plant"))
         self.params.on_change = self._reconfigure
         self.config = plant_from(self.params.values)
         self.model = ArmModel(self.config.arm)
@@ -88,6 +89,7 @@ class ArmPlant(Node):
         self.watchdog_steps = 0
         self.controller_lost = False
         self.resent_states = 0
+        self.refused_steps = 0
         self._last_command_wall = time.monotonic()
 
         self._state_msg = JointState()
@@ -153,9 +155,13 @@ class ArmPlant(Node):
         self.waiting = True
 
     def _on_command(self, msg: Float64MultiArray) -> None:
+        self.drops.took(topics.COMMANDS)
         u = finite_pair(msg.data)
         if isinstance(u, str):
             self.drops.drop(topics.COMMANDS, u)
+            return
+        if abs(u[0]) > self.config.max_command or abs(u[1]) > self.config.max_command:
+            self.drops.drop(topics.COMMANDS, f"command {list(u)} beyond max_command {self.config.max_command:g} N m")
             return
         self._latest_command = u
         self._fresh_command = True
@@ -166,6 +172,7 @@ class ArmPlant(Node):
             self._publish_state()
 
     def _on_alpha(self, msg: Float64MultiArray) -> None:
+        self.drops.took(topics.ACTUATOR_EFFECTIVENESS)
         a = finite_pair(msg.data)
         if isinstance(a, str) or not all(0.0 < v <= 1.0 for v in a):
             self.drops.drop(topics.ACTUATOR_EFFECTIVENESS,
@@ -176,12 +183,13 @@ class ArmPlant(Node):
         self.get_logger().info(f"alpha {list(a)} received at t = {self.t:.3f} s; applies from the next step")
 
     def _on_schedule(self, msg: Float64MultiArray) -> None:
+        self.drops.took(topics.FAULT_SCHEDULE)
         data = list(msg.data)
         if len(data) != 3:
             self.drops.drop(topics.FAULT_SCHEDULE, f"expected [t, alpha1, alpha2], got {len(data)} values")
             return
         a = finite_pair(data[1:])
-        if isinstance(a, str) or not all(0.0 < v <= 1.0 for v in a) or data[0] != data[0]:
+        if isinstance(a, str) or not all(0.0 < v <= 1.0 for v in a) or not math.isfinite(data[0]):
             self.drops.drop(topics.FAULT_SCHEDULE, f"invalid event {data}")
             return
         self._scheduled = None if data[0] < 0 else (data[0], a[0], a[1])
@@ -200,7 +208,18 @@ class ArmPlant(Node):
         for i, limit in enumerate(self.config.torque_limit):
             if limit > 0.0 and abs(tau[i]) >= limit:
                 self.saturated_steps[i] += 1
-        self.x = self.model.rk4_step(self.x, tau[0], tau[1], self.config.dt)
+        try:
+            x = self.model.rk4_step(self.x, tau[0], tau[1], self.config.dt)
+        except (ValueError, OverflowError, ZeroDivisionError):
+            x = (math.nan,) * 4
+        if not all(math.isfinite(v) for v in x):
+            # the integration broke down (a runaway arm): keep the last good state, say so
+            self.refused_steps += 1
+            self.get_logger().error(
+                f"step from t = {t:.3f} s with tau = {list(tau)} diverged; state kept "
+                f"({self.refused_steps} refused so far)", throttle_duration_sec=1.0)
+            return
+        self.x = x
         self.last_tau = tau
         self.k += 1
 
@@ -278,7 +297,8 @@ class ArmPlant(Node):
         statuses = [diagnostic(self, "commands", *cmd, {
             "sim_time_s": f"{self.t:.3f}", "sync": self.config.sync, "watchdog_trips": self.watchdog_trips,
             "watchdog_steps": self.watchdog_steps, "missing_commands": self.missing_commands,
-            "late_steps": self.late_steps, "resent_states": self.resent_states})]
+            "late_steps": self.late_steps, "resent_states": self.resent_states,
+            "refused_steps": self.refused_steps})]
         new_sat = self._new_since_report("saturated", sum(self.saturated_steps))
         statuses.append(diagnostic(
             self, "torque saturation", "WARN" if new_sat else "OK",

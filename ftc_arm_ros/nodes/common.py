@@ -169,6 +169,12 @@ class DropCounter:
     def __init__(self, node: Node) -> None:
         self._node = node
         self.counts: Counter[str] = Counter()
+        self.received: Counter[str] = Counter()
+        """Messages taken per topic, valid or not (drops are a part of them)."""
+
+    def took(self, topic: str) -> None:
+        """Count one message taken on ``topic``."""
+        self.received[topic] += 1
 
     @property
     def total(self) -> int:

@@ -15,6 +15,7 @@ step; the reference carries its own stamp and leaves the plant's critical path.
 
 from __future__ import annotations
 
+import math
 from math import isfinite
 from typing import Any, cast
 
@@ -95,6 +96,8 @@ class FtcControllerNode(Node):
         self.drops = DropCounter(self)
         self.last_t: float | None = None
         self.answered = 0
+        self.withheld = 0
+        """States whose command came out non-finite and was not sent."""
         self.finished = False
         self._pending: tuple[float, State] | None = None
         self._alpha_msg, self._cmd_msg, self._ref_msg = Float64MultiArray(), Float64MultiArray(), JointState()
@@ -126,6 +129,7 @@ class FtcControllerNode(Node):
         A new time-tagged event replaces the known fault; a cancellation (t < 0) only removes
         a fault still in the future: one that has happened stays known.
         """
+        self.drops.took(topics.FAULT_SCHEDULE)
         data = list(msg.data)
         alpha = finite_pair(data[1:]) if len(data) == 3 else "expected [t, alpha1, alpha2]"
         if isinstance(alpha, str) or not all(0.0 < a <= 1.0 for a in alpha) or not isfinite(data[0]):
@@ -146,6 +150,7 @@ class FtcControllerNode(Node):
             self.law.carry_over(old)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
+        self.drops.took(topics.JOINT_TRAJECTORY)
         now = self.last_t if self.last_t is not None else 0.0
         traj = parse_trajectory(msg, now)
         if isinstance(traj, str):
@@ -166,6 +171,7 @@ class FtcControllerNode(Node):
         return None
 
     def _on_state(self, msg: JointState) -> None:
+        self.drops.took(topics.JOINT_STATES)
         names = msg.name
         if names == _JOINT_ORDER:  # the usual case, checked without building anything
             i1, i2 = 0, 1
@@ -220,8 +226,18 @@ class FtcControllerNode(Node):
                 self._pending = (t, x)
             return
         ref = traj.sample(t)
-        u = self.law.command(t, x, ref)
+        try:
+            u = self.law.command(t, x, ref)
+        except (ValueError, OverflowError, ZeroDivisionError):
+            u = (math.nan, math.nan)
         self.last_t = t
+        if not (isfinite(u[0]) and isfinite(u[1])):
+            # never send the arm a NaN or Inf: the state is used up, the command withheld
+            self.withheld += 1
+            self.get_logger().error(
+                f"the {self.law.name} law gave a non-finite command {list(u)} at t = {t:.3f} s (gains "
+                f"too large?); withheld ({self.withheld} so far)", throttle_duration_sec=1.0)
+            return
         self.answered += 1
         # the three messages are reused: publishing copies them, building them costs a step's µs
         alpha_msg, cmd_msg, r = self._alpha_msg, self._cmd_msg, self._ref_msg
@@ -258,7 +274,7 @@ class FtcControllerNode(Node):
         statuses.append(diagnostic(
             self, "inputs", "WARN" if new_drops else "OK",
             f"{new_drops} inputs dropped since the last report" if new_drops else "no bad input",
-            {"answered": self.answered, "dropped": dict(self.drops.counts)}))
+            {"answered": self.answered, "withheld": self.withheld, "dropped": dict(self.drops.counts)}))
         return statuses
 
     def close(self) -> None:
