@@ -213,7 +213,8 @@ def test_controller_survives_random_states_trajectories_schedules_and_parameters
             msg, names, pos, vel = joint_state(rng, stamp_ns)
             well_formed = (sorted(names) == ["joint1", "joint2"] and len(pos) == 2 and len(vel) == 2
                            and all(math.isfinite(v) for v in (*pos, *vel)))
-            if well_formed and stamp_ns > last_answered_ns:  # answered once, in stamp order
+            restart = stamp_ns == 0 and last_answered_ns > 0  # sim time back to 0: a new run
+            if well_formed and (stamp_ns > last_answered_ns or restart):  # answered once, in stamp order
                 last_answered_ns, answered = stamp_ns, answered + 1
             else:
                 bad[topics.JOINT_STATES] += 1

@@ -222,10 +222,14 @@ def series_from_bag(
                            f"expected {width}")
     alpha_hat: FloatArray | None = None
     if _estimates(controller, estimates):
-        if data.alpha_hat.values.shape[0] != ref.t_ns.size:
+        extra = data.alpha_hat.values.shape[0] - ref.t_ns.size
+        if extra == 1:  # the controller was stopped between a step's alpha_hat and its reference
+            alpha_hat = data.alpha_hat.values[: ref.t_ns.size]
+        elif extra != 0:
             raise BagError(f"{data.path}: {data.alpha_hat.values.shape[0]} alpha_hat messages for "
                            f"{ref.t_ns.size} control steps; the bag lost messages")
-        alpha_hat = data.alpha_hat.values
+        else:
+            alpha_hat = data.alpha_hat.values
     return RunSeries(
         label=label or default_label(controller),
         controller=controller,

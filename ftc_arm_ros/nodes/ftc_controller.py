@@ -97,6 +97,8 @@ class FtcControllerNode(Node):
         self.last_t: float | None = None
         self.answered = 0
         self.withheld = 0
+        self.runs_started = 0
+        """Times sim time went back to 0 (a restarted plant) and the law was reset."""
         """States whose command came out non-finite and was not sent."""
         self.finished = False
         self._pending: tuple[float, State] | None = None
@@ -190,8 +192,16 @@ class FtcControllerNode(Node):
             return
         t = from_stamp(msg.header.stamp)
         if self.last_t is not None and t <= self.last_t:
-            self.drops.drop(topics.JOINT_STATES, f"stamp {t:.9f} s not after the last answered {self.last_t:.9f} s")
-            return
+            if t == 0.0 and self.last_t > 0.0:  # a restarted plant: sim time begins again
+                self.get_logger().warning(
+                    f"sim time went back from {self.last_t:.3f} s to 0: a new run; the law starts afresh")
+                self.law.reset()
+                self.last_t = None
+                self.runs_started += 1
+            else:
+                self.drops.drop(topics.JOINT_STATES,
+                                f"stamp {t:.9f} s not after the last answered {self.last_t:.9f} s")
+                return
         self._answer(t, x)
 
     def _outputs_ready(self) -> bool:

@@ -1,0 +1,145 @@
+"""Crash and restart: SIGKILL of single nodes mid-run, what the others do, and what is reported.
+
+The nodes run as their console scripts (as ``ros2 run`` would) on this test run's domain with
+localhost discovery; every process started here is killed and reaped at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from ftc_arm_ros import topics
+from ftc_arm_ros.analysis.analyse import analyse_bag
+from ftc_arm_ros.graph import GraphError, Progress, executable, isolated_env, ros_args, run_processes
+from ftc_arm_ros.nodes.common import STEP_QOS, from_stamp, make_executor
+
+from .conftest import PAPER_YAML
+
+
+def _config(tmp_path: Path, duration: float) -> Path:
+    doc = yaml.safe_load(PAPER_YAML.read_text())
+    doc["trajectory_generator"]["ros__parameters"]["duration"] = duration
+    path = tmp_path / f"scenario-{duration:g}.yaml"  # a unique path: it identifies this test's processes
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def _pids_of(name: str, config: Path) -> list[int]:
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmd = (entry / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if any(c.endswith(name.encode()) for c in cmd[:2]) and str(config).encode() in cmd:
+                pids.append(int(entry.name))
+    return pids
+
+
+def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Path) -> None:
+    config = _config(tmp_path, 30.0)
+    progress = Progress(duration=30.0, dt=1e-3, out=None)
+
+    def killer() -> None:
+        deadline = time.monotonic() + 60
+        while progress.sim_time < 4.5 and time.monotonic() < deadline:  # past the fault
+            time.sleep(0.02)
+        for pid in _pids_of("ftc_controller", config):
+            os.kill(pid, signal.SIGKILL)
+
+    thread = threading.Thread(target=killer)
+    thread.start()
+    with pytest.raises(GraphError) as exc:
+        run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs",
+                      isolated_env(int(os.environ["ROS_DOMAIN_ID"])), timeout_s=60)
+    thread.join()
+    text = str(exc.value)
+    assert "ftc_controller exited early with status -9" in text and "last log lines" in text
+    # the recorder was stopped cleanly by the bring-up: what it had is analysable
+    result = analyse_bag(tmp_path / "bag", "ftc", 4.0)
+    assert 4.5 <= result.run.t[-1] < 30.0
+
+
+@pytest.fixture
+def graph(tmp_path: Path) -> Iterator[tuple[Path, dict[str, subprocess.Popen[bytes]], dict[str, str]]]:
+    config = _config(tmp_path, 1000.0)
+    env = isolated_env(int(os.environ["ROS_DOMAIN_ID"]))
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    yield config, procs, env
+    for p in procs.values():
+        if p.poll() is None:
+            p.kill()
+        p.wait()
+
+
+def _start(procs: dict[str, subprocess.Popen[bytes]], name: str, config: Path, env: dict[str, str],
+           tmp_path: Path, extra: list[str] | None = None) -> None:
+    log = (tmp_path / f"{name}-{len(procs)}.log").open("wb")
+    procs[f"{name}#{len(procs)}"] = subprocess.Popen(
+        [executable(name), *ros_args(config, extra or [])], env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
+        graph: tuple[Path, dict[str, subprocess.Popen[bytes]], dict[str, str]], tmp_path: Path) -> None:
+    config, procs, env = graph
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    watcher = Node("crash_watcher", context=context)
+    seen = {"t": -1.0}
+
+    def on_clock(msg: Clock) -> None:
+        seen["t"] = from_stamp(msg.clock)
+
+    watcher.create_subscription(Clock, topics.CLOCK, on_clock, STEP_QOS)
+    ex = make_executor(context)
+    ex.add_node(watcher)
+
+    def wait_for(cond: object, what: str, timeout: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout
+        while not cond():  # type: ignore[operator]
+            assert time.monotonic() < deadline, f"timed out: {what}"
+            ex.spin_once(timeout_sec=0.05)
+
+    try:
+        for name in ("fault_injector", "trajectory_generator", "ftc_controller"):
+            _start(procs, name, config, env, tmp_path)
+        wait_for(lambda: {"fault_injector", "trajectory_generator", "ftc_controller"} <= set(watcher.get_node_names()),
+                 "discovery")
+        _start(procs, "arm_plant", config, env, tmp_path, ["arm_plant:wait_for_fault_injector:=1"])
+        wait_for(lambda: seen["t"] > 0.5, "the run to start")
+        controller = next(p for n, p in procs.items() if n.startswith("ftc_controller"))
+        controller.send_signal(signal.SIGKILL)
+        controller.wait()
+        wait_for(lambda: "ftc_controller" not in watcher.get_node_names(), "the controller to vanish")
+        stopped_at = seen["t"]
+        deadline = time.monotonic() + 1.0  # lockstep: no controller, no sim time
+        wait_for(lambda: time.monotonic() > deadline, "a quiet second")
+        assert seen["t"] - stopped_at < 0.05
+        alive = {n: p.poll() for n, p in procs.items() if not n.startswith("ftc_controller")}
+        assert all(code is None for code in alive.values()), f"others died with the controller: {alive}"
+        _start(procs, "ftc_controller", config, env, tmp_path)  # restarted
+        wait_for(lambda: seen["t"] > stopped_at + 1.0, "the run to resume")
+        for name in ("trajectory_generator", "fault_injector"):  # these may die without stopping the run
+            victim = next(p for n, p in procs.items() if n.startswith(name))
+            victim.send_signal(signal.SIGKILL)
+            victim.wait()
+        t = seen["t"]
+        wait_for(lambda: seen["t"] > t + 1.0, "the run to go on without them")
+        plant_log = next(tmp_path.glob("arm_plant-*.log")).read_text()
+        assert "no command publisher" in plant_log and "a controller is back" in plant_log
+    finally:
+        watcher.destroy_node()
+        rclpy.try_shutdown(context=context)
