@@ -238,3 +238,77 @@ def format_table3(result: dict[str, Any]) -> str:
                      f"{TABLE3[name].exec_time_s / paper_ctc:>13.2f}{m['chattering_nm_per_s']:>13.2f}{graph_cols}")
     lines.append(f"\nFig. 5 with all five methods: {result['fig5']}")
     return "\n".join(lines)
+
+
+def realtime(
+    config: Path,
+    duration: float = 60.0,
+    rate_hz: float = 500.0,
+    load: bool = True,
+    domain_id: int | None = None,
+    progress: TextIO | None = sys.stderr,
+    pin: bool = True,
+) -> dict[str, Any]:
+    """The graph in realtime sync as separate processes, with the other cores busy.
+
+    ``pin``: the plant and the controller on the last CPU (``ftc_arm run --pin``), the load
+    and the other nodes on the others, as a real-time deployment would reserve a core.
+
+    The plant steps on a wall-clock timer at ``rate_hz`` (dt = 1 / rate_hz, real-time factor
+    1) for ``duration`` seconds; a busy-loop process per other CPU loads the machine. Late
+    steps and command latency (state published to the first command after it) come from the
+    plant's /diagnostics.
+    """
+    import subprocess
+    import tempfile
+
+    from .graph import Progress, isolated_env, run_processes
+
+    dt = 1.0 / rate_hz
+    overrides = ["arm_plant:sync:=realtime", "arm_plant:real_time_factor:=1.0", f"arm_plant:dt:={dt!r}",
+                 f"trajectory_generator:duration:={duration!r}", "fault_injector:fault_time:=4.0"]
+    burners: list[subprocess.Popen[bytes]] = []
+    cpus = sorted(os.sched_getaffinity(0))
+    pin_cpu = cpus[-1] if pin and len(cpus) > 1 else None
+    if load:
+        for cpu in cpus[:-1] or cpus:
+            burner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            if pin_cpu is not None:
+                os.sched_setaffinity(burner.pid, {cpu})
+            burners.append(burner)
+    watch = Progress(duration=duration, dt=dt, out=progress, collect_diagnostics=True)
+    try:
+        with tempfile.TemporaryDirectory(prefix="ftc_arm_rt_") as tmp:
+            run_processes(config, overrides, watch, Path(tmp) / "bag", Path(tmp) / "logs", isolated_env(domain_id),
+                          timeout_s=duration * 5 + 60, pin_cpu=pin_cpu)
+    finally:
+        for b in burners:
+            b.kill()
+            b.wait()
+    stats = watch.diagnostics.get("arm_plant: commands", {})
+    return {
+        "duration_s": duration, "rate_hz": rate_hz, "period_ms": 1e3 * dt, "load_processes": len(burners),
+        "pinned_cpu": pin_cpu,
+        "steps": int(stats.get("steps", "0")), "late_steps_pct": float(stats.get("late_steps_pct", "nan")),
+        "missing_commands": int(stats.get("missing_commands", "0")),
+        "latency_p50_ms": float(stats.get("latency_p50_ms", "nan")),
+        "latency_p99_ms": float(stats.get("latency_p99_ms", "nan")),
+        "watchdog_trips": int(stats.get("watchdog_trips", "0")),
+        "targets": {"late_steps_pct": 1.0, "latency_p99_ms": 1e3 * dt},
+    }
+
+
+def format_realtime(result: dict[str, Any]) -> str:
+    """Human-readable lines of :func:`realtime`'s result."""
+    late_ok = "ok" if result["late_steps_pct"] < result["targets"]["late_steps_pct"] else "MISS"
+    lat_ok = "ok" if result["latency_p99_ms"] < result["targets"]["latency_p99_ms"] else "MISS"
+    return "\n".join([
+        f"realtime sync, separate processes, {result['duration_s']:g} s at {result['rate_hz']:g} Hz "
+        f"(period {result['period_ms']:g} ms), {result['load_processes']} busy-loop process(es) loading the machine"
+        + (f", plant and controller on CPU {result['pinned_cpu']}" if result["pinned_cpu"] is not None else ""),
+        f"  steps {result['steps']}, late steps {result['late_steps_pct']:.3f} % (target < 1 %: {late_ok}), "
+        f"steps without a fresh command {result['missing_commands']}",
+        f"  command latency p50 {result['latency_p50_ms']:.3f} ms, p99 {result['latency_p99_ms']:.3f} ms "
+        f"(target p99 < {result['targets']['latency_p99_ms']:g} ms: {lat_ok}); "
+        f"watchdog trips {result['watchdog_trips']}",
+    ])

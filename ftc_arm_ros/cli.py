@@ -131,10 +131,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     config = (args.config or default_config_path()).resolve()
     results: dict[str, object] = {}
     texts = []
-    if args.offline or not (args.graph or args.table3):
+    if args.offline or not (args.graph or args.table3 or args.realtime):
         offline = bench.offline(load_scenario(config), repeat=args.repeat or 7)
         results["offline"] = offline
         texts.append(bench.format_offline(offline))
+    if args.realtime:
+        rt = bench.realtime(config, duration=args.duration, rate_hz=args.rate, load=not args.no_load,
+                            domain_id=args.domain_id, pin=not args.no_pin)
+        results["realtime"] = rt
+        texts.append(bench.format_realtime(rt))
     if args.table3:
         t3 = bench.table3(config, args.plots, repeat=args.repeat or 5, graph=not args.offline_only)
         results["table3"] = t3
@@ -210,6 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
                          help="all five methods offline and through the graph: Table 3 beside the paper's, "
                               "time ratios to ctc, chattering, Fig. 5")
     p_bench.add_argument("--offline-only", action="store_true", help="table3: skip the graph runs")
+    p_bench.add_argument("--realtime", action="store_true",
+                         help="realtime sync under load: late steps and command latency p50/p99")
+    p_bench.add_argument("--duration", type=float, default=60.0, help="realtime: seconds to run (default 60)")
+    p_bench.add_argument("--rate", type=float, default=500.0, help="realtime: plant rate in Hz (default 500)")
+    p_bench.add_argument("--no-load", action="store_true", help="realtime: do not load the other cores")
+    p_bench.add_argument("--no-pin", action="store_true",
+                         help="realtime: leave plant and controller unpinned (default: last CPU, load elsewhere)")
     p_bench.add_argument("--plots", type=Path, default=Path("runs/table3"),
                          help="table3: folder for fig5_comparison.png (default runs/table3)")
     p_bench.add_argument("--repeat", type=int, default=None,

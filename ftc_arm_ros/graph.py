@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import IO, Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -118,6 +119,9 @@ class Progress:
     _last_line: float = -1e9
     collect_states: bool = False
     states: list[tuple[float, float, float, float, float]] = field(default_factory=list)
+    collect_diagnostics: bool = False
+    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
+    """Latest key-values of each /diagnostics status seen, by status name."""
 
     @property
     def done(self) -> bool:
@@ -149,7 +153,14 @@ class Progress:
         node.create_subscription(Log, topics.ROSOUT, self.on_log, ROSOUT_QOS)
         if self.collect_states:
             node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
+        if self.collect_diagnostics:
+            node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics, 10)
         return node
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """Keep the latest values of every status."""
+        for status in msg.status:
+            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
 
     @property
     def real_time_factor(self) -> float:

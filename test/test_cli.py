@@ -98,3 +98,15 @@ def test_bench_table3_has_all_five_methods_ratios_and_fig5(tmp_path: Path, capsy
     assert methods["ctc"]["ratio_to_ctc"] == 1.0
     assert all(m["report"]["exec_time_s"] > 0 and m["chattering_nm_per_s"] > 0 for m in methods.values())
     assert (tmp_path / "fig5_comparison.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_realtime_reports_late_steps_and_latency(tmp_path: Path) -> None:
+    from ftc_arm_ros import bench
+
+    # 500 Hz: the paper's gains need dt <= about 3 ms (Ks dt / J2 < 2 on the light joint 2)
+    res = bench.realtime(PAPER_YAML, duration=1.5, rate_hz=500.0, load=False,
+                         domain_id=int(os.environ["ROS_DOMAIN_ID"]), progress=None)
+    assert res["steps"] > 300  # about 750; the plant's own count, from /diagnostics
+    assert 0.0 <= res["late_steps_pct"] <= 100.0
+    assert 0.0 < res["latency_p50_ms"] <= res["latency_p99_ms"]
+    assert "command latency p50" in bench.format_realtime(res)

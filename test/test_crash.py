@@ -28,6 +28,13 @@ from ftc_arm_ros.nodes.common import STEP_QOS, from_stamp, make_executor
 from .conftest import PAPER_YAML
 
 
+def _crash_env(offset: int) -> dict[str, str]:
+    """A domain of its own: a SIGKILLed participant stays matched until its DDS lease (20 s)
+    runs out, which would stall other tests' acknowledged writes on the same domain."""
+    base = int(os.environ["ROS_DOMAIN_ID"])
+    return isolated_env((base - 10 + 45 + offset) % 90 + 10)
+
+
 def _config(tmp_path: Path, duration: float) -> Path:
     doc = yaml.safe_load(PAPER_YAML.read_text())
     doc["trajectory_generator"]["ros__parameters"]["duration"] = duration
@@ -63,8 +70,7 @@ def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Pat
     thread = threading.Thread(target=killer)
     thread.start()
     with pytest.raises(GraphError) as exc:
-        run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs",
-                      isolated_env(int(os.environ["ROS_DOMAIN_ID"])), timeout_s=60)
+        run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs", _crash_env(0), timeout_s=60)
     thread.join()
     text = str(exc.value)
     assert "ftc_controller exited early with status -9" in text and "last log lines" in text
@@ -76,7 +82,7 @@ def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Pat
 @pytest.fixture
 def graph(tmp_path: Path) -> Iterator[tuple[Path, dict[str, subprocess.Popen[bytes]], dict[str, str]]]:
     config = _config(tmp_path, 1000.0)
-    env = isolated_env(int(os.environ["ROS_DOMAIN_ID"]))
+    env = _crash_env(1)
     procs: dict[str, subprocess.Popen[bytes]] = {}
     yield config, procs, env
     for p in procs.values():
@@ -96,7 +102,7 @@ def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
         graph: tuple[Path, dict[str, subprocess.Popen[bytes]], dict[str, str]], tmp_path: Path) -> None:
     config, procs, env = graph
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
     watcher = Node("crash_watcher", context=context)
     seen = {"t": -1.0}
 

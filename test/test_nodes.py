@@ -384,3 +384,25 @@ def test_diagnostics_show_a_failing_actuator_and_the_watchdog(ros: rclpy.Context
     assert levels["arm_plant: inputs"] == DiagnosticStatus.OK
     for n in (plant, probe, probe2):
         n.destroy_node()
+
+
+def test_controller_starts_a_new_run_when_sim_time_goes_back_to_zero(ros: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=ros)
+    gen = TrajectoryGenerator(context=ros)
+    probe = Node("probe", context=ros)
+    got: list[list[float]] = []
+    probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
+                             STEP_QOS)
+    pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    nodes = [ctrl, gen, probe]
+    spin_until(ros, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
+    for k in range(3):
+        pub.publish(state_msg(k * 1e-3, [0.0, 0.0], [0.5, 0.5]))
+    spin_until(ros, nodes, lambda: len(got) == 3)
+    pub.publish(state_msg(1e-3, [0.0, 0.0], [0.5, 0.5]))  # older stamp: dropped
+    pub.publish(state_msg(0.0, [0.0, 0.0], [0.5, 0.5]))  # back to 0: a restarted plant, a new run
+    spin_until(ros, nodes, lambda: len(got) == 4)
+    assert ctrl.runs_started == 1 and ctrl.drops.counts[topics.JOINT_STATES] == 1
+    assert got[3] == got[0]  # the law started afresh: the same first answer
+    for n in nodes:
+        n.destroy_node()

@@ -12,7 +12,8 @@ command publisher exists; pacing and start-up timers run on a steady clock becau
 is the /clock source.
 
 Realtime: a steady timer steps every dt / real_time_factor wall seconds with the latest valid
-command, counting steps without a fresh command (missing) and late ticks. The watchdog: once
+command, counting steps without a fresh command (missing) and late ticks (more than 1.5
+periods after the previous one, which includes a tick the timer skipped). The watchdog: once
 no valid command came for ``command_timeout`` wall seconds, the plant applies
 ``watchdog_action`` (hold the last command, zero, or gravity compensation G(q)) and says so;
 the next valid command releases it.
@@ -32,6 +33,7 @@ import math
 import time
 from typing import Any, cast
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -90,6 +92,9 @@ class ArmPlant(Node):
         self.controller_lost = False
         self.resent_states = 0
         self.refused_steps = 0
+        self.latencies: list[float] = []
+        """Realtime: wall seconds from publishing a state to the first command after it."""
+        self._state_wall = 0.0
         self._last_command_wall = time.monotonic()
 
         self._state_msg = JointState()
@@ -111,7 +116,7 @@ class ArmPlant(Node):
         if self.config.sync == "realtime":
             rtf = self.config.real_time_factor or 1.0
             self._period = self.config.dt / rtf
-            self._next_tick = 0.0
+            self._last_tick: float | None = None
             self._tick_timer = self.create_timer(self._period, self._realtime_tick, clock=steady)
 
     @property
@@ -138,7 +143,6 @@ class ArmPlant(Node):
                 and self._state_pub.get_subscription_count() >= needed):
             self.started = True
             self._start_timer.cancel()
-            self._next_tick = time.monotonic()
             self._publish_state()
 
     def _publish_state(self) -> None:
@@ -153,6 +157,7 @@ class ArmPlant(Node):
         msg.effort = self.last_tau
         self._state_pub.publish(msg)
         self.waiting = True
+        self._state_wall = time.monotonic()
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         self.drops.took(topics.COMMANDS)
@@ -163,9 +168,13 @@ class ArmPlant(Node):
         if abs(u[0]) > self.config.max_command or abs(u[1]) > self.config.max_command:
             self.drops.drop(topics.COMMANDS, f"command {list(u)} beyond max_command {self.config.max_command:g} N m")
             return
+        now = time.monotonic()
+        if self.waiting and self.config.sync == "realtime":  # the answer to the latest state
+            self.latencies.append(now - self._state_wall)
+            self.waiting = False
         self._latest_command = u
         self._fresh_command = True
-        self._last_command_wall = time.monotonic()
+        self._last_command_wall = now
         if self.config.sync == "lockstep" and self.started and self.waiting and self.context.ok():
             self.waiting = False
             self.step(u)
@@ -224,12 +233,13 @@ class ArmPlant(Node):
         self.k += 1
 
     def _realtime_tick(self) -> None:
-        if not self.started or self._latest_command is None:
+        if not self.started or self._latest_command is None or not self.context.ok():
             return
         now = time.monotonic()
-        if now - self._next_tick > self._period:
+        # late: more than half a period after the previous tick's due time (a skipped tick too)
+        if self._last_tick is not None and now - self._last_tick > 1.5 * self._period:
             self.late_steps += 1
-        self._next_tick += self._period
+        self._last_tick = now
         if not self._fresh_command:
             self.missing_commands += 1
         self._fresh_command = False
@@ -294,7 +304,14 @@ class ArmPlant(Node):
             cmd = ("ERROR", "no controller: waiting for a command publisher")
         else:
             cmd = ("OK", "commands arriving" if self.started else "waiting to start")
+        timing: dict[str, object] = {}
+        if self.config.sync == "realtime" and self.latencies:
+            p50, p99 = np.percentile(self.latencies, [50, 99])
+            timing = {"steps": self.k, "late_steps_pct": f"{100.0 * self.late_steps / max(self.k, 1):.3f}",
+                      "latency_p50_ms": f"{1e3 * p50:.4f}", "latency_p99_ms": f"{1e3 * p99:.4f}",
+                      "period_ms": f"{1e3 * self._period:.4f}"}
         statuses = [diagnostic(self, "commands", *cmd, {
+            **timing,
             "sim_time_s": f"{self.t:.3f}", "sync": self.config.sync, "watchdog_trips": self.watchdog_trips,
             "watchdog_steps": self.watchdog_steps, "missing_commands": self.missing_commands,
             "late_steps": self.late_steps, "resent_states": self.resent_states,

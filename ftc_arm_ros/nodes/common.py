@@ -248,7 +248,12 @@ def spin_until_shutdown(executor: Executor) -> None:
     """
     never: Future = Future()
     while rclpy.ok():
-        executor.spin_until_future_complete(never, timeout_sec=0.5)
+        try:
+            executor.spin_until_future_complete(never, timeout_sec=0.5)
+        except Exception:
+            if rclpy.ok():
+                raise
+            return  # a callback that ran into the shutdown (its publisher's context is gone): done
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
