@@ -56,15 +56,16 @@ def _pids_of(name: str, config: Path) -> list[int]:
     return pids
 
 
-def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Path) -> None:
+@pytest.mark.parametrize("victim", ["ftc_controller", "bag_recorder"])
+def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Path, victim: str) -> None:
     config = _config(tmp_path, 30.0)
     progress = Progress(duration=30.0, dt=1e-3, out=None)
 
     def killer() -> None:
         deadline = time.monotonic() + 60
-        while progress.sim_time < 4.5 and time.monotonic() < deadline:  # past the fault
+        while progress.sim_time < 7.0 and time.monotonic() < deadline:  # well past the fault
             time.sleep(0.02)
-        for pid in _pids_of("ftc_controller", config):
+        for pid in _pids_of(victim, config):
             os.kill(pid, signal.SIGKILL)
 
     thread = threading.Thread(target=killer)
@@ -73,10 +74,11 @@ def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Pat
         run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs", _crash_env(0), timeout_s=60)
     thread.join()
     text = str(exc.value)
-    assert "ftc_controller exited early with status -9" in text and "last log lines" in text
-    # the recorder was stopped cleanly by the bring-up: what it had is analysable
+    assert f"{victim} exited early with status -9" in text and "last log lines" in text
+    # stopped cleanly by the bring-up, or killed and recovered: what the recorder had is analysable
     result = analyse_bag(tmp_path / "bag", "ftc", 4.0)
-    assert 4.5 <= result.run.t[-1] < 30.0
+    assert (result.recovery is not None) == (victim == "bag_recorder")
+    assert 4.5 <= result.run.t[-1] < 30.0  # a flush (0.5 s wall) behind the kill at most
 
 
 @pytest.fixture
