@@ -295,14 +295,14 @@ def load_scenario(path: str | Path) -> Scenario:
     return replace(scenario, source=p)
 
 
-def default_config_path() -> Path:
-    """``config/paper.yaml`` of a source checkout, else of the installed share directory."""
-    here = Path(__file__).resolve().parents[2] / "config" / "paper.yaml"
+def default_config_path(name: str = "paper.yaml") -> Path:
+    """``config/<name>`` of a source checkout, else of the installed share directory."""
+    here = Path(__file__).resolve().parents[2] / "config" / name
     if here.is_file():
         return here
     try:
         from ament_index_python.packages import get_package_share_directory
 
-        return Path(get_package_share_directory("ftc_arm_ros")) / "config" / "paper.yaml"
-    except (ImportError, LookupError):
+        return Path(get_package_share_directory("ftc_arm_ros")) / "config" / name
+    except (ImportError, LookupError, OSError):  # OSError: AMENT_PREFIX_PATH unset (no ROS install)
         return here
