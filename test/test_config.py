@@ -50,7 +50,7 @@ def test_paper_config_loads_the_table_1_arm_and_fault() -> None:
          r"fault_injector\.alpha_fault: an element is out of range .* each > 0 and <= 1"),
         (_with("fault_injector", "alpha_fault", [0.5, 1.2]), r"each > 0 and <= 1"),
         (_with("arm_plant", "dt", "0.001"), r"arm_plant\.dt: not a number \(got '0\.001'\)"),
-        (_with("arm_plant", "dt", float("nan")), r"arm_plant\.dt: out of range"),
+        (_with("arm_plant", "dt", float("nan")), r"arm_plant\.dt: not finite"),
         (_with("arm_plant", "gravity", True), r"arm_plant\.gravity: not a number \(got True\)"),
         (_with("ftc_controller", "controller", "pid"),
          r"ftc_controller\.controller: unknown value \(got 'pid'\); expected one of 'ftc', 'ctc'"),
@@ -115,3 +115,14 @@ def test_masses_and_lengths_that_break_the_inertia_matrix_are_refused() -> None:
         scenario_with(arm_plant__link_masses=[1.0, 5e-324])
     with pytest.raises(ConfigError, match=r"ftc_controller.link_masses/link_lengths"):
         scenario_with(ftc_controller__link_lengths=[1e200, 0.4])
+
+
+def test_non_finite_values_are_refused_everywhere() -> None:
+    import math
+
+    from .conftest import scenario_with
+
+    with pytest.raises(ConfigError, match=r"trajectory_generator.duration: not finite"):
+        scenario_with(trajectory_generator__duration=math.inf)
+    with pytest.raises(ConfigError, match=r"ftc_controller.gamma: an element is not finite"):
+        scenario_with(ftc_controller__gamma=[math.nan, 1.0])

@@ -280,3 +280,60 @@ def test_fault_injector_survives_time_jumps_parameters_and_service_calls(ros: rc
     assert answers > 0
     for n in (inj, fuzzer):
         n.destroy_node()
+
+
+def test_recorder_and_generator_survive_junk_and_random_parameters(ros: rclpy.Context, tmp_path: Any) -> None:
+    from rosbags.highlevel import AnyReader
+
+    from ftc_arm_ros.core.params import RECORDER_PARAMS, TRAJECTORY_PARAMS
+    from ftc_arm_ros.nodes.bag_recorder import BagRecorder
+    from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
+
+    rng = random.Random(SEED + 3)
+    rec = BagRecorder(context=ros, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")), Parameter("storage", value="mcap")])
+    gen = TrajectoryGenerator(context=ros)
+    fuzzer = Node("fuzzer", context=ros)
+    trajectories: list[JointTrajectory] = []
+    fuzzer.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, trajectories.append, LATCHED_QOS)
+    pubs: dict[str, Any] = {
+        topics.JOINT_STATES: fuzzer.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS),
+        topics.CLOCK: fuzzer.create_publisher(Clock, topics.CLOCK, STEP_QOS),
+        topics.ALPHA_HAT: fuzzer.create_publisher(Float64MultiArray, topics.ALPHA_HAT, STEP_QOS),
+    }
+    ex = make_executor(ros)
+    for n in (rec, gen, fuzzer):
+        ex.add_node(n)
+    spin_until(ex, lambda: all(t in rec.counts for t in pubs) and bool(trajectories), "the recorder's subscriptions")
+    sent = dict.fromkeys(pubs, 0)
+    negative = 0
+    for i in range(2000):
+        topic = rng.choice(list(pubs))
+        sec = rng.choice([0, 1, 5, 2**31 - 1, -1, -(2**31)])
+        stamp = Time(sec=sec, nanosec=rng.randrange(10**9))
+        if topic == topics.JOINT_STATES:
+            msg: Any = JointState()
+            msg.header.stamp = stamp
+            msg.name = rng.choice([["joint1", "joint2"], [], ["x" * 300]])
+            msg.position = values(rng, 1e300)
+        elif topic == topics.CLOCK:
+            msg = Clock(clock=stamp)
+        else:
+            msg = Float64MultiArray(data=values(rng, 1e300))
+        negative += topic != topics.ALPHA_HAT and sec < 0
+        sent[topic] += 1
+        pubs[topic].publish(msg)
+        spin_until(ex, lambda: rec.counts.get(topic, 0) == sent[topic], "a recorded message")  # noqa: B023
+        if i % 20 == 0:
+            fuzz_params(rng, rec, RECORDER_PARAMS, 1)
+            fuzz_params(rng, gen, TRAJECTORY_PARAMS, 1)
+    assert rec.counts == {**rec.counts, **sent}, f"seed {SEED}: recorded {rec.counts}, sent {sent}"
+    assert rec.unreadable_stamps == negative, f"seed {SEED}: {rec.unreadable_stamps} unreadable, {negative} sent"
+    assert gen.set_parameters([Parameter("amplitude", value=[0.1, 0.1])])[0].successful  # still serving
+    assert gen.params.values["amplitude"] == (0.1, 0.1)
+    rec.close()
+    with AnyReader([tmp_path / "bag"]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert all(counts[t] == n for t, n in sent.items()), f"seed {SEED}: the bag holds {counts}, sent {sent}"
+    for n in (rec, gen, fuzzer):
+        n.destroy_node()

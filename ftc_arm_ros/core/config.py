@@ -168,6 +168,21 @@ def check_arm(v: dict[str, ParamValue], node: str) -> None:
         )
 
 
+MAX_TRAJECTORY_POINTS = 1_000_000
+"""The generator publishes the whole trajectory at once; beyond this it is no longer a message."""
+
+
+def check_trajectory(v: dict[str, ParamValue]) -> None:
+    """Whether duration / point_period gives a publishable number of points."""
+    duration, period = cast(float, v["duration"]), cast(float, v["point_period"])
+    points = duration / period
+    if not points <= MAX_TRAJECTORY_POINTS:
+        raise ConfigError(
+            f"trajectory_generator.duration: {duration:g} s at point_period {period:g} s is {points:.3g} points; "
+            f"at most {MAX_TRAJECTORY_POINTS:,} (a shorter duration or a longer point_period)"
+        )
+
+
 def check_controller(v: dict[str, ParamValue]) -> None:
     """Rules across ftc_controller parameters that single-value checks cannot see."""
     check_arm(v, "ftc_controller")
@@ -260,6 +275,7 @@ def scenario_from_mapping(document: object, source: str = "<config>") -> Scenari
     check_arm(plant_values, "arm_plant")
     plant = plant_from(plant_values)
     traj = node_values("trajectory_generator", sections["trajectory_generator"])
+    check_trajectory(traj)
     rec = node_values("bag_recorder", sections.get("bag_recorder", {}))
     duration = cast(float, traj["duration"])
     if duration < plant.dt:

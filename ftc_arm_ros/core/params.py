@@ -82,6 +82,8 @@ def validate(spec: ParamSpec, value: object, where: str = "") -> ParamValue:
         if not _is_number(value):
             raise refuse("not a number")
         x = float(value)  # type: ignore[arg-type]
+        if not math.isfinite(x):
+            raise refuse("not finite")
         if not _in_range(spec, x):
             raise refuse("out of range")
         return x
@@ -108,6 +110,8 @@ def validate(spec: ParamSpec, value: object, where: str = "") -> ParamValue:
     if not all(_is_number(v) for v in value):
         raise refuse("list holds a non-number")
     values = tuple(float(v) for v in value)
+    if not all(math.isfinite(v) for v in values):
+        raise refuse("an element is not finite")
     if not all(_in_range(spec, v) for v in values):
         raise refuse("an element is out of range")
     return values

@@ -16,7 +16,7 @@ from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .. import topics
-from ..core.config import trajectory_from
+from ..core.config import check_trajectory, trajectory_from
 from ..core.params import TRAJECTORY_PARAMS
 from ..core.trajectory import sample_points
 from .common import LATCHED_QOS, SchemaParameters, run_node, to_stamp
@@ -44,7 +44,7 @@ class TrajectoryGenerator(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("trajectory_generator", **kwargs)
-        self.params = SchemaParameters(self, TRAJECTORY_PARAMS)
+        self.params = SchemaParameters(self, TRAJECTORY_PARAMS, check=check_trajectory)
         self.params.on_change = self._republish
         self._pub = self.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
         self.published = 0
