@@ -1,8 +1,8 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- Fast DDS default participant profile that ftc_arm run gives every node (README, "Reliability").
-     A participant that stops announcing itself (a SIGKILLed node) is dropped after 2 s instead of
-     Fast DDS's default 20 s, so the graph notices a lost node quickly. Use it elsewhere with
-     FASTRTPS_DEFAULT_PROFILES_FILE=<this file>. -->
+<!-- Optional Fast DDS default participant profile (README, "Reliability"): a participant that
+     stops announcing itself (a SIGKILLed node) is dropped after 2 s instead of Fast DDS's default
+     20 s, so the graph notices a lost node quickly. Opt in with
+     FASTRTPS_DEFAULT_PROFILES_FILE=<this file> for every process of the graph; not the default. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="ftc_arm_default" is_default_profile="true">
     <rtps>

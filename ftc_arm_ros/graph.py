@@ -29,7 +29,6 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from . import topics
-from .core.config import default_config_path
 from .core.errors import FtcArmError
 from .nodes.common import STEP_QOS, from_stamp, make_executor, steady_clock
 
@@ -193,24 +192,13 @@ def ros_args(config: Path, overrides: Sequence[str]) -> list[str]:
     return args
 
 
-PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
-
-
 def isolated_env(domain_id: int | None, network: bool = False) -> dict[str, str]:
-    """Environment with a ROS domain and localhost-only discovery unless ``network``.
-
-    Unless the user set one, it also points Fast DDS at config/fastdds_profile.xml, whose
-    2-s participant lease lets the graph notice a killed node within about 2 s (20 s by
-    default).
-    """
+    """Environment with a ROS domain and localhost-only discovery unless ``network``."""
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     if not network:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    profile = default_config_path("fastdds_profile.xml")
-    if PROFILES_ENV not in env and profile.is_file():
-        env[PROFILES_ENV] = str(profile)
     return env
 
 
@@ -297,7 +285,7 @@ def run_composed(
         restore()
 
 
-_ROS_ENV = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILES_ENV)
+_ROS_ENV = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")
 
 
 def _apply_ros_env(env: dict[str, str] | None) -> Callable[[], None]:
