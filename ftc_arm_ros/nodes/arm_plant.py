@@ -54,8 +54,10 @@ from .common import (
     closing_logger,
     diagnostic,
     diagnostics_publisher,
+    effectiveness_pair,
     finite_pair,
     run_node,
+    schedule_event,
     steady_clock,
     to_stamp,
 )
@@ -182,10 +184,9 @@ class ArmPlant(Node):
 
     def _on_alpha(self, msg: Float64MultiArray) -> None:
         self.drops.took(topics.ACTUATOR_EFFECTIVENESS)
-        a = finite_pair(msg.data)
-        if isinstance(a, str) or not all(0.0 < v <= 1.0 for v in a):
-            self.drops.drop(topics.ACTUATOR_EFFECTIVENESS,
-                            a if isinstance(a, str) else f"alpha {list(a)} outside (0, 1]")
+        a = effectiveness_pair(msg.data)
+        if isinstance(a, str):
+            self.drops.drop(topics.ACTUATOR_EFFECTIVENESS, a)
             return
         self._incoming_alpha = a
         self._heard_alpha = True
@@ -193,17 +194,14 @@ class ArmPlant(Node):
 
     def _on_schedule(self, msg: Float64MultiArray) -> None:
         self.drops.took(topics.FAULT_SCHEDULE)
-        data = list(msg.data)
-        if len(data) != 3:
-            self.drops.drop(topics.FAULT_SCHEDULE, f"expected [t, alpha1, alpha2], got {len(data)} values")
+        event = schedule_event(msg.data)
+        if isinstance(event, str):
+            self.drops.drop(topics.FAULT_SCHEDULE, event)
             return
-        a = finite_pair(data[1:])
-        if isinstance(a, str) or not all(0.0 < v <= 1.0 for v in a) or not math.isfinite(data[0]):
-            self.drops.drop(topics.FAULT_SCHEDULE, f"invalid event {data}")
-            return
-        self._scheduled = None if data[0] < 0 else (data[0], a[0], a[1])
+        t_f, a = event
+        self._scheduled = None if t_f < 0 else (t_f, a[0], a[1])
         self._heard_schedule = True
-        self.get_logger().info(f"fault schedule received at t = {self.t:.3f} s: {data}")
+        self.get_logger().info(f"fault schedule received at t = {self.t:.3f} s: {list(msg.data)}")
 
     def step(self, u: tuple[float, float]) -> None:
         """Apply u over one step from the current state (the core's step, exactly)."""

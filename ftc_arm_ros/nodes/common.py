@@ -230,6 +230,27 @@ EXECUTOR_ENV = "FTC_ARM_EXECUTOR"
 """Environment variable naming the executor: ``events`` (default) or ``single`` (for benchmarks)."""
 
 
+def effectiveness_pair(data: Sequence[float]) -> tuple[float, float] | str:
+    """Two actuator effectiveness values, each in (0, 1], or the reason they are not."""
+    a = finite_pair(data)
+    if isinstance(a, str):
+        return a
+    if not all(0.0 < v <= 1.0 for v in a):
+        return f"alpha {list(a)} outside (0, 1]"
+    return a
+
+
+def schedule_event(data: Sequence[float]) -> tuple[float, tuple[float, float]] | str:
+    """A /fault_injector/schedule event ``[t_f, alpha1, alpha2]`` (t_f < 0: none), or why not."""
+    if len(data) != 3:
+        return f"expected [t, alpha1, alpha2], got {len(data)} values"
+    t_f = float(data[0])
+    if not math.isfinite(t_f):
+        return f"non-finite event time in {list(data)}"
+    alpha = effectiveness_pair(data[1:])
+    return alpha if isinstance(alpha, str) else (t_f, alpha)
+
+
 def make_executor(context: rclpy.Context | None = None) -> Executor:
     """The executor every node runs on (README, "Executor choice" for the measurements)."""
     name = os.environ.get(EXECUTOR_ENV, "events")

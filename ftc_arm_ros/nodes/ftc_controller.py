@@ -41,9 +41,9 @@ from .common import (
     closing_logger,
     diagnostic,
     diagnostics_publisher,
-    finite_pair,
     from_stamp,
     run_node,
+    schedule_event,
     steady_clock,
     to_stamp,
 )
@@ -132,14 +132,14 @@ class FtcControllerNode(Node):
         a fault still in the future: one that has happened stays known.
         """
         self.drops.took(topics.FAULT_SCHEDULE)
-        data = list(msg.data)
-        alpha = finite_pair(data[1:]) if len(data) == 3 else "expected [t, alpha1, alpha2]"
-        if isinstance(alpha, str) or not all(0.0 < a <= 1.0 for a in alpha) or not isfinite(data[0]):
-            self.drops.drop(topics.FAULT_SCHEDULE, alpha if isinstance(alpha, str) else f"invalid event {data}")
+        event = schedule_event(msg.data)
+        if isinstance(event, str):
+            self.drops.drop(topics.FAULT_SCHEDULE, event)
             return
+        t_f, alpha = event
         now = self.last_t if self.last_t is not None else 0.0
-        if data[0] >= 0.0:
-            self.known_fault = StepFault(alpha_fault=alpha, fault_time=data[0])
+        if t_f >= 0.0:
+            self.known_fault = StepFault(alpha_fault=alpha, fault_time=t_f)
         elif self.known_fault is not None and not self.known_fault.active(now):
             self.known_fault = None
         self.law.know_fault(self.known_fault)
