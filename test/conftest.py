@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -38,3 +39,17 @@ def scenario_with(**overrides: Any) -> Scenario:
 @pytest.fixture(scope="session")
 def paper() -> Scenario:
     return scenario_with()
+
+
+@pytest.fixture
+def context() -> Iterator[Any]:
+    """An rclpy Context of its own for one test, shut down after it (rclpy imported here, after
+    the environment above is set)."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)

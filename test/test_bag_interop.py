@@ -8,13 +8,11 @@ the way rosbag2 stores it: wall-clock receive times as bag timestamps.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
 import pytest
-import rclpy
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
@@ -38,16 +36,6 @@ from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder
 from ftc_arm_ros.nodes.common import LATCHED_QOS
 
 from .test_bag_recorder import PUB_QOS, STORAGES, clock_msg, joint_msg, recorder, spin_until, stamp_ns
-
-
-@pytest.fixture
-def context() -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def plain(msg: Any, msgtype: str) -> Any:

@@ -14,13 +14,12 @@ import struct
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from rclpy.context import Context
 from rclpy.duration import Duration
@@ -53,16 +52,6 @@ TIMEOUT_S = 20.0
 
 
 # --- helpers -------------------------------------------------------------------------------
-
-
-@pytest.fixture
-def context() -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def spin_until(ex: Executor, cond: Callable[[], bool], what: str, timeout: float = TIMEOUT_S) -> None:

@@ -14,7 +14,7 @@ import math
 import os
 import random
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
 import pytest
@@ -39,14 +39,6 @@ from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
 SEED = int(os.environ.get("FTC_ARM_FUZZ_SEED", "20261212"))
 MAX_COMMAND = 1000.0
 WEIRD = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e300, 5e-324, 0.0, -0.0]
-
-
-@pytest.fixture
-def ros() -> Iterator[rclpy.Context]:
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.try_shutdown(context=context)
 
 
 def spin_until(executor: Any, cond: Callable[[], bool], what: str, timeout: float = 20.0) -> None:
@@ -110,15 +102,15 @@ def fuzz_params(rng: random.Random, node: Node, specs: tuple[ParamSpec, ...], n:
     params_still_valid(node, specs)
 
 
-def test_plant_survives_random_commands_alphas_schedules_and_parameters(ros: rclpy.Context) -> None:
+def test_plant_survives_random_commands_alphas_schedules_and_parameters(context: rclpy.Context) -> None:
     rng = random.Random(SEED)
-    plant = ArmPlant(context=ros, parameter_overrides=[Parameter("max_command", value=MAX_COMMAND)])
-    fuzzer = Node("fuzzer", context=ros)
+    plant = ArmPlant(context=context, parameter_overrides=[Parameter("max_command", value=MAX_COMMAND)])
+    fuzzer = Node("fuzzer", context=context)
     states: list[JointState] = []
     fuzzer.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
     pubs = {t: fuzzer.create_publisher(Float64MultiArray, t, STEP_QOS if t == topics.COMMANDS else LATCHED_QOS)
             for t in (topics.COMMANDS, topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE)}
-    ex = make_executor(ros)
+    ex = make_executor(context)
     ex.add_node(plant)
     ex.add_node(fuzzer)
     spin_until(ex, lambda: plant.started and all(p.get_subscription_count() > 0 for p in pubs.values()), "start")
@@ -185,16 +177,16 @@ def trajectory(rng: random.Random, defect: str | None = None) -> tuple[JointTraj
     return msg, defect == "none"
 
 
-def test_controller_survives_random_states_trajectories_schedules_and_parameters(ros: rclpy.Context) -> None:
+def test_controller_survives_random_states_trajectories_schedules_and_parameters(context: rclpy.Context) -> None:
     rng = random.Random(SEED + 1)
-    ctrl = FtcControllerNode(context=ros)
-    fuzzer = Node("fuzzer", context=ros)
+    ctrl = FtcControllerNode(context=context)
+    fuzzer = Node("fuzzer", context=context)
     commands: list[Float64MultiArray] = []
     fuzzer.create_subscription(Float64MultiArray, topics.COMMANDS, commands.append, STEP_QOS)
     js = fuzzer.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     traj = fuzzer.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
     sched = fuzzer.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
-    ex = make_executor(ros)
+    ex = make_executor(context)
     ex.add_node(ctrl)
     ex.add_node(fuzzer)
     first, _ = trajectory(rng, "none")  # a valid one first
@@ -245,15 +237,15 @@ def test_controller_survives_random_states_trajectories_schedules_and_parameters
         n.destroy_node()
 
 
-def test_fault_injector_survives_time_jumps_parameters_and_service_calls(ros: rclpy.Context) -> None:
+def test_fault_injector_survives_time_jumps_parameters_and_service_calls(context: rclpy.Context) -> None:
     rng = random.Random(SEED + 2)
-    inj = FaultInjector(context=ros)
-    fuzzer = Node("fuzzer", context=ros)
+    inj = FaultInjector(context=context)
+    fuzzer = Node("fuzzer", context=context)
     clock = fuzzer.create_publisher(Clock, topics.CLOCK, STEP_QOS)
     fuzzer.create_subscription(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, lambda m: None, LATCHED_QOS)
     inject = fuzzer.create_client(Trigger, topics.INJECT_SERVICE)
     clear = fuzzer.create_client(Trigger, topics.CLEAR_SERVICE)
-    ex = make_executor(ros)
+    ex = make_executor(context)
     ex.add_node(inj)
     ex.add_node(fuzzer)
     spin_until(ex, lambda: (inject.service_is_ready() and clear.service_is_ready()
@@ -282,7 +274,7 @@ def test_fault_injector_survives_time_jumps_parameters_and_service_calls(ros: rc
         n.destroy_node()
 
 
-def test_recorder_and_generator_survive_junk_and_random_parameters(ros: rclpy.Context, tmp_path: Any) -> None:
+def test_recorder_and_generator_survive_junk_and_random_parameters(context: rclpy.Context, tmp_path: Any) -> None:
     from rosbags.highlevel import AnyReader
 
     from ftc_arm_ros.core.params import RECORDER_PARAMS, TRAJECTORY_PARAMS
@@ -290,10 +282,10 @@ def test_recorder_and_generator_survive_junk_and_random_parameters(ros: rclpy.Co
     from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
 
     rng = random.Random(SEED + 3)
-    rec = BagRecorder(context=ros, parameter_overrides=[
+    rec = BagRecorder(context=context, parameter_overrides=[
         Parameter("output", value=str(tmp_path / "bag")), Parameter("storage", value="mcap")])
-    gen = TrajectoryGenerator(context=ros)
-    fuzzer = Node("fuzzer", context=ros)
+    gen = TrajectoryGenerator(context=context)
+    fuzzer = Node("fuzzer", context=context)
     trajectories: list[JointTrajectory] = []
     fuzzer.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, trajectories.append, LATCHED_QOS)
     pubs: dict[str, Any] = {
@@ -301,7 +293,7 @@ def test_recorder_and_generator_survive_junk_and_random_parameters(ros: rclpy.Co
         topics.CLOCK: fuzzer.create_publisher(Clock, topics.CLOCK, STEP_QOS),
         topics.ALPHA_HAT: fuzzer.create_publisher(Float64MultiArray, topics.ALPHA_HAT, STEP_QOS),
     }
-    ex = make_executor(ros)
+    ex = make_executor(context)
     for n in (rec, gen, fuzzer):
         ex.add_node(n)
     spin_until(ex, lambda: all(t in rec.counts for t in pubs) and bool(trajectories), "the recorder's subscriptions")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -27,14 +27,6 @@ from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
 
 
-@pytest.fixture
-def ros() -> Iterator[rclpy.Context]:
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.try_shutdown(context=context)
-
-
 def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], bool], timeout: float = 10.0) -> None:
     executor = make_executor(context)
     for n in nodes:
@@ -55,25 +47,25 @@ def state_msg(t: float, q: list[float], v: list[float], names: tuple[str, ...] =
     return m
 
 
-def test_controller_answers_a_state_with_the_cores_command_and_drops_bad_states(ros: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=ros, parameter_overrides=[
+def test_controller_answers_a_state_with_the_cores_command_and_drops_bad_states(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[
         Parameter("controller", value="ctc"), Parameter("lambda", value=[5.0, 5.0]),
         Parameter("ks", value=[8.0, 8.0])])
-    gen = TrajectoryGenerator(context=ros, parameter_overrides=[
+    gen = TrajectoryGenerator(context=context, parameter_overrides=[
         Parameter("amplitude", value=[0.5, 0.5]), Parameter("frequency", value=[1.0, 1.0])])
-    probe = Node("probe", context=ros)
+    probe = Node("probe", context=context)
     got: list[list[float]] = []
     probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
                              STEP_QOS)
     pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     nodes = [ctrl, gen, probe]
-    spin_until(ros, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
+    spin_until(context, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
     bad = [state_msg(0.0, [math.nan, 0.0], [0.5, 0.5]), state_msg(0.0, [0.0], [0.5, 0.5]),
            state_msg(0.0, [0.0, 0.0], [0.5, 0.5], ("a", "b"))]
     for m in bad:
         pub.publish(m)
     pub.publish(state_msg(0.0, [0.1, -0.1], [0.5, 0.5]))
-    spin_until(ros, nodes, lambda: len(got) == 1)
+    spin_until(context, nodes, lambda: len(got) == 1)
     assert ctrl.drops.counts[topics.JOINT_STATES] == 3
     # independent truth: CTC at q = [0.1, -0.1] on the reference q_d = 0, qdot_d = 0.5, qddot_d = 0
     model = ArmModel(ArmParams())
@@ -84,14 +76,14 @@ def test_controller_answers_a_state_with_the_cores_command_and_drops_bad_states(
     expected = [m11 * r1 + m12 * r2 + cq1 + g1 - ks * s1, m12 * r1 + m22 * r2 + cq2 + g2 - ks * s2]
     assert got[0] == pytest.approx(expected, abs=1e-12)
     pub.publish(state_msg(0.0, [0.1, -0.1], [0.5, 0.5]))  # same stamp again: refused
-    spin_until(ros, nodes, lambda: ctrl.drops.counts[topics.JOINT_STATES] == 4)
+    spin_until(context, nodes, lambda: ctrl.drops.counts[topics.JOINT_STATES] == 4)
     for n in nodes:
         n.destroy_node()
 
 
-def test_controller_rejects_malformed_trajectories(ros: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=ros)
-    probe = Node("probe", context=ros)
+def test_controller_rejects_malformed_trajectories(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context)
+    probe = Node("probe", context=context)
     pub = probe.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
     from ftc_arm_ros.nodes.trajectory_generator import trajectory_message
 
@@ -101,17 +93,17 @@ def test_controller_rejects_malformed_trajectories(ros: rclpy.Context) -> None:
     short = JointTrajectory(joint_names=good.joint_names, points=list(good.points))
     short.points[3].velocities = [0.0]
     backwards = JointTrajectory(joint_names=good.joint_names, points=[good.points[2], good.points[1]])
-    spin_until(ros, [ctrl, probe], lambda: pub.get_subscription_count() > 0)
+    spin_until(context, [ctrl, probe], lambda: pub.get_subscription_count() > 0)
     for m in (names, short, backwards):
         pub.publish(m)
-    spin_until(ros, [ctrl, probe], lambda: ctrl.drops.counts[topics.JOINT_TRAJECTORY] == 3)
+    spin_until(context, [ctrl, probe], lambda: ctrl.drops.counts[topics.JOINT_TRAJECTORY] == 3)
     assert ctrl.trajectories == []
     ctrl.destroy_node()
     probe.destroy_node()
 
 
-def test_controller_refuses_a_switch_mid_run_and_bad_gains(ros: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=ros)
+def test_controller_refuses_a_switch_mid_run_and_bad_gains(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context)
     res = ctrl.set_parameters([Parameter("alpha_bounds", value=[0.9, 0.5])])[0]
     assert not res.successful and "min must be below max" in res.reason
     res = ctrl.set_parameters([Parameter("controller", value="pid")])[0]
@@ -123,19 +115,19 @@ def test_controller_refuses_a_switch_mid_run_and_bad_gains(ros: rclpy.Context) -
     ctrl.destroy_node()
 
 
-def test_plant_integrates_publishes_and_survives_bad_commands(ros: rclpy.Context) -> None:
-    plant = ArmPlant(context=ros)
-    probe = Node("probe", context=ros)
+def test_plant_integrates_publishes_and_survives_bad_commands(context: rclpy.Context) -> None:
+    plant = ArmPlant(context=context)
+    probe = Node("probe", context=context)
     states: list[JointState] = []
     probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
     cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
-    spin_until(ros, [plant, probe], lambda: len(states) == 1)
+    spin_until(context, [plant, probe], lambda: len(states) == 1)
     for data in ([math.nan, 1.0], [1.0], [], [math.inf, 0.0]):
         cmd.publish(Float64MultiArray(data=data))
-    spin_until(ros, [plant, probe], lambda: plant.drops.counts[topics.COMMANDS] == 4)
+    spin_until(context, [plant, probe], lambda: plant.drops.counts[topics.COMMANDS] == 4)
     assert len(states) == 1 and plant.k == 0
     cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
-    spin_until(ros, [plant, probe], lambda: len(states) == 2)
+    spin_until(context, [plant, probe], lambda: len(states) == 2)
     # independent check of one step: torque-free RK4 from the initial state conserves energy
     model = ArmModel(ArmParams())
     x0 = plant.config.initial_state
@@ -146,30 +138,30 @@ def test_plant_integrates_publishes_and_survives_bad_commands(ros: rclpy.Context
     probe.destroy_node()
 
 
-def test_plant_rejects_alpha_outside_zero_one(ros: rclpy.Context) -> None:
-    plant = ArmPlant(context=ros)
-    probe = Node("probe", context=ros)
+def test_plant_rejects_alpha_outside_zero_one(context: rclpy.Context) -> None:
+    plant = ArmPlant(context=context)
+    probe = Node("probe", context=context)
     pub = probe.create_publisher(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, LATCHED_QOS)
-    spin_until(ros, [plant, probe], lambda: pub.get_subscription_count() > 0)
+    spin_until(context, [plant, probe], lambda: pub.get_subscription_count() > 0)
     for data in ([0.0, 0.5], [1.5, 0.5], [math.nan, 0.5], [0.5]):
         pub.publish(Float64MultiArray(data=data))
-    spin_until(ros, [plant, probe], lambda: plant.drops.counts[topics.ACTUATOR_EFFECTIVENESS] == 4)
+    spin_until(context, [plant, probe], lambda: plant.drops.counts[topics.ACTUATOR_EFFECTIVENESS] == 4)
     res = plant.set_parameters([Parameter("dt", value=0.01)])[0]
     assert not res.successful  # read-only
     plant.destroy_node()
     probe.destroy_node()
 
 
-def test_fault_injector_services_and_parameters(ros: rclpy.Context) -> None:
-    inj = FaultInjector(context=ros)
-    probe = Node("probe", context=ros)
+def test_fault_injector_services_and_parameters(context: rclpy.Context) -> None:
+    inj = FaultInjector(context=context)
+    probe = Node("probe", context=context)
     alphas: list[list[float]] = []
     client = probe.create_client(Trigger, topics.INJECT_SERVICE)
     clear = probe.create_client(Trigger, topics.CLEAR_SERVICE)
 
     def call(c: rclpy.client.Client) -> Trigger.Response:
         fut = c.call_async(Trigger.Request())
-        spin_until(ros, [inj, probe], fut.done)
+        spin_until(context, [inj, probe], fut.done)
         result: Trigger.Response = fut.result()
         return result
 
@@ -177,15 +169,15 @@ def test_fault_injector_services_and_parameters(ros: rclpy.Context) -> None:
     assert not res.success and "no subscriber" in res.message  # no plant to apply it to
     probe.create_subscription(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS,
                               lambda m: alphas.append(list(m.data)), LATCHED_QOS)  # type: ignore[attr-defined]
-    spin_until(ros, [inj, probe], lambda: alphas == [[1.0, 1.0]])
+    spin_until(context, [inj, probe], lambda: alphas == [[1.0, 1.0]])
     res = call(client)
     assert res.success and "[0.5, 0.7]" in res.message
-    spin_until(ros, [inj, probe], lambda: alphas[-1] == [0.5, 0.7])
+    spin_until(context, [inj, probe], lambda: alphas[-1] == [0.5, 0.7])
     ok = inj.set_parameters([Parameter("alpha_fault", value=[0.4, 0.9])])[0]
     assert ok.successful
-    spin_until(ros, [inj, probe], lambda: alphas[-1] == [0.4, 0.9])  # active fault follows the parameter
+    spin_until(context, [inj, probe], lambda: alphas[-1] == [0.4, 0.9])  # active fault follows the parameter
     assert call(clear).success
-    spin_until(ros, [inj, probe], lambda: alphas[-1] == [1.0, 1.0])
+    spin_until(context, [inj, probe], lambda: alphas[-1] == [1.0, 1.0])
     bad = inj.set_parameters([Parameter("alpha_fault", value=[1.5, 0.5])])[0]
     assert not bad.successful and "each > 0 and <= 1" in bad.reason
     inj.sim_time = 5.0
@@ -195,18 +187,18 @@ def test_fault_injector_services_and_parameters(ros: rclpy.Context) -> None:
     probe.destroy_node()
 
 
-def test_realtime_plant_holds_the_latest_command_and_counts_missing_ones(ros: rclpy.Context) -> None:
-    plant = ArmPlant(context=ros, parameter_overrides=[
+def test_realtime_plant_holds_the_latest_command_and_counts_missing_ones(context: rclpy.Context) -> None:
+    plant = ArmPlant(context=context, parameter_overrides=[
         Parameter("sync", value="realtime"), Parameter("real_time_factor", value=1.0),
         Parameter("initial_positions", value=[0.2, -0.3]), Parameter("initial_velocities", value=[0.0, 0.0])])
-    probe = Node("probe", context=ros)
+    probe = Node("probe", context=context)
     states: list[JointState] = []
     probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
     cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
-    spin_until(ros, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
+    spin_until(context, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
     u = (1.5, -0.4)
     cmd.publish(Float64MultiArray(data=list(u)))  # one command, then silence: the plant holds it
-    spin_until(ros, [plant, probe], lambda: plant.k >= 40)
+    spin_until(context, [plant, probe], lambda: plant.k >= 40)
     k = plant.k
     assert plant.missing_commands == k - 1  # only the first step had a fresh command
     # independent truth: k RK4 steps of the held torque from the initial state (no fault, d = 0)
@@ -220,109 +212,109 @@ def test_realtime_plant_holds_the_latest_command_and_counts_missing_ones(ros: rc
     probe.destroy_node()
 
 
-def test_realtime_plant_counts_late_steps_when_the_period_is_too_short(ros: rclpy.Context) -> None:
+def test_realtime_plant_counts_late_steps_when_the_period_is_too_short(context: rclpy.Context) -> None:
     # 1 ms of sim time per 10 us of wall time cannot be kept by a Python timer: ticks run late.
-    plant = ArmPlant(context=ros, parameter_overrides=[
+    plant = ArmPlant(context=context, parameter_overrides=[
         Parameter("sync", value="realtime"), Parameter("real_time_factor", value=100.0)])
-    probe = Node("probe", context=ros)
+    probe = Node("probe", context=context)
     probe.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, STEP_QOS)
     cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
-    spin_until(ros, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
+    spin_until(context, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
     cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
-    spin_until(ros, [plant, probe], lambda: plant.k >= 50)
+    spin_until(context, [plant, probe], lambda: plant.k >= 50)
     assert plant.late_steps > 0
     assert plant.drops.total == 0
     plant.destroy_node()
     probe.destroy_node()
 
 
-def test_lockstep_plant_does_not_move_without_a_command(ros: rclpy.Context) -> None:
-    plant = ArmPlant(context=ros)
-    probe = Node("probe", context=ros)
+def test_lockstep_plant_does_not_move_without_a_command(context: rclpy.Context) -> None:
+    plant = ArmPlant(context=context)
+    probe = Node("probe", context=context)
     states: list[JointState] = []
     probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
     cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
-    spin_until(ros, [plant, probe], lambda: len(states) == 1)
+    spin_until(context, [plant, probe], lambda: len(states) == 1)
     cmd.publish(Float64MultiArray(data=[0.1, 0.1]))
-    spin_until(ros, [plant, probe], lambda: len(states) == 2)
+    spin_until(context, [plant, probe], lambda: len(states) == 2)
     # one command, one step; spinning on with no command must not advance sim time
     deadline = time.monotonic() + 0.3
-    spin_until(ros, [plant, probe], lambda: time.monotonic() > deadline)
+    spin_until(context, [plant, probe], lambda: time.monotonic() > deadline)
     assert plant.k == 1 and len(states) == 2
     plant.destroy_node()
     probe.destroy_node()
 
 
-def test_controller_holds_the_first_answer_until_the_recorder_has_matched(ros: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=ros, parameter_overrides=[Parameter("wait_for_recorders", value=1)])
-    gen = TrajectoryGenerator(context=ros)
-    plant_side = Node("plant_side", context=ros)
+def test_controller_holds_the_first_answer_until_the_recorder_has_matched(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("wait_for_recorders", value=1)])
+    gen = TrajectoryGenerator(context=context)
+    plant_side = Node("plant_side", context=context)
     commands: list[list[float]] = []
     plant_side.create_subscription(Float64MultiArray, topics.COMMANDS,
                                    lambda m: commands.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
     pub = plant_side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     nodes = [ctrl, gen, plant_side]
-    spin_until(ros, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
+    spin_until(context, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
     pub.publish(state_msg(0.0, [0.0, 0.0], [0.0, 0.0]))
-    spin_until(ros, nodes, lambda: ctrl._pending is not None)
+    spin_until(context, nodes, lambda: ctrl._pending is not None)
     deadline = time.monotonic() + 0.3  # a recorder is missing: nothing may go out meanwhile
-    spin_until(ros, nodes, lambda: time.monotonic() > deadline)
+    spin_until(context, nodes, lambda: time.monotonic() > deadline)
     assert commands == [] and ctrl.answered == 0
-    recorder = Node("recorder", context=ros)
+    recorder = Node("recorder", context=context)
     seen: dict[str, list[object]] = {t: [] for t in (topics.ALPHA_HAT, topics.REFERENCE, topics.COMMANDS)}
     for topic, kind in ((topics.ALPHA_HAT, Float64MultiArray), (topics.REFERENCE, JointState),
                         (topics.COMMANDS, Float64MultiArray)):
         recorder.create_subscription(kind, topic, seen[topic].append, STEP_QOS)
-    spin_until(ros, [*nodes, recorder], lambda: all(len(v) == 1 for v in seen.values()) and len(commands) == 1)
+    spin_until(context, [*nodes, recorder], lambda: all(len(v) == 1 for v in seen.values()) and len(commands) == 1)
     ref = seen[topics.REFERENCE][0]
     assert isinstance(ref, JointState) and ref.header.stamp.sec == 0 and ref.header.stamp.nanosec == 0
     for n in (*nodes, recorder):
         n.destroy_node()
 
 
-def test_controller_takes_the_known_fault_of_the_fc_laws_from_the_schedule(ros: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=ros, parameter_overrides=[Parameter("controller", value="pid_fc")])
-    probe = Node("probe", context=ros)
+def test_controller_takes_the_known_fault_of_the_fc_laws_from_the_schedule(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="pid_fc")])
+    probe = Node("probe", context=context)
     pub = probe.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
-    spin_until(ros, [ctrl, probe], lambda: pub.get_subscription_count() > 0)
+    spin_until(context, [ctrl, probe], lambda: pub.get_subscription_count() > 0)
     pub.publish(Float64MultiArray(data=[2.5, 0.5, 0.7]))
-    spin_until(ros, [ctrl, probe], lambda: ctrl.known_fault is not None)
+    spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None)
     assert ctrl.known_fault is not None and ctrl.known_fault.fault_time == 2.5
     assert ctrl.law.known_fault == ctrl.known_fault  # type: ignore[attr-defined]
     pub.publish(Float64MultiArray(data=[1.0, 1.5, 0.7]))  # alpha outside (0, 1]: dropped
     pub.publish(Float64MultiArray(data=[-1.0, 0.5, 0.7]))  # cancels the fault still to come
-    spin_until(ros, [ctrl, probe], lambda: ctrl.known_fault is None)
+    spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is None)
     assert ctrl.drops.counts[topics.FAULT_SCHEDULE] == 1
     # a gain change rebuilds the law; it keeps what is known about the fault
     pub.publish(Float64MultiArray(data=[3.0, 0.6, 0.6]))
-    spin_until(ros, [ctrl, probe], lambda: ctrl.known_fault is not None)
+    spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None)
     assert ctrl.set_parameters([Parameter("pid_kp", value=[30.0, 30.0])])[0].successful
     assert ctrl.law.known_fault == StepFault(alpha_fault=(0.6, 0.6), fault_time=3.0)  # type: ignore[attr-defined]
     ctrl.destroy_node()
     probe.destroy_node()
 
 
-def _realtime_plant(ros: rclpy.Context, action: str) -> tuple[ArmPlant, Node, list[JointState], Any]:
-    plant = ArmPlant(context=ros, parameter_overrides=[
+def _realtime_plant(context: rclpy.Context, action: str) -> tuple[ArmPlant, Node, list[JointState], Any]:
+    plant = ArmPlant(context=context, parameter_overrides=[
         Parameter("sync", value="realtime"), Parameter("real_time_factor", value=1.0),
         Parameter("command_timeout", value=0.05), Parameter("watchdog_action", value=action),
         Parameter("initial_positions", value=[0.3, -0.2])])
-    probe = Node("probe", context=ros)
+    probe = Node("probe", context=context)
     states: list[JointState] = []
     probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
     cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
-    spin_until(ros, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
+    spin_until(context, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
     return plant, probe, states, cmd
 
 
 @pytest.mark.parametrize("action", ["zero", "gravity", "hold"])
-def test_realtime_watchdog_applies_its_safe_action_and_releases(ros: rclpy.Context, action: str) -> None:
-    plant, probe, states, cmd = _realtime_plant(ros, action)
+def test_realtime_watchdog_applies_its_safe_action_and_releases(context: rclpy.Context, action: str) -> None:
+    plant, probe, states, cmd = _realtime_plant(context, action)
     u = (2.0, -1.0)
     cmd.publish(Float64MultiArray(data=list(u)))
-    spin_until(ros, [plant, probe], lambda: plant.watchdog_active)  # silence > command_timeout
+    spin_until(context, [plant, probe], lambda: plant.watchdog_active)  # silence > command_timeout
     first = len(states)
-    spin_until(ros, [plant, probe], lambda: len(states) >= first + 20)
+    spin_until(context, [plant, probe], lambda: len(states) >= first + 20)
     model = ArmModel(ArmParams())
     for prev, msg in zip(states[first:-1], states[first + 1:], strict=True):  # effort = torque over the step
         if action == "zero":
@@ -334,38 +326,38 @@ def test_realtime_watchdog_applies_its_safe_action_and_releases(ros: rclpy.Conte
         assert list(msg.effort) == pytest.approx(list(want), abs=1e-12)
     assert plant.watchdog_trips == 1
     cmd.publish(Float64MultiArray(data=[0.5, 0.5]))  # commands resume: the watchdog lets go
-    spin_until(ros, [plant, probe], lambda: not plant.watchdog_active)
+    spin_until(context, [plant, probe], lambda: not plant.watchdog_active)
     assert plant.watchdog_steps > 0
     plant.destroy_node()
     probe.destroy_node()
 
 
-def test_lockstep_run_continues_after_the_controller_is_restarted(ros: rclpy.Context) -> None:
-    plant = ArmPlant(context=ros, parameter_overrides=[Parameter("initial_velocities", value=[0.5, 0.5])])
-    gen = TrajectoryGenerator(context=ros, parameter_overrides=[
+def test_lockstep_run_continues_after_the_controller_is_restarted(context: rclpy.Context) -> None:
+    plant = ArmPlant(context=context, parameter_overrides=[Parameter("initial_velocities", value=[0.5, 0.5])])
+    gen = TrajectoryGenerator(context=context, parameter_overrides=[
         Parameter("amplitude", value=[0.5, 0.5]), Parameter("duration", value=2.0)])
-    ctrl = FtcControllerNode(context=ros)
-    spin_until(ros, [plant, gen, ctrl], lambda: plant.k >= 200)
+    ctrl = FtcControllerNode(context=context)
+    spin_until(context, [plant, gen, ctrl], lambda: plant.k >= 200)
     ctrl.destroy_node()  # the controller dies mid-run
-    spin_until(ros, [plant, gen], lambda: plant.controller_lost)
+    spin_until(context, [plant, gen], lambda: plant.controller_lost)
     k_lost = plant.k
-    ctrl = FtcControllerNode(context=ros)  # and is restarted
-    spin_until(ros, [plant, gen, ctrl], lambda: plant.k >= k_lost + 200)
+    ctrl = FtcControllerNode(context=context)  # and is restarted
+    spin_until(context, [plant, gen, ctrl], lambda: plant.k >= k_lost + 200)
     assert plant.resent_states == 1 and not plant.controller_lost
     assert ctrl.drops.total == 0  # the resent state was new to it, not a duplicate
     for n in (plant, gen, ctrl):
         n.destroy_node()
 
 
-def test_diagnostics_show_a_failing_actuator_and_the_watchdog(ros: rclpy.Context) -> None:
+def test_diagnostics_show_a_failing_actuator_and_the_watchdog(context: rclpy.Context) -> None:
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
-    ctrl = FtcControllerNode(context=ros)
+    ctrl = FtcControllerNode(context=context)
     ctrl.law._alpha = (0.5, 0.7)  # type: ignore[attr-defined]  # as after the paper's fault
-    probe = Node("probe", context=ros)
+    probe = Node("probe", context=context)
     got: list[DiagnosticArray] = []
     probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got.append, 10)
-    spin_until(ros, [ctrl, probe], lambda: any(s.name.startswith("ftc_controller") for m in got for s in m.status))
+    spin_until(context, [ctrl, probe], lambda: any(s.name.startswith("ftc_controller") for m in got for s in m.status))
     status = {s.name: s for m in got for s in m.status}
     assert status["ftc_controller: actuator joint1"].level == DiagnosticStatus.ERROR  # 0.5 < 0.6
     assert status["ftc_controller: actuator joint2"].level == DiagnosticStatus.WARN  # 0.6 <= 0.7 < 0.9
@@ -376,9 +368,9 @@ def test_diagnostics_show_a_failing_actuator_and_the_watchdog(ros: rclpy.Context
     assert ctrl.effectiveness_level(0.5) == "WARN"
     ctrl.destroy_node()
 
-    plant, probe2, _states, cmd = _realtime_plant(ros, "zero")
+    plant, probe2, _states, cmd = _realtime_plant(context, "zero")
     cmd.publish(Float64MultiArray(data=[1.0, 1.0]))
-    spin_until(ros, [plant, probe2], lambda: plant.watchdog_active)
+    spin_until(context, [plant, probe2], lambda: plant.watchdog_active)
     levels = {s.name: s.level for s in plant.diagnostics()}
     assert levels["arm_plant: commands"] == DiagnosticStatus.ERROR
     assert levels["arm_plant: inputs"] == DiagnosticStatus.OK
@@ -386,22 +378,22 @@ def test_diagnostics_show_a_failing_actuator_and_the_watchdog(ros: rclpy.Context
         n.destroy_node()
 
 
-def test_controller_starts_a_new_run_when_sim_time_goes_back_to_zero(ros: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=ros)
-    gen = TrajectoryGenerator(context=ros)
-    probe = Node("probe", context=ros)
+def test_controller_starts_a_new_run_when_sim_time_goes_back_to_zero(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context)
+    gen = TrajectoryGenerator(context=context)
+    probe = Node("probe", context=context)
     got: list[list[float]] = []
     probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
                              STEP_QOS)
     pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     nodes = [ctrl, gen, probe]
-    spin_until(ros, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
+    spin_until(context, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
     for k in range(3):
         pub.publish(state_msg(k * 1e-3, [0.0, 0.0], [0.5, 0.5]))
-    spin_until(ros, nodes, lambda: len(got) == 3)
+    spin_until(context, nodes, lambda: len(got) == 3)
     pub.publish(state_msg(1e-3, [0.0, 0.0], [0.5, 0.5]))  # older stamp: dropped
     pub.publish(state_msg(0.0, [0.0, 0.0], [0.5, 0.5]))  # back to 0: a restarted plant, a new run
-    spin_until(ros, nodes, lambda: len(got) == 4)
+    spin_until(context, nodes, lambda: len(got) == 4)
     assert ctrl.runs_started == 1 and ctrl.drops.counts[topics.JOINT_STATES] == 1
     assert got[3] == got[0]  # the law started afresh: the same first answer
     for n in nodes:

@@ -13,13 +13,11 @@ import re
 import shutil
 import signal
 import struct
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from rclpy.context import Context
 from rclpy.duration import Duration
@@ -56,16 +54,6 @@ from .test_bag_recorder import (
 )
 
 JS = "sensor_msgs/msg/JointState"
-
-
-@pytest.fixture
-def context() -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def snapshot(folder: Path) -> dict[str, str]:
