@@ -268,7 +268,7 @@ def test_fault_injector_survives_time_jumps_parameters_and_service_calls(context
     future = inject.call_async(Trigger.Request())  # still alive and answering
     spin_until(ex, future.done, "the last answer")
     assert future.result() is not None and future.result().success, f"seed {SEED}: {future.result()}"
-    assert 0.0 < inj.alpha[0] <= 1.0 and 0.0 < inj.alpha[1] <= 1.0
+    assert inj.alpha is not None and 0.0 < inj.alpha[0] <= 1.0 and 0.0 < inj.alpha[1] <= 1.0
     assert answers > 0
     for n in (inj, fuzzer):
         n.destroy_node()

@@ -75,8 +75,13 @@ def test_controller_answers_a_state_with_the_cores_command_and_drops_bad_states(
     s1, s2 = lam * 0.1, lam * -0.1
     expected = [m11 * r1 + m12 * r2 + cq1 + g1 - ks * s1, m12 * r1 + m22 * r2 + cq2 + g2 - ks * s2]
     assert got[0] == pytest.approx(expected, abs=1e-12)
-    pub.publish(state_msg(0.0, [0.1, -0.1], [0.5, 0.5]))  # same stamp again: refused
+    # the same state again (a plant resending it): the same command, the law not advanced
+    pub.publish(state_msg(0.0, [0.1, -0.1], [0.5, 0.5]))
+    spin_until(context, nodes, lambda: len(got) == 2)
+    assert got[1] == got[0] and ctrl.reanswered == 1 and ctrl.answered == 1
+    pub.publish(state_msg(0.0, [0.2, -0.1], [0.5, 0.5]))  # same stamp, another state: refused
     spin_until(context, nodes, lambda: ctrl.drops.counts[topics.JOINT_STATES] == 4)
+    assert len(got) == 2
     for n in nodes:
         n.destroy_node()
 
@@ -169,7 +174,11 @@ def test_fault_injector_services_and_parameters(context: rclpy.Context) -> None:
     assert not res.success and "no subscriber" in res.message  # no plant to apply it to
     probe.create_subscription(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS,
                               lambda m: alphas.append(list(m.data)), LATCHED_QOS)  # type: ignore[attr-defined]
-    spin_until(context, [inj, probe], lambda: alphas == [[1.0, 1.0]])
+    schedules: list[list[float]] = []
+    probe.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE,
+                              lambda m: schedules.append(list(m.data)), LATCHED_QOS)  # type: ignore[attr-defined]
+    spin_until(context, [inj, probe], lambda: schedules == [[4.0, 0.5, 0.7]])
+    assert alphas == []  # nothing announced at start: the plant starts healthy by itself
     res = call(client)
     assert res.success and "[0.5, 0.7]" in res.message
     spin_until(context, [inj, probe], lambda: alphas[-1] == [0.5, 0.7])

@@ -52,12 +52,15 @@ alpha_f = 1 and the loop is that of CTC with this reaching law.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .arm import ArmModel, State
+from .controllers import restore_fields, snapshot_fields
 from .faults import StepFault
 from .trajectory import Reference
 
@@ -104,10 +107,20 @@ class _Sampled:
 
     name = ""
     uses_known_fault = False
+    STATE_FIELDS: tuple[str, ...] = ("_last_t",)
+    """The attributes that carry state from one sample to the next (what a checkpoint keeps)."""
 
     def __init__(self) -> None:
         self._last_t: float | None = None
         self.known_fault: StepFault | None = None
+
+    def snapshot(self) -> dict[str, Any]:
+        """The internal state (:attr:`STATE_FIELDS`) for a checkpoint (the known fault is the schedule's)."""
+        return snapshot_fields(self, self.STATE_FIELDS)
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from a :meth:`snapshot`."""
+        restore_fields(self, self.STATE_FIELDS, state)
 
     def _dt(self, t: float) -> float:
         dt = 0.0 if self._last_t is None else t - self._last_t
@@ -136,6 +149,7 @@ class PidFcController(_Sampled):
 
     name = "pid_fc"
     uses_known_fault = True
+    STATE_FIELDS: tuple[str, ...] = ("_last_t", "_integral")
 
     def __init__(self, gains: PidGains) -> None:
         super().__init__()
@@ -174,6 +188,7 @@ class MracPidController(PidFcController):
 
     name = "mrac_pid"
     uses_known_fault = False
+    STATE_FIELDS: tuple[str, ...] = ("_last_t", "_integral", "_theta", "_model", "_model_t")
 
     def __init__(self, gains: PidGains, mrac: MracGains, torque_limit: Pair = (0.0, 0.0)) -> None:
         super().__init__(gains)

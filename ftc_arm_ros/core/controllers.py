@@ -25,10 +25,12 @@ through zero lands on the lower bound.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 from .arm import ArmModel, State
+from .errors import CheckpointError
 from .faults import StepFault
 from .trajectory import Reference
 
@@ -59,6 +61,35 @@ class ControlLaw(Protocol):
         """The fault schedule, for laws that assume the post-fault alpha known (FC)."""
         ...
 
+    def snapshot(self) -> dict[str, Any]:
+        """The internal state as JSON-able values, for a checkpoint."""
+        ...
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from a :meth:`snapshot` (of a law of the same kind)."""
+        ...
+
+
+def snapshot_fields(law: object, fields: tuple[str, ...]) -> dict[str, Any]:
+    """The named attributes as JSON-able values (tuples become lists)."""
+    out: dict[str, Any] = {}
+    for name in fields:
+        value = getattr(law, name)
+        out[name] = list(value) if isinstance(value, tuple | list) else value
+    return out
+
+
+def restore_fields(law: object, fields: tuple[str, ...], state: Mapping[str, Any]) -> None:
+    """Set the named attributes from :func:`snapshot_fields`; a missing or extra field is refused."""
+    if set(state) != set(fields):
+        raise CheckpointError(f"{type(law).__name__}: checkpoint state has fields {sorted(state)}, "
+                              f"expected {sorted(fields)} (written by another controller or version)")
+    for name in fields:
+        value = state[name]
+        if isinstance(value, list) and not isinstance(getattr(law, name), list):
+            value = tuple(value)
+        setattr(law, name, value)
+
 
 @dataclass(frozen=True)
 class CtcGains:
@@ -81,10 +112,20 @@ class CtcController:
     """Baseline without FTC (eq. 17): u = tau_des, the actuators assumed fully effective."""
 
     name = "ctc"
+    STATE_FIELDS: tuple[str, ...] = ()
+    """The attributes that carry state from one sample to the next (what a checkpoint keeps)."""
 
     def __init__(self, model: ArmModel, gains: CtcGains) -> None:
         self.model = model
         self.gains = gains
+
+    def snapshot(self) -> dict[str, Any]:
+        """The internal state (:attr:`STATE_FIELDS`) for a checkpoint."""
+        return snapshot_fields(self, self.STATE_FIELDS)
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from a :meth:`snapshot`."""
+        restore_fields(self, self.STATE_FIELDS, state)
 
     @property
     def alpha_hat(self) -> tuple[float, float]:
@@ -138,6 +179,7 @@ class FtcController(CtcController):
     """Proposed FTC: CTC whose command is rescaled by an adaptive effectiveness estimate."""
 
     name = "ftc"
+    STATE_FIELDS: tuple[str, ...] = ("_alpha", "_last_t", "frozen_steps")
 
     def __init__(self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains,
                  torque_limit: tuple[float, float] = (0.0, 0.0)) -> None:

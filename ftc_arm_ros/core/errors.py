@@ -34,3 +34,11 @@ class PlotError(FtcArmError, ValueError):
 
     The message names the argument (or the RunSeries field) at fault.
     """
+
+
+class CheckpointError(FtcArmError, ValueError):
+    """A checkpoint file cannot be used to resume: unreadable, corrupt, or from another run.
+
+    The message names the file and says what to do (use the same configuration, or start
+    afresh with ``resume: 0`` or by deleting the file).
+    """

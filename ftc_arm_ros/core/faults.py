@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -61,6 +63,14 @@ class Disturbance:
         self.params = params
         self._noisy = any(s > 0.0 for s in params.noise_std)
         self._rng = np.random.default_rng(params.seed)
+
+    def snapshot(self) -> dict[str, Any]:
+        """The noise generator's position (JSON-able), so a resumed plant draws what it would have."""
+        return dict(self._rng.bit_generator.state)
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue the noise stream from a :meth:`snapshot`."""
+        self._rng.bit_generator.state = dict(state)
 
     def at(self, t: float) -> tuple[float, float]:
         """Disturbance torque for the step starting at time t."""

@@ -141,6 +141,20 @@ ARM_MODEL_PARAMS: tuple[ParamSpec, ...] = (
     ),
 )
 
+def _checkpoint_params(what: str) -> tuple[ParamSpec, ...]:
+    """``checkpoint`` and ``resume``: how a node killed mid-run carries on when restarted."""
+    return (
+        ParamSpec("checkpoint", "string", "",
+                  f"File the node rewrites with {what} whenever it changes, so that a restart on the "
+                  "same file resumes a crashed run ('' = none; ftc_arm run sets one per node)",
+                  read_only=True, required=False),
+        ParamSpec("resume", "integer", 1,
+                  "1 = resume from an open checkpoint (one a crashed process left); 0 = start afresh "
+                  "and overwrite it. A clean shutdown closes the checkpoint: the next start is fresh",
+                  low=0.0, high=1.0, read_only=True, required=False),
+    )
+
+
 PLANT_PARAMS: tuple[ParamSpec, ...] = (
     *ARM_MODEL_PARAMS,
     ParamSpec("dt", "double", 0.001, "Integration step in s (RK4, torque held over the step)",
@@ -174,7 +188,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "Matched /joint_states subscribers (controller, recorders) needed before the first step",
               low=1.0, required=False),
     ParamSpec("wait_for_fault_injector", "integer", 0,
-              "1 = take the first step only after the fault schedule and alpha have arrived "
+              "1 = take the first step only after the fault schedule has arrived "
               "(ftc_arm run sets it, so a scheduled fault cannot be missed at start-up)",
               low=0.0, high=1.0, required=False),
     ParamSpec("max_command", "double", 1000.0,
@@ -187,6 +201,11 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("command_timeout", "double", 0.05,
               "Wall seconds without a valid command before the realtime watchdog acts",
               low=0.0, low_open=True, required=False),
+    ParamSpec("lockstep_timeout", "double", 1.0,
+              "Lockstep: wall seconds waiting for the command before the controller is reported "
+              "silent (/diagnostics ERROR and a log line; sim time keeps waiting)",
+              low=0.0, low_open=True, required=False),
+    *_checkpoint_params("the step, the arm state, the applied alpha and the fault events"),
 )
 
 CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc")
@@ -242,6 +261,11 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "before the first state is answered (ftc_arm run sets 1 when recording, so the "
               "bag has the first step)",
               low=0.0, required=False),
+    ParamSpec("state_timeout", "double", 1.0,
+              "Wall seconds without a joint state, mid-run, before the plant is reported silent "
+              "(/diagnostics ERROR and a log line)",
+              low=0.0, low_open=True, required=False),
+    *_checkpoint_params("the law's internal state (alpha_hat, integrals) and its last answer"),
     *ARM_MODEL_PARAMS,
 )
 
@@ -261,6 +285,7 @@ FAULT_PARAMS: tuple[ParamSpec, ...] = (
           low=0.0, high=1.0, low_open=True),
     ParamSpec("fault_time", "double", 4.0, "Sim time t_f of the scheduled fault in s; < 0 = none"),
     ParamSpec("profile", "string", "step", "Fault profile: 'step' (eq. 6)", choices=("step",)),
+    *_checkpoint_params("the active fault, the schedule and the run-time values of alpha_fault and fault_time"),
 )
 
 RECORDER_PARAMS: tuple[ParamSpec, ...] = (

@@ -18,8 +18,16 @@ no valid command came for ``command_timeout`` wall seconds, the plant applies
 ``watchdog_action`` (hold the last command, zero, or gravity compensation G(q)) and says so;
 the next valid command releases it.
 
-Controller restart (lockstep): a controller that goes away is reported; when one is back and
-reads /joint_states, the state the plant waits on is sent again and the run continues.
+Controller loss and restart (lockstep): a controller silent for ``lockstep_timeout`` is
+reported (log, /diagnostics ERROR). When a new command publisher appears while the plant
+waits, the state it waits on is sent again (a new controller missed it: volatile) and the run
+continues; a controller that had answered it answers it again with the same command.
+
+Plant restart: with ``checkpoint`` set the plant rewrites the file at every published state
+(step, arm state, last torque, applied alpha, pending and applied fault events, noise stream).
+Restarted on a checkpoint its predecessor did not close, it publishes that state again and
+the run goes on exactly as if nothing had happened; a fault event it has already applied is
+not applied a second time when the injector announces it again.
 
 Faults: a time-tagged event on /fault_injector/schedule applies at the first step with
 t >= t_effective; a value on /fault_injector/actuator_effectiveness applies at the next step
@@ -41,8 +49,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from .. import topics
+from ..core import checkpoint
 from ..core.arm import ArmModel
 from ..core.config import check_arm, plant_from
+from ..core.errors import CheckpointError
 from ..core.faults import Disturbance, reached
 from ..core.params import PLANT_PARAMS
 from ..core.simulation import applied_torque
@@ -79,8 +89,9 @@ class ArmPlant(Node):
         self.last_tau = (0.0, 0.0)
         self._incoming_alpha: tuple[float, float] | None = None
         self._scheduled: tuple[float, float, float] | None = None
+        self._applied_events: list[tuple[float, float, float]] = []
+        """Schedule events already applied: announced again (a restarted injector), they are not re-applied."""
         self._heard_schedule = False
-        self._heard_alpha = False
         self._latest_command: tuple[float, float] | None = None
         self._fresh_command = False
         self.waiting = False
@@ -98,6 +109,12 @@ class ArmPlant(Node):
         """Realtime: wall seconds from publishing a state to the first command after it."""
         self._state_wall = 0.0
         self._last_command_wall = time.monotonic()
+        self.controller_silent = False
+        self._first_seen: dict[bytes, float] = {}
+        """Wall time each command publisher and /joint_states subscriber was first seen."""
+        self.resumed_at: float | None = None
+        """Sim time this plant resumed a crashed run at (None: a fresh run)."""
+        self._checkpoint = self._open_checkpoint()
 
         self._state_msg = JointState()
         self._state_msg.name = list(topics.JOINT_NAMES)
@@ -126,12 +143,56 @@ class ArmPlant(Node):
         """Sim time of the current state."""
         return self.k * self.config.dt
 
+    def _fingerprint(self) -> str:
+        c = self.config
+        return checkpoint.fingerprint(c.arm, c.dt, c.initial_state, c.disturbance)
+
+    def _open_checkpoint(self) -> checkpoint.CheckpointWriter | None:
+        """Resume from an open checkpoint if there is one (and ``resume``), then keep writing it."""
+        path = cast(str, self.params.values["checkpoint"])
+        if not path:
+            return None
+        snap = checkpoint.resumable(path, "arm_plant", self._fingerprint()) \
+            if self.params.values["resume"] else None
+        if snap is not None:
+            self._restore(snap.state)
+            self.resumed_at = self.t
+            self.get_logger().warning(
+                f"resuming the crashed run from {path} at t = {self.t:.3f} s (step {self.k}, alpha "
+                f"{list(self.alpha)}); set resume:=0 to start afresh")
+        return checkpoint.CheckpointWriter(path, "arm_plant", self._fingerprint())
+
+    def _snapshot(self) -> dict[str, Any]:
+        return {"k": self.k, "x": list(self.x), "last_tau": list(self.last_tau), "alpha": list(self.alpha),
+                "incoming_alpha": None if self._incoming_alpha is None else list(self._incoming_alpha),
+                "scheduled": None if self._scheduled is None else list(self._scheduled),
+                "applied_events": [list(e) for e in self._applied_events],
+                "disturbance": self.disturbance.snapshot()}
+
+    def _restore(self, state: dict[str, Any]) -> None:
+        try:
+            self.k = int(state["k"])
+            x = [float(v) for v in state["x"]]
+            self.x = (x[0], x[1], x[2], x[3])
+            self.last_tau = (float(state["last_tau"][0]), float(state["last_tau"][1]))
+            self.alpha = (float(state["alpha"][0]), float(state["alpha"][1]))
+            incoming, scheduled = state["incoming_alpha"], state["scheduled"]
+            self._incoming_alpha = None if incoming is None else (float(incoming[0]), float(incoming[1]))
+            self._scheduled = None if scheduled is None else (
+                float(scheduled[0]), float(scheduled[1]), float(scheduled[2]))
+            self._applied_events = [(float(e[0]), float(e[1]), float(e[2])) for e in state["applied_events"]]
+            self.disturbance.restore(state["disturbance"])
+        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            raise CheckpointError(
+                f"{self.params.values['checkpoint']}: not an arm_plant state ({exc!r}); "
+                "start afresh with resume:=0") from exc
+
     def _reconfigure(self, changed: set[str]) -> None:
         self.config = plant_from(self.params.values)
         self.model = ArmModel(self.config.arm)
         if any(name.startswith("disturbance_") for name in changed):  # the noise stream restarts
             self.disturbance = Disturbance(self.config.disturbance)
-        if changed & {"initial_positions", "initial_velocities"} and not self.started:
+        if changed & {"initial_positions", "initial_velocities"} and not self.started and self.resumed_at is None:
             self.x = self.config.initial_state
 
     def _try_start(self) -> None:
@@ -139,12 +200,14 @@ class ArmPlant(Node):
             self._start_timer.cancel()
             return
         needed = cast(int, self.params.values["wait_for_subscribers"])
-        faults_known = not self.params.values["wait_for_fault_injector"] or (
-            self._heard_schedule and self._heard_alpha)
+        faults_known = not self.params.values["wait_for_fault_injector"] or self._heard_schedule
         if (faults_known and self._command_sub.get_publisher_count() > 0
                 and self._state_pub.get_subscription_count() >= needed):
             self.started = True
             self._start_timer.cancel()
+            now = time.monotonic()
+            for gid in set.union(*self._endpoints()):
+                self._first_seen.setdefault(gid, now)
             self._publish_state()
 
     def _publish_state(self) -> None:
@@ -157,6 +220,8 @@ class ArmPlant(Node):
         msg.position = x[0:2]
         msg.velocity = x[2:4]
         msg.effort = self.last_tau
+        if self._checkpoint is not None:  # before it goes out: a restart resumes from what was published
+            self._checkpoint.save(self._snapshot())
         self._state_pub.publish(msg)
         self.waiting = True
         self._state_wall = time.monotonic()
@@ -177,10 +242,15 @@ class ArmPlant(Node):
         self._latest_command = u
         self._fresh_command = True
         self._last_command_wall = now
+        if self.controller_silent:
+            self.controller_silent = False
+            self.get_logger().warning(f"commands resumed at t = {self.t:.3f} s after {now - self._state_wall:.1f} s")
         if self.config.sync == "lockstep" and self.started and self.waiting and self.context.ok():
             self.waiting = False
-            self.step(u)
-            self._publish_state()
+            if self.step(u):
+                self._publish_state()
+            else:  # refused: the state stands, and a fresh command for it is what could move it on
+                self.waiting = True
 
     def _on_alpha(self, msg: Float64MultiArray) -> None:
         self.drops.took(topics.ACTUATOR_EFFECTIVENESS)
@@ -189,7 +259,6 @@ class ArmPlant(Node):
             self.drops.drop(topics.ACTUATOR_EFFECTIVENESS, a)
             return
         self._incoming_alpha = a
-        self._heard_alpha = True
         self.get_logger().info(f"alpha {list(a)} received at t = {self.t:.3f} s; applies from the next step")
 
     def _on_schedule(self, msg: Float64MultiArray) -> None:
@@ -199,15 +268,19 @@ class ArmPlant(Node):
             self.drops.drop(topics.FAULT_SCHEDULE, event)
             return
         t_f, a = event
-        self._scheduled = None if t_f < 0 else (t_f, a[0], a[1])
         self._heard_schedule = True
+        if (t_f, a[0], a[1]) in self._applied_events:
+            self.get_logger().info(f"fault schedule {list(msg.data)} announced again: applied already, ignored")
+            return
+        self._scheduled = None if t_f < 0 else (t_f, a[0], a[1])
         self.get_logger().info(f"fault schedule received at t = {self.t:.3f} s: {list(msg.data)}")
 
-    def step(self, u: tuple[float, float]) -> None:
-        """Apply u over one step from the current state (the core's step, exactly)."""
+    def step(self, u: tuple[float, float]) -> bool:
+        """Apply u over one step from the current state (the core's step, exactly); False if refused."""
         t = self.t
         if self._scheduled is not None and reached(t, self._scheduled[0]):
             self.alpha = (self._scheduled[1], self._scheduled[2])
+            self._applied_events.append(self._scheduled)
             self._scheduled = None
         if self._incoming_alpha is not None:
             self.alpha, self._incoming_alpha = self._incoming_alpha, None
@@ -225,10 +298,11 @@ class ArmPlant(Node):
             self.get_logger().error(
                 f"step from t = {t:.3f} s with tau = {list(tau)} diverged; state kept "
                 f"({self.refused_steps} refused so far)", throttle_duration_sec=1.0)
-            return
+            return False
         self.x = x
         self.last_tau = tau
         self.k += 1
+        return True
 
     def _realtime_tick(self) -> None:
         if not self.started or self._latest_command is None or not self.context.ok():
@@ -241,8 +315,8 @@ class ArmPlant(Node):
         if not self._fresh_command:
             self.missing_commands += 1
         self._fresh_command = False
-        self.step(self._watchdog(now))
-        self._publish_state()
+        if self.step(self._watchdog(now)):
+            self._publish_state()
 
     def _watchdog(self, now: float) -> tuple[float, float]:
         """The command to apply: the latest, or the safe action once commands stopped coming."""
@@ -269,25 +343,46 @@ class ArmPlant(Node):
             return (terms[5], terms[6])
         return self._latest_command
 
-    def _check_controller(self) -> None:
-        """Lockstep: notice a controller that went away, and resend the state when one is back.
+    def _endpoints(self) -> tuple[set[bytes], set[bytes]]:
+        """GIDs of the command publishers and of the /joint_states subscribers now."""
+        pubs = self.get_publishers_info_by_topic(self._command_sub.topic_name)
+        subs = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
+        return {bytes(i.endpoint_gid) for i in pubs}, {bytes(i.endpoint_gid) for i in subs}
 
-        A restarted controller has missed the state the plant is waiting on (volatile), so the
-        plant publishes it again, same stamp, once the new one reads /joint_states.
+    def _check_controller(self) -> None:
+        """Lockstep: report a silent or vanished controller; resend the waited-on state to a new one.
+
+        A controller started after the state went out has missed it (volatile), so once one is
+        both publishing commands and reading /joint_states (endpoints first seen after that
+        state was published), the plant publishes the state again, same stamp. DDS keeps a
+        killed process's endpoints until its lease ends, so the check is on new endpoints, not
+        on counts.
         """
         if not self.started or self.config.sync != "lockstep":
             return
-        publishers = self._command_sub.get_publisher_count()
-        if publishers == 0 and not self.controller_lost:
+        now = time.monotonic()
+        pubs, subs = self._endpoints()
+        for gid in pubs | subs:
+            self._first_seen.setdefault(gid, now)
+        if not pubs and not self.controller_lost:
             self.controller_lost = True
             self.get_logger().error(f"no command publisher at t = {self.t:.3f} s: waiting for a controller")
-        elif publishers > 0 and self.controller_lost and self.waiting:
-            needed = cast(int, self.params.values["wait_for_subscribers"])
-            if self._state_pub.get_subscription_count() >= needed:
-                self.controller_lost = False
-                self.resent_states += 1
-                self.get_logger().warning(f"a controller is back; resending the state at t = {self.t:.3f} s")
-                self._publish_state()
+        elif pubs:
+            self.controller_lost = False
+        if not self.waiting:
+            return
+        silent_for = now - self._state_wall
+        timeout = cast(float, self.params.values["lockstep_timeout"])
+        if silent_for > timeout and not self.controller_silent:
+            self.controller_silent = True
+            self.get_logger().error(
+                f"no command for {silent_for:.1f} s at t = {self.t:.3f} s (lockstep_timeout {timeout:g} s): "
+                f"the controller is silent or gone; sim time waits ({len(pubs)} command publisher(s) known)")
+        fresh = [g for g in pubs if self._first_seen[g] > self._state_wall]
+        if fresh and any(self._first_seen[g] > self._state_wall for g in subs):
+            self.resent_states += 1
+            self.get_logger().warning(f"a controller is back; resending the state at t = {self.t:.3f} s")
+            self._publish_state()
 
     def _new_since_report(self, key: str, count: int) -> int:
         new = count - self._reported.get(key, 0)
@@ -300,6 +395,8 @@ class ArmPlant(Node):
             cmd = ("ERROR", f"watchdog: no command, applying '{self.config.watchdog_action}'")
         elif self.controller_lost:
             cmd = ("ERROR", "no controller: waiting for a command publisher")
+        elif self.controller_silent:
+            cmd = ("ERROR", f"controller silent: no command for {time.monotonic() - self._state_wall:.1f} s")
         else:
             cmd = ("OK", "commands arriving" if self.started else "waiting to start")
         timing: dict[str, object] = {}
@@ -313,6 +410,7 @@ class ArmPlant(Node):
             "sim_time_s": f"{self.t:.3f}", "sync": self.config.sync, "watchdog_trips": self.watchdog_trips,
             "watchdog_steps": self.watchdog_steps, "missing_commands": self.missing_commands,
             "late_steps": self.late_steps, "resent_states": self.resent_states,
+            "resumed_at_s": "" if self.resumed_at is None else f"{self.resumed_at:.3f}",
             "refused_steps": self.refused_steps})]
         new_sat = self._new_since_report("saturated", sum(self.saturated_steps))
         statuses.append(diagnostic(
@@ -327,7 +425,9 @@ class ArmPlant(Node):
         return statuses
 
     def close(self) -> None:
-        """Log what happened to inputs."""
+        """Close the checkpoint (the next start is a fresh run); log what happened to inputs."""
+        if self._checkpoint is not None:
+            self._checkpoint.close(self._snapshot())
         closing_logger(self).info(
             f"stopped at t = {self.t:.3f} s after {self.k} steps; dropped inputs: {dict(self.drops.counts)}"
             + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}, "

@@ -26,7 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 
 from .. import topics
-from ..core.errors import ConfigError
+from ..core.errors import CheckpointError, ConfigError
 from ..core.params import EXECUTOR_NAMES, ParamSpec, ParamValue, validate
 
 STEP_DEPTH = 10_000
@@ -288,7 +288,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ConfigError as exc:
+    except (ConfigError, CheckpointError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     finally:

@@ -7,6 +7,19 @@ joint_trajectory_controller. States whose stamp lies beyond the last point are n
 the run ends there (in lockstep the plant then waits). A state that arrives before any
 trajectory is kept and answered once one arrives.
 
+A state received again, same stamp and same values (a plant resending it to a restarted
+controller, or a restarted plant resuming), is answered again with the same three messages
+and without advancing the law: the lockstep plant is waiting for exactly that command.
+
+With ``checkpoint`` set, the law's state and the last answer are written before the answer
+goes out, so a controller restarted on its predecessor's open checkpoint carries on with the
+same alpha_hat (and integrals) instead of re-adapting from alpha_initial. The checkpoint also
+keeps the time each latched trajectory was read at, so the history the generator delivers
+again is placed where it was (a zero stamp means "from now", and now is no longer 0).
+
+A run in progress without a joint state for ``state_timeout`` wall seconds is reported (the
+plant is gone or stalled).
+
 Per answered state, in this order: alpha_hat, the command, then the reference (stamped with
 the state's time, effort = u). The two unstamped messages go out before the plant can move
 on, so a recorder that stores them at the latest sim time it has seen stores them at this
@@ -16,6 +29,8 @@ step; the reference carries its own stamp and leaves the plant's critical path.
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
 from math import isfinite
 from typing import Any, cast
 
@@ -26,9 +41,10 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from .. import topics
+from ..core import checkpoint
 from ..core.arm import State
 from ..core.config import check_controller, controller_from
-from ..core.errors import ConfigError
+from ..core.errors import CheckpointError, ConfigError
 from ..core.faults import StepFault
 from ..core.params import CONTROLLER_PARAMS, ParamValue
 from ..core.simulation import make_controller
@@ -83,6 +99,9 @@ def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | st
 
 _JOINT_ORDER = list(topics.JOINT_NAMES)
 
+Answer = tuple[float, State, tuple[float, float], tuple[float, float], tuple[float, ...]]
+"""The last answered state and what went out for it: t, x, alpha_hat, u, the reference."""
+
 
 class FtcControllerNode(Node):
     """The control laws of the core behind the ros2_control effort interface."""
@@ -114,7 +133,65 @@ class FtcControllerNode(Node):
         self._outputs_matched = False
         self._retry_timer = self.create_timer(0.02, self._retry_pending, clock=steady_clock())
         self._drops_reported = 0
+        self.reanswered = 0
+        """States received again (same stamp and values) and answered again with the same command."""
+        self._last_answer: Answer | None = None
+        self._last_state_wall = time.monotonic()
+        self.plant_silent = False
+        self.resumed_at: float | None = None
+        self._trajectory_nows: deque[float] = deque(maxlen=LATCHED_QOS.depth)
+        """The "now" each received trajectory was read at (a zero stamp starts it then)."""
+        self._replayed_nows: list[float] = []
+        self._checkpoint = self._open_checkpoint()
+        self.create_timer(0.1, self._check_plant, clock=steady_clock())
         diagnostics_publisher(self, self.diagnostics)
+
+    def _open_checkpoint(self) -> checkpoint.CheckpointWriter | None:
+        """Resume from an open checkpoint if there is one (and ``resume``), then keep writing it."""
+        path = cast(str, self.params.values["checkpoint"])
+        if not path:
+            return None
+        name = cast(str, self.params.values["controller"])
+        snap = checkpoint.resumable(path, "ftc_controller", name) if self.params.values["resume"] else None
+        if snap is not None:
+            try:
+                self.law.restore(snap.state["law"])
+                self.last_t = snap.state["last_t"]
+                self.answered = int(snap.state["answered"])
+                self._replayed_nows = [float(t) for t in snap.state["trajectory_nows"]]
+                last = snap.state["last_answer"]
+                if last is not None:
+                    x = last["x"]
+                    self._last_answer = (float(last["t"]), (x[0], x[1], x[2], x[3]), tuple(last["alpha_hat"]),
+                                         tuple(last["u"]), tuple(last["ref"]))
+            except (KeyError, IndexError, TypeError, ValueError) as exc:
+                raise CheckpointError(
+                    f"{path}: not an ftc_controller state ({exc!r}); start afresh with resume:=0") from exc
+            self.resumed_at = self.last_t
+            self.get_logger().warning(
+                f"resuming the crashed run from {path} at t = {self.last_t} s with alpha_hat "
+                f"{list(self.law.alpha_hat)}; set resume:=0 to start afresh")
+        return checkpoint.CheckpointWriter(path, "ftc_controller", name)
+
+    def _snapshot(self) -> dict[str, object]:
+        last = self._last_answer
+        return {"law": self.law.snapshot(), "last_t": self.last_t, "answered": self.answered,
+                "trajectory_nows": list(self._trajectory_nows),
+                "last_answer": None if last is None else {
+                    "t": last[0], "x": list(last[1]), "alpha_hat": list(last[2]), "u": list(last[3]),
+                    "ref": list(last[4])}}
+
+    def _check_plant(self) -> None:
+        """Report a run in progress whose plant stopped sending states."""
+        if self.answered == 0 or self.finished or self.plant_silent:
+            return
+        silent_for = time.monotonic() - self._last_state_wall
+        timeout = cast(float, self.params.values["state_timeout"])
+        if silent_for > timeout:
+            self.plant_silent = True
+            self.get_logger().error(
+                f"no joint state for {silent_for:.1f} s after t = {self.last_t} s (state_timeout {timeout:g} s): "
+                "the plant is silent or gone")
 
     def _check(self, proposed: dict[str, ParamValue]) -> None:
         check_controller(proposed)
@@ -154,6 +231,9 @@ class FtcControllerNode(Node):
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         self.drops.took(topics.JOINT_TRAJECTORY)
         now = self.last_t if self.last_t is not None else 0.0
+        if self._replayed_nows:  # the latched history again, after a restart: "now" as it was then
+            now = self._replayed_nows.pop(0)
+        self._trajectory_nows.append(now)
         traj = parse_trajectory(msg, now)
         if isinstance(traj, str):
             self.drops.drop(topics.JOINT_TRAJECTORY, traj)
@@ -174,6 +254,10 @@ class FtcControllerNode(Node):
 
     def _on_state(self, msg: JointState) -> None:
         self.drops.took(topics.JOINT_STATES)
+        self._last_state_wall = time.monotonic()
+        if self.plant_silent:
+            self.plant_silent = False
+            self.get_logger().warning("joint states are arriving again")
         names = msg.name
         if names == _JOINT_ORDER:  # the usual case, checked without building anything
             i1, i2 = 0, 1
@@ -198,6 +282,9 @@ class FtcControllerNode(Node):
                 self.law.reset()
                 self.last_t = None
                 self.runs_started += 1
+            elif self._is_last_answered(t, x):
+                self._answer(t, x)  # answered again, once the outputs are ready
+                return
             else:
                 self.drops.drop(topics.JOINT_STATES,
                                 f"stamp {t:.9f} s not after the last answered {self.last_t:.9f} s")
@@ -221,9 +308,15 @@ class FtcControllerNode(Node):
             self._pending = None
             self._answer(t, x)
 
+    def _is_last_answered(self, t: float, x: State) -> bool:
+        return self._last_answer is not None and self._last_answer[0] == t and self._last_answer[1] == x
+
     def _answer(self, t: float, x: State) -> None:
         if not self._outputs_ready():
             self._pending = (t, x)  # answered by _retry_pending once the recorders have matched
+            return
+        if self._is_last_answered(t, x):
+            self._reanswer()
             return
         traj = self._reference_for(t)
         if traj is None:
@@ -249,9 +342,24 @@ class FtcControllerNode(Node):
                 f"too large?); withheld ({self.withheld} so far)", throttle_duration_sec=1.0)
             return
         self.answered += 1
+        self._last_answer = (t, x, self.law.alpha_hat, u, tuple(ref))
+        if self._checkpoint is not None:  # before the answer goes out: a restart knows it was given
+            self._checkpoint.save(self._snapshot())
+        self._publish_answer(t, self.law.alpha_hat, u, ref)
+
+    def _reanswer(self) -> None:
+        """The last answer again, for a plant that did not get it (restarted, or a new controller)."""
+        assert self._last_answer is not None
+        t, _, alpha_hat, u, ref = self._last_answer
+        self.reanswered += 1
+        self.get_logger().warning(f"state at t = {t:.3f} s received again: answering it again with the same command")
+        self._publish_answer(t, alpha_hat, u, ref)
+
+    def _publish_answer(self, t: float, alpha_hat: tuple[float, float], u: tuple[float, float],
+                        ref: tuple[float, ...]) -> None:
         # the three messages are reused: publishing copies them, building them costs a step's µs
         alpha_msg, cmd_msg, r = self._alpha_msg, self._cmd_msg, self._ref_msg
-        alpha_msg.data = self.law.alpha_hat
+        alpha_msg.data = alpha_hat
         self._alpha_pub.publish(alpha_msg)
         cmd_msg.data = u
         self._cmd_pub.publish(cmd_msg)
@@ -284,11 +392,21 @@ class FtcControllerNode(Node):
         statuses.append(diagnostic(
             self, "inputs", "WARN" if new_drops else "OK",
             f"{new_drops} inputs dropped since the last report" if new_drops else "no bad input",
-            {"answered": self.answered, "withheld": self.withheld, "dropped": dict(self.drops.counts)}))
+            {"answered": self.answered, "withheld": self.withheld, "answered_again": self.reanswered,
+             "dropped": dict(self.drops.counts)}))
+        if self.plant_silent:
+            statuses.append(diagnostic(self, "joint states", "ERROR",
+                                       f"plant silent: no joint state for more than "
+                                       f"{self.params.values['state_timeout']} s mid-run", {}))
+        else:
+            statuses.append(diagnostic(self, "joint states", "OK",
+                                       "arriving" if self.answered else "waiting for the first", {}))
         return statuses
 
     def close(self) -> None:
-        """Log a summary."""
+        """Close the checkpoint (the next start is a fresh run); log a summary."""
+        if self._checkpoint is not None:
+            self._checkpoint.close(self._snapshot())
         closing_logger(self).info(f"answered {self.answered} states; dropped inputs: {dict(self.drops.counts)}")
 
 

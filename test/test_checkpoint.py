@@ -1,0 +1,125 @@
+"""Checkpoints: the record format, and laws and noise that continue exactly from a snapshot."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftc_arm_ros.core import checkpoint
+from ftc_arm_ros.core.arm import ArmModel, State
+from ftc_arm_ros.core.errors import CheckpointError
+from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams
+from ftc_arm_ros.core.params import CONTROLLER_NAMES
+from ftc_arm_ros.core.simulation import applied_torque, make_controller
+
+from .conftest import scenario_with
+
+
+def test_a_record_reads_back_exactly_and_a_shorter_one_hides_the_stale_tail(tmp_path: Path) -> None:
+    path = tmp_path / "node.ckpt"
+    writer = checkpoint.CheckpointWriter(path, "arm_plant", "abc")
+    long_state = {"x": [0.1 + 0.2, math.pi, 1e-300, -0.0], "k": 2**70, "note": "é" * 50}
+    writer.save(long_state)
+    assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "abc", False, long_state)
+    writer.save({"k": 1})  # shorter: the file still holds the old bytes after it
+    assert path.stat().st_size > len(checkpoint.encode(checkpoint.Snapshot("arm_plant", "abc", False, {"k": 1})))
+    assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "abc", False, {"k": 1})
+    assert checkpoint.resumable(path, "arm_plant", "abc") is not None  # open: its writer did not close it
+    writer.close({"k": 2})
+    snap = checkpoint.load(path)
+    assert snap is not None and snap.closed and snap.state == {"k": 2}
+    assert path.stat().st_size == len(checkpoint.encode(snap))  # closed files carry no stale tail
+    assert checkpoint.resumable(path, "arm_plant", "abc") is None  # closed: the next start is fresh
+
+
+def test_no_file_or_an_empty_one_means_a_fresh_start(tmp_path: Path) -> None:
+    assert checkpoint.resumable(tmp_path / "missing.ckpt", "arm_plant", "") is None
+    (tmp_path / "empty.ckpt").write_bytes(b"")
+    assert checkpoint.resumable(tmp_path / "empty.ckpt", "arm_plant", "") is None
+
+
+def test_an_open_checkpoint_of_another_node_or_configuration_is_refused_with_the_way_out(tmp_path: Path) -> None:
+    path = tmp_path / "node.ckpt"
+    checkpoint.CheckpointWriter(path, "arm_plant", "abc").save({"k": 1})
+    with pytest.raises(CheckpointError, match="written by arm_plant, not ftc_controller"):
+        checkpoint.resumable(path, "ftc_controller", "abc")
+    with pytest.raises(CheckpointError, match=r"another configuration .*resume: 0") as exc:
+        checkpoint.resumable(path, "arm_plant", "xyz")
+    assert str(path) in str(exc.value)
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "magic", "short"])
+def test_damaged_records_are_refused_naming_the_file(tmp_path: Path, damage: str) -> None:
+    path = tmp_path / "node.ckpt"
+    checkpoint.CheckpointWriter(path, "arm_plant", "").save({"x": [1.0, 2.0, 3.0]})
+    raw = bytearray(path.read_bytes())
+    if damage == "flip":
+        raw[-3] ^= 0x01
+    elif damage == "truncate":
+        raw = raw[:-4]
+    elif damage == "magic":
+        raw[0:4] = b"JUNK"
+    else:
+        raw = raw[:5]
+    path.write_bytes(bytes(raw))
+    with pytest.raises(CheckpointError, match=str(path)):
+        checkpoint.load(path)
+
+
+def test_a_record_cannot_hold_what_json_cannot_restore_exactly(tmp_path: Path) -> None:
+    with pytest.raises(ValueError):
+        checkpoint.CheckpointWriter(tmp_path / "n.ckpt", "arm_plant", "").save({"x": math.nan})
+
+
+def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, float]]:
+    """Commands of ``name`` on the faulty arm; with ``split``, the law is replaced at that step by a
+    fresh one restored from a JSON round trip of its snapshot (what a restarted controller does)."""
+    sc = scenario_with(fault_injector__fault_time=0.3, ftc_controller__controller=name)
+    model = ArmModel(sc.plant.arm)
+    law = make_controller(sc.controller)
+    law.know_fault(sc.fault)
+    x: State = sc.plant.initial_state
+    dt = sc.plant.dt
+    out = []
+    for k in range(steps):
+        if k == split:
+            saved = json.loads(json.dumps(law.snapshot()))
+            law = make_controller(sc.controller)
+            law.know_fault(sc.fault)
+            law.restore(saved)
+        t = k * dt
+        u = law.command(t, x, sc.trajectory.sample(t))
+        out.append(u)
+        tau = applied_torque(sc.fault.alpha(t), u, (0.0, 0.0), (0.0, 0.0))
+        x = model.rk4_step(x, tau[0], tau[1], dt)
+    return out
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_a_law_restored_from_its_snapshot_continues_as_if_uninterrupted(name: str) -> None:
+    # split after the fault (0.3 s), while the adaptive laws are still adapting
+    assert _closed_loop(name, 800, split=450) == _closed_loop(name, 800, split=None)
+
+
+def test_a_snapshot_of_one_law_does_not_restore_another() -> None:
+    sc = scenario_with()
+    ftc = make_controller(sc.controller, "ftc")
+    with pytest.raises(CheckpointError, match="expected"):
+        make_controller(sc.controller, "mrac_pid").restore(ftc.snapshot())
+
+
+def test_the_disturbance_noise_continues_from_its_snapshot() -> None:
+    params = DisturbanceParams(amplitude=(1.0, 2.0), frequency=(3.0, 1.0), noise_std=(0.5, 0.2), seed=7)
+    whole = Disturbance(params)
+    expected = [whole.at(k * 1e-3) for k in range(100)]
+    first = Disturbance(params)
+    got = [first.at(k * 1e-3) for k in range(60)]
+    resumed = Disturbance(params)
+    resumed.restore(json.loads(json.dumps(first.snapshot())))
+    got += [resumed.at(k * 1e-3) for k in range(60, 100)]
+    assert got == expected
+    assert not np.allclose(got[60:], [Disturbance(params).at(k * 1e-3) for k in range(60, 100)])
