@@ -8,6 +8,7 @@ the way rosbag2 stores it: wall-clock receive times as bag timestamps.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any, cast
 
@@ -29,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.bag import Series, read_bag
 from ftc_arm_ros.analysis.report import bag_report
-from ftc_arm_ros.analysis.runs import true_alpha
+from ftc_arm_ros.analysis.runs import series_from_bag, true_alpha
 from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.simulation import SimulationResult, result_report, simulate
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder
@@ -171,12 +172,16 @@ LATE_STEPS = 3
 """The fault injector's own alpha message reaches the bag this many steps after t_f."""
 
 
-def write_run(path: Path, result: SimulationResult, scenario: Scenario, wall_clock: bool) -> None:
+def write_run(path: Path, result: SimulationResult, scenario: Scenario, wall_clock: bool,
+              repeated: Collection[int] = (), unanswered: Collection[int] = ()) -> None:
     """A run of the core as the graph publishes it, stored with sim-time or wall-clock bag times.
 
     Per step k, in publication order: /clock, /joint_states, /ftc_controller/reference,
     alpha_hat, commands. Latched at start: alpha [1, 1] and the schedule [t_f, alpha_fault].
     The fault injector's alpha_fault message arrives ``LATE_STEPS`` steps after t_f.
+    Restarts: a ``repeated`` step has its state and its whole answer a second time (a resumed
+    plant, a controller answering again); an ``unanswered`` step has no reference (a controller
+    killed between its command and its reference).
     """
     tr = result.trace
     step_ns = [round(t * 1e9) for t in tr.t]
@@ -201,9 +206,15 @@ def write_run(path: Path, result: SimulationResult, scenario: Scenario, wall_clo
             w.write(conns[topics.CLOCK], bag_time(k, 0), bytes(TYPESTORE.serialize_cdr(
                 clock_cls(clock=_stamp(ns)), "rosgraph_msgs/msg/Clock")))
             w.write(conns[topics.JOINT_STATES], bag_time(k, 1), _joint(ns, tr.q[k], tr.qdot[k], tr.tau[k]))
-            w.write(conns[topics.REFERENCE], bag_time(k, 2), _joint(ns, tr.q_ref[k], tr.qdot_ref[k], tr.u[k]))
+            if k not in unanswered:
+                w.write(conns[topics.REFERENCE], bag_time(k, 2), _joint(ns, tr.q_ref[k], tr.qdot_ref[k], tr.u[k]))
             w.write(conns[topics.ALPHA_HAT], bag_time(k, 3), _array(tr.alpha_hat[k]))
             w.write(conns[topics.COMMANDS], bag_time(k, 4), _array(tr.u[k]))
+            if k in repeated:
+                w.write(conns[topics.JOINT_STATES], bag_time(k, 6), _joint(ns, tr.q[k], tr.qdot[k], tr.tau[k]))
+                w.write(conns[topics.ALPHA_HAT], bag_time(k, 7), _array(tr.alpha_hat[k]))
+                w.write(conns[topics.COMMANDS], bag_time(k, 8), _array(tr.u[k]))
+                w.write(conns[topics.REFERENCE], bag_time(k, 9), _joint(ns, tr.q_ref[k], tr.qdot_ref[k], tr.u[k]))
             if k == k_fault + LATE_STEPS:
                 w.write(conns[topics.ACTUATOR_EFFECTIVENESS], bag_time(k, 5), _array(list(a_f)))
 
@@ -235,6 +246,24 @@ def test_ros2_bag_record_style_bag_gives_the_same_metrics(tmp_path: Path, paper:
         assert ours.keys() == core.keys()
         for key in core.keys() - {"controller", "exec_time_s"}:
             assert ours[key] == pytest.approx(core[key], rel=1e-12, abs=1e-15), key
+
+
+@pytest.mark.parametrize("wall_clock", [False, True])
+def test_steps_sent_again_or_left_unanswered_by_a_restart_line_up(tmp_path: Path, paper: Scenario,
+                                                                 wall_clock: bool) -> None:
+    result = simulate(paper, "ftc")
+    tr = result.trace
+    write_run(tmp_path / "bag", result, paper, wall_clock, repeated={0, 10, 4321}, unanswered={7000})
+    data = read_bag(tmp_path / "bag")
+    assert data.counts[topics.JOINT_STATES] == tr.t.size + 3 and data.counts[topics.ALPHA_HAT] == tr.t.size + 3
+    run = series_from_bag(data, "ftc", paper.fault.fault_time)
+    keep = np.arange(tr.t.size) != 7000  # the step without a reference is not a control step in the bag
+    np.testing.assert_allclose(run.t, tr.t[keep], rtol=0, atol=1e-12)  # through integer ns
+    np.testing.assert_array_equal(run.q, tr.q[keep])
+    np.testing.assert_array_equal(run.u, tr.u[keep])
+    assert run.alpha_hat is not None
+    np.testing.assert_array_equal(run.alpha_hat, tr.alpha_hat[keep])  # each step its own estimate
+    np.testing.assert_array_equal(run.alpha_true, tr.alpha[keep])
 
 
 def _empty_schedule() -> tuple[Any, Any, Any]:

@@ -170,9 +170,20 @@ class _JointCollector:
         self.t_ns.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
 
     def arrays(self) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, tuple[str, ...]]:
-        t_ns, t = _times(self.t_ns)
+        """The columns, one row per stamp.
+
+        A sample sent again with its stamp (a state resent to a restarted controller, a step
+        answered again) is kept once, where it first appeared.
+        """
+        _, first = np.unique(np.array(self.t_ns, dtype=np.int64), return_index=True)
+        keep = sorted(int(i) for i in first)
+
+        def pick(rows: list[Any]) -> list[Any]:
+            return rows if len(keep) == len(rows) else [rows[i] for i in keep]
+
+        t_ns, t = _times(pick(self.t_ns))
         w = self.width
-        return t_ns, t, _rows(self.pos, w), _rows(self.vel, w), _rows(self.eff, w), self.names
+        return t_ns, t, _rows(pick(self.pos), w), _rows(pick(self.vel), w), _rows(pick(self.eff), w), self.names
 
 
 class _ArrayCollector:

@@ -191,6 +191,30 @@ def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> Fl
     return out
 
 
+def _alpha_hat_per_step(data: BagData, steps_ns: IntArray) -> FloatArray:
+    """One alpha_hat row per control step.
+
+    Normally there is one message per step, in step order. When the counts differ (a restart:
+    a step answered again, or a controller killed between its messages), each step takes the
+    first alpha_hat recorded at its time (the recorder's rule: the latest sim time it had seen,
+    which is the state the answer belongs to). Raises :class:`BagError` when neither works.
+    """
+    values, times = data.alpha_hat.values, data.alpha_hat.t_ns
+    if values.shape[0] == steps_ns.size:
+        return values
+    first: dict[int, int] = {}
+    for i, t in enumerate(times.tolist()):
+        first.setdefault(int(t), i)
+    rows = [first.get(int(t)) for t in steps_ns.tolist()]
+    if all(r is not None for r in rows):
+        return np.asarray(values[[r for r in rows if r is not None]])
+    if values.shape[0] == steps_ns.size + 1:  # stopped between a step's alpha_hat and its reference
+        return values[: steps_ns.size]
+    missing = sum(r is None for r in rows)
+    raise BagError(f"{data.path}: {values.shape[0]} alpha_hat messages for {steps_ns.size} control steps, "
+                   f"{missing} steps without one at their time; the bag lost messages")
+
+
 def series_from_bag(
     data: BagData,
     controller: str,
@@ -222,14 +246,7 @@ def series_from_bag(
                            f"expected {width}")
     alpha_hat: FloatArray | None = None
     if _estimates(controller, estimates):
-        extra = data.alpha_hat.values.shape[0] - ref.t_ns.size
-        if extra == 1:  # the controller was stopped between a step's alpha_hat and its reference
-            alpha_hat = data.alpha_hat.values[: ref.t_ns.size]
-        elif extra != 0:
-            raise BagError(f"{data.path}: {data.alpha_hat.values.shape[0]} alpha_hat messages for "
-                           f"{ref.t_ns.size} control steps; the bag lost messages")
-        else:
-            alpha_hat = data.alpha_hat.values
+        alpha_hat = _alpha_hat_per_step(data, ref.t_ns)
     return RunSeries(
         label=label or default_label(controller),
         controller=controller,
