@@ -58,20 +58,30 @@ def _cmd_run(args: argparse.Namespace) -> int:
     where = "network-wide discovery" if args.network else "discovery limited to localhost"
     if args.pin is not None and args.composed:
         raise FtcArmError("--pin: only for separate processes (a composed run is one process)")
+    if args.respawn < 0:
+        raise FtcArmError(f"--respawn: {args.respawn} is negative; give how many restarts per node to allow (>= 0)")
+    if args.respawn and args.composed:
+        raise FtcArmError("--respawn: only for separate processes (a composed run is one process)")
     mode = "one composed process" if args.composed else "separate processes"
     if args.pin is not None:
         mode += f", arm_plant and ftc_controller on CPU {args.pin}"
+    if args.respawn:
+        mode += f", a node that dies restarted (up to {args.respawn} times) from its checkpoint"
     print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
     if args.composed:
         stats = run_composed(config, overrides, progress, bag, env=isolated_env(args.domain_id, args.network))
     else:
         stats = run_processes(config, overrides, progress, bag, out / "logs",
-                              isolated_env(args.domain_id, args.network), pin_cpu=args.pin)
+                              isolated_env(args.domain_id, args.network), pin_cpu=args.pin,
+                              checkpoint_dir=out / "checkpoints", respawn=args.respawn)
     cpu = ", ".join(f"{n} {p:.0f} %" for n, p in sorted(stats.cpu_percent().items(), key=lambda kv: -kv[1]))
     print(f"real-time factor {progress.real_time_factor:.2f}; CPU while stepping: {cpu}", file=sys.stderr)
+    if stats.respawns:
+        print("respawned: " + ", ".join(f"{n} {c}x" for n, c in stats.respawns.items()), file=sys.stderr)
     (out / RUN_INFO).write_text(json.dumps({
         "controller": args.controller, "config": str(config),
         "layout": "composed" if args.composed else "separate", "domain_id": args.domain_id,
+        "respawns": stats.respawns,
     }, indent=2) + "\n")
     result = analyse_bag(bag, args.controller, scenario.fault.fault_time)
     (out / "metrics.json").write_text(json.dumps(result.report, indent=2) + "\n")
@@ -182,6 +192,10 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--pin", type=int, metavar="CPU", default=None,
                        help="separate processes: run arm_plant and ftc_controller (which take turns in "
                             "lockstep) on this CPU and the other nodes on the others; faster here, see README")
+    p_run.add_argument("--respawn", type=int, metavar="N", default=0,
+                       help="separate processes: restart arm_plant, ftc_controller, fault_injector or "
+                            "trajectory_generator when it dies, up to N times each; it resumes the run from "
+                            "its checkpoint in DIR/checkpoints (default 0: a death ends the run)")
     p_run.set_defaults(func=_cmd_run)
 
     p_metrics = sub.add_parser(

@@ -52,6 +52,8 @@ class RunStats:
     codes: dict[str, int]
     cpu_s: dict[str, float]
     window_s: float
+    respawns: dict[str, int] = field(default_factory=dict)
+    """Nodes restarted after dying (``--respawn``), and how often."""
 
     def cpu_percent(self) -> dict[str, float]:
         """CPU use per process over the stepping window, in percent of one core."""
@@ -325,13 +327,22 @@ def _drain(executor: Any, seconds: float) -> None:
 NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
 
 
+CHECKPOINTED = ("arm_plant", "ftc_controller", "fault_injector")
+"""The nodes that own run state and write a checkpoint in a separate-process run."""
+
+RESPAWNABLE = frozenset({*CHECKPOINTED, "trajectory_generator"})
+"""What ``--respawn`` restarts: not the recorder, whose successor would start a second bag."""
+
+
 @dataclass
 class Proc:
-    """One started node process."""
+    """One started node process (``argv`` to start it again)."""
 
     name: str
     popen: subprocess.Popen[str]
     log: Path
+    argv: list[str]
+    respawns: int = 0
 
 
 def executable(name: str) -> str:
@@ -350,10 +361,17 @@ def run_processes(
     storage: str = "mcap",
     timeout_s: float = 600.0,
     pin_cpu: int | None = None,
+    checkpoint_dir: Path | None = None,
+    respawn: int = 0,
 ) -> RunStats:
     """Each node as its own process through its console script, as ``ros2 run`` would.
 
     ``pin_cpu``: put the lockstep pair on that CPU and the other nodes on the rest (see :func:`pin`).
+    ``checkpoint_dir``: the plant, controller and injector keep a checkpoint there (any left
+    from an earlier run is removed first: this is a fresh run). ``respawn``: restart a node of
+    :data:`RESPAWNABLE` that dies, up to that many times each, as launch's ``respawn`` does;
+    with checkpoints it resumes the run where it stopped. Any other death ends the run with a
+    :class:`GraphError` giving the exit status and the last log lines.
     """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs: list[Proc] = []
@@ -371,26 +389,27 @@ def run_processes(
                 extra += [f"bag_recorder:output:={record_to}", f"bag_recorder:storage:={storage}"]
             if name == "ftc_controller":
                 extra += [f"ftc_controller:wait_for_recorders:={int(record_to is not None)}"]
+            if checkpoint_dir is not None and name in CHECKPOINTED:
+                checkpoint_dir.mkdir(parents=True, exist_ok=True)
+                ckpt = checkpoint_dir / f"{name}.ckpt"
+                ckpt.unlink(missing_ok=True)
+                extra += [f"{name}:checkpoint:={ckpt}"]
             if name == "arm_plant":
                 needed = 1 + int(record_to is not None) + int(progress.collect_states)
                 extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1"]
                 _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
             log = log_dir / f"{name}.log"
-            handle = log.open("w")
-            popen = subprocess.Popen(
-                [executable(name), *ros_args(config, extra)], env=env, stdout=handle, stderr=subprocess.STDOUT,
-                text=True, start_new_session=True,
-            )
-            procs.append(Proc(name, popen, log))
+            argv = [executable(name), *ros_args(config, extra)]
+            procs.append(Proc(name, _spawn(argv, log, env, "w"), log, argv))
             if pin_cpu is not None:
-                pin(popen.pid, name, pin_cpu)
+                pin(procs[-1].popen.pid, name, pin_cpu)
         cpu = CpuWindow(lambda: {"ftc_arm": own_cpu_s()} | {p.name: process_cpu_s(p.popen.pid) for p in procs})
         deadline = time.monotonic() + timeout_s
         last = 0.0
         while not progress.done:
             executor.spin_once(timeout_sec=0.05)
             cpu.update(progress)
-            _check_alive(procs)
+            _supervise(procs, respawn, progress, env, pin_cpu, checkpoint_dir is not None)
             if time.monotonic() - last > 0.25:
                 progress.report()
                 last = time.monotonic()
@@ -408,7 +427,38 @@ def run_processes(
     if failed:
         raise GraphError("node(s) exited with an error: " + ", ".join(
             f"{n} (exit {c}; log {log_dir / (n + '.log')})" for n, c in failed.items()))
-    return RunStats(codes=codes, cpu_s=cpu.stats, window_s=cpu.window_s)
+    return RunStats(codes=codes, cpu_s=cpu.stats, window_s=cpu.window_s,
+                    respawns={p.name: p.respawns for p in procs if p.respawns})
+
+
+def _spawn(argv: list[str], log: Path, env: dict[str, str], mode: str) -> subprocess.Popen[str]:
+    handle = log.open(mode)
+    return subprocess.Popen(argv, env=env, stdout=handle, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+
+
+def _supervise(procs: list[Proc], respawn: int, progress: Progress, env: dict[str, str], pin_cpu: int | None,
+               resumes: bool) -> None:
+    """Restart a dead node that may be restarted; for any other, raise with its status and log."""
+    for p in procs:
+        code = p.popen.poll()
+        if code is None:
+            continue
+        if p.name not in RESPAWNABLE or p.respawns >= respawn:
+            hint = ""
+            if p.name in RESPAWNABLE and respawn == 0:
+                hint = "\n(--respawn N restarts a node that dies; it resumes the run from its checkpoint)"
+            raise _died(p, code, hint)
+        p.respawns += 1
+        how = "resuming from its checkpoint" if resumes and p.name in CHECKPOINTED else "starting afresh"
+        note = (f"{p.name} exited with status {code} at sim t = {progress.sim_time:.3f} s; "
+                f"respawned ({p.respawns} of {respawn}), {how}")
+        print(f"ftc_arm run: {note}", file=sys.stderr, flush=True)
+        with p.log.open("a") as log:
+            log.write(f"--- {note} ---\n")
+        p.popen = _spawn(p.argv, p.log, env, "a")
+        if pin_cpu is not None:
+            pin(p.popen.pid, p.name, pin_cpu)
 
 
 LOCKSTEP_PAIR = frozenset({"arm_plant", "ftc_controller"})
@@ -440,12 +490,16 @@ def _wait_for_nodes(executor: Any, watcher: Node, names: list[str], procs: list[
         executor.spin_once(timeout_sec=0.05)
 
 
+def _died(p: Proc, code: int, hint: str = "") -> GraphError:
+    tail = p.log.read_text(errors="replace").strip().splitlines()[-8:]
+    return GraphError(f"{p.name} exited early with status {code}; last log lines:\n  " + "\n  ".join(tail) + hint)
+
+
 def _check_alive(procs: list[Proc]) -> None:
     for p in procs:
         code = p.popen.poll()
         if code is not None:
-            tail = p.log.read_text(errors="replace").strip().splitlines()[-8:]
-            raise GraphError(f"{p.name} exited early with status {code}; last log lines:\n  " + "\n  ".join(tail))
+            raise _died(p, code)
 
 
 def stop_processes(procs: list[Proc], grace_s: float = 5.0) -> dict[str, int]:

@@ -22,6 +22,8 @@ from rosgraph_msgs.msg import Clock
 
 from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.analyse import analyse_bag
+from ftc_arm_ros.core.config import load_scenario
+from ftc_arm_ros.core.simulation import result_report, simulate
 from ftc_arm_ros.graph import GraphError, Progress, executable, isolated_env, ros_args, run_processes
 from ftc_arm_ros.nodes.common import STEP_QOS, from_stamp, make_executor
 
@@ -151,3 +153,37 @@ def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
     finally:
         watcher.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize("victim", ["arm_plant", "ftc_controller", "fault_injector", "trajectory_generator"])
+def test_a_respawned_node_resumes_the_run_exactly(tmp_path: Path, victim: str) -> None:
+    """SIGKILL mid-run, after the fault and while alpha_hat is still moving; ``--respawn`` restarts the
+    node from its checkpoint. The bag must give the offline core's run of the same scenario."""
+    config = _config(tmp_path, 6.0)
+    progress = Progress(duration=6.0, dt=1e-3, out=None)
+    killed: list[int] = []
+
+    def killer() -> None:
+        deadline = time.monotonic() + 90
+        while progress.sim_time < 4.3 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        for pid in _pids_of(victim, config):
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    thread = threading.Thread(target=killer)
+    thread.start()
+    stats = run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs", _crash_env(2 + len(victim) % 7),
+                          timeout_s=90, checkpoint_dir=tmp_path / "checkpoints", respawn=1)
+    thread.join()
+    assert killed and stats.respawns == {victim: 1}
+    log = (tmp_path / "logs" / f"{victim}.log").read_text()
+    assert "respawned (1 of 1)" in log
+    if victim != "trajectory_generator":  # the generator has no run state to resume
+        assert "resuming the crashed run" in log
+    result = analyse_bag(tmp_path / "bag", "ftc", 4.0)
+    assert result.recovery is None
+    core = simulate(load_scenario(config), "ftc")
+    ours, truth = result.report, result_report(core, 4.0)
+    for key in truth.keys() - {"controller", "exec_time_s"}:
+        assert ours[key] == pytest.approx(truth[key], rel=1e-9, abs=1e-12), key

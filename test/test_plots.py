@@ -239,7 +239,7 @@ def test_series_from_bag_refuses_misaligned_bags(paper: Scenario, traces: dict[s
         series_from_bag(holed, "ftc", 4.0)
     ah = data.alpha_hat
     short = dataclasses.replace(data, alpha_hat=Series(ah.t_ns[:-3], ah.t[:-3], ah.values[:-3]))
-    with pytest.raises(BagError, match=r"/nowhere/bag: 9998 alpha_hat messages for 10001 control steps"):
+    with pytest.raises(BagError, match=r"/nowhere/bag: 9998 alpha_hat messages for 10001 answered control steps"):
         series_from_bag(short, "ftc", 4.0)
     assert series_from_bag(short, "ctc", 4.0).alpha_hat is None  # not needed, not checked
 

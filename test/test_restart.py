@@ -30,7 +30,7 @@ from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.common import LATCHED_QOS, STEP_QOS, from_stamp, make_executor, to_stamp
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode, parse_trajectory
-from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
+from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator, trajectory_message
 
 from .test_nodes import spin_until, state_msg
 
@@ -198,6 +198,32 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
         node.destroy_node()
 
 
+def test_a_restarted_generators_trajectory_is_not_moved_to_now(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context)
+    gen = TrajectoryGenerator(context=context)
+    probe = Node("probe", context=context)
+    got: list[list[float]] = []
+    probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
+                              STEP_QOS)
+    pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    spin = Spinner(context, ctrl, gen, probe)
+    spin.until(lambda: bool(ctrl.trajectories) and pub.get_subscription_count() > 0)
+    pub.publish(state_msg(0.5, [0.0, 0.0], [0.0, 0.0]))
+    spin.until(lambda: len(got) == 1)
+    assert ctrl.trajectories[0].start == 0.0
+    spin.drop(gen)
+    again = TrajectoryGenerator(context=context)  # the same parameters: the same message, stamp 0
+    spin.add(again)
+    spin.until(lambda: ctrl.drops.received[topics.JOINT_TRAJECTORY] >= 2)
+    assert len(ctrl.trajectories) == 1 and ctrl.trajectories[0].start == 0.0  # not restarted at 0.5 s
+    other = probe.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
+    other.publish(trajectory_message({**again.params.values, "amplitude": (0.1, 0.1)}, 0.0))  # another one
+    spin.until(lambda: len(ctrl.trajectories) == 2)
+    assert ctrl.trajectories[1].start == 0.5  # a zero stamp: from now on
+    for node in (ctrl, again, probe):
+        spin.drop(node)
+
+
 def _call(spin: Spinner, client: rclpy.client.Client) -> Trigger.Response:
     future = client.call_async(Trigger.Request())
     spin.until(future.done)
@@ -292,7 +318,6 @@ def test_the_plant_reports_a_silent_controller_and_resends_to_a_new_one(context:
     spin_until(context, [plant, old], lambda: plant.controller_silent)  # no answer to step 1
     level = {s.name.split(": ")[-1]: s.level for s in plant.diagnostics()}
     assert level["commands"] == b"\x02"  # ERROR
-    assert plant.resent_states == 0  # the silent one is still there: nothing to resend to
     new = Node("new_controller", context=context)  # a restarted controller missed step 1
     again: list[JointState] = []
     new.create_subscription(JointState, topics.JOINT_STATES, again.append, STEP_QOS)

@@ -92,6 +92,9 @@ class Reference:
     qdot_d: FloatArray
     u: FloatArray
     names: tuple[str, ...]
+    answered_ns: IntArray | None = None
+    """Every message's stamp in bag order, a step answered twice (restart) twice: the controller
+    publishes one alpha_hat per answer, so this is what alpha_hat lines up with. None: as t_ns."""
 
 
 @dataclass(frozen=True)
@@ -292,7 +295,8 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str]) -> BagData:
         path=bag,
         counts=MappingProxyType(counts),
         joint_states=JointStates(*js.arrays()),
-        reference=Reference(*joints[topics.REFERENCE].arrays()),
+        reference=Reference(*joints[topics.REFERENCE].arrays(),
+                            answered_ns=_frozen(np.array(joints[topics.REFERENCE].t_ns, dtype=np.int64))),
         alpha_hat=arrays[topics.ALPHA_HAT].series(derived),
         actuator_effectiveness=arrays[topics.ACTUATOR_EFFECTIVENESS].series(derived),
         commands=arrays[topics.COMMANDS].series(derived),

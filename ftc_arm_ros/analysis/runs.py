@@ -191,28 +191,35 @@ def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> Fl
     return out
 
 
-def _alpha_hat_per_step(data: BagData, steps_ns: IntArray) -> FloatArray:
+def _alpha_hat_per_step(data: BagData) -> FloatArray:
     """One alpha_hat row per control step.
 
-    Normally there is one message per step, in step order. When the counts differ (a restart:
-    a step answered again, or a controller killed between its messages), each step takes the
-    first alpha_hat recorded at its time (the recorder's rule: the latest sim time it had seen,
-    which is the state the answer belongs to). Raises :class:`BagError` when neither works.
+    The controller publishes one alpha_hat per answer, with the reference. So alpha_hat lines
+    up with the references as recorded (a step answered again after a restart twice), and each
+    step keeps the first. When even that count differs (a controller killed between the two
+    messages of a step), each step takes the first alpha_hat recorded at its time, the
+    recorder's rule (rarely off by a step: the recorder may see an answer before its state);
+    then a single surplus at the end is dropped. Raises :class:`BagError` when nothing fits.
     """
+    ref = data.reference
+    steps = ref.t_ns
+    answered = steps if ref.answered_ns is None else ref.answered_ns
     values, times = data.alpha_hat.values, data.alpha_hat.t_ns
-    if values.shape[0] == steps_ns.size:
-        return values
-    first: dict[int, int] = {}
+    if values.shape[0] == answered.size:
+        _, first = np.unique(answered, return_index=True)
+        return np.asarray(values[np.sort(first)])
+    first_at: dict[int, int] = {}
     for i, t in enumerate(times.tolist()):
-        first.setdefault(int(t), i)
-    rows = [first.get(int(t)) for t in steps_ns.tolist()]
+        first_at.setdefault(int(t), i)
+    rows = [first_at.get(int(t)) for t in steps.tolist()]
     if all(r is not None for r in rows):
         return np.asarray(values[[r for r in rows if r is not None]])
-    if values.shape[0] == steps_ns.size + 1:  # stopped between a step's alpha_hat and its reference
-        return values[: steps_ns.size]
+    if values.shape[0] == answered.size + 1:  # stopped between a step's alpha_hat and its reference
+        _, first = np.unique(answered, return_index=True)
+        return np.asarray(values[np.sort(first)])
     missing = sum(r is None for r in rows)
-    raise BagError(f"{data.path}: {values.shape[0]} alpha_hat messages for {steps_ns.size} control steps, "
-                   f"{missing} steps without one at their time; the bag lost messages")
+    raise BagError(f"{data.path}: {values.shape[0]} alpha_hat messages for {answered.size} answered control "
+                   f"steps, {missing} steps without one at their time; the bag lost messages")
 
 
 def series_from_bag(
@@ -246,7 +253,7 @@ def series_from_bag(
                            f"expected {width}")
     alpha_hat: FloatArray | None = None
     if _estimates(controller, estimates):
-        alpha_hat = _alpha_hat_per_step(data, ref.t_ns)
+        alpha_hat = _alpha_hat_per_step(data)
     return RunSeries(
         label=label or default_label(controller),
         controller=controller,

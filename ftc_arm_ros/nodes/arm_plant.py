@@ -72,6 +72,10 @@ from .common import (
     to_stamp,
 )
 
+RESEND_AFTER_S = 0.25
+"""Lockstep: the state is resent to a new controller only after this long without an answer, so
+a live controller (answering in milliseconds) never gets a state twice and answers it twice."""
+
 
 class ArmPlant(Node):
     """The simulated arm."""
@@ -201,12 +205,15 @@ class ArmPlant(Node):
             return
         needed = cast(int, self.params.values["wait_for_subscribers"])
         faults_known = not self.params.values["wait_for_fault_injector"] or self._heard_schedule
-        if (faults_known and self._command_sub.get_publisher_count() > 0
+        if not (faults_known and self._command_sub.get_publisher_count() > 0
                 and self._state_pub.get_subscription_count() >= needed):
+            return
+        pubs, subs = self._endpoints()  # the graph's view too, so a later look sees no old endpoint as new
+        if pubs and len(subs) >= needed:
             self.started = True
             self._start_timer.cancel()
             now = time.monotonic()
-            for gid in set.union(*self._endpoints()):
+            for gid in pubs | subs:
                 self._first_seen.setdefault(gid, now)
             self._publish_state()
 
@@ -379,7 +386,7 @@ class ArmPlant(Node):
                 f"no command for {silent_for:.1f} s at t = {self.t:.3f} s (lockstep_timeout {timeout:g} s): "
                 f"the controller is silent or gone; sim time waits ({len(pubs)} command publisher(s) known)")
         fresh = [g for g in pubs if self._first_seen[g] > self._state_wall]
-        if fresh and any(self._first_seen[g] > self._state_wall for g in subs):
+        if silent_for > RESEND_AFTER_S and fresh and any(self._first_seen[g] > self._state_wall for g in subs):
             self.resent_states += 1
             self.get_logger().warning(f"a controller is back; resending the state at t = {self.t:.3f} s")
             self._publish_state()

@@ -112,6 +112,8 @@ class FtcControllerNode(Node):
         self.params.on_change = self._reconfigure
         self.law = make_controller(controller_from(self.params.values))
         self.trajectories: list[QuinticTrajectory] = []
+        self._messages: list[JointTrajectory] = []
+        """The message of each trajectory in use, to recognise one announced again."""
         self.drops = DropCounter(self)
         self.last_t: float | None = None
         self.answered = 0
@@ -230,6 +232,10 @@ class FtcControllerNode(Node):
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         self.drops.took(topics.JOINT_TRAJECTORY)
+        if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0 and msg in self._messages:
+            # a restarted generator publishing its trajectory again: "from now" would shift it
+            self.get_logger().info("the same trajectory announced again (a restarted generator?): kept as it was")
+            return
         now = self.last_t if self.last_t is not None else 0.0
         if self._replayed_nows:  # the latched history again, after a restart: "now" as it was then
             now = self._replayed_nows.pop(0)
@@ -239,7 +245,9 @@ class FtcControllerNode(Node):
             self.drops.drop(topics.JOINT_TRAJECTORY, traj)
             return
         # keep the ones still needed before the new one starts
-        self.trajectories = [tr for tr in self.trajectories if tr.start < traj.start] + [traj]
+        kept = [i for i, tr in enumerate(self.trajectories) if tr.start < traj.start]
+        self.trajectories = [self.trajectories[i] for i in kept] + [traj]
+        self._messages = [self._messages[i] for i in kept] + [msg]
         self.finished = False
         if self._pending is not None:
             t, x = self._pending
