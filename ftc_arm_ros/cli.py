@@ -46,6 +46,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .analysis.plots import write_figures
     from .graph import Progress, isolated_env, run_composed, run_processes
 
+    if args.pin is not None and args.composed:
+        raise FtcArmError("--pin: only for separate processes (a composed run is one process)")
+    if args.respawn < 0:
+        raise FtcArmError(f"--respawn: {args.respawn} is negative; give how many restarts per node to allow (>= 0)")
+    if args.respawn and args.composed:
+        raise FtcArmError("--respawn: only for separate processes (a composed run is one process)")
     config = (args.config or default_config_path()).resolve()
     scenario = load_scenario(config)
     out: Path = args.out
@@ -56,12 +62,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = [f"ftc_controller:controller:={args.controller}"]
     progress = Progress(duration=scenario.duration, dt=scenario.plant.dt)
     where = "network-wide discovery" if args.network else "discovery limited to localhost"
-    if args.pin is not None and args.composed:
-        raise FtcArmError("--pin: only for separate processes (a composed run is one process)")
-    if args.respawn < 0:
-        raise FtcArmError(f"--respawn: {args.respawn} is negative; give how many restarts per node to allow (>= 0)")
-    if args.respawn and args.composed:
-        raise FtcArmError("--respawn: only for separate processes (a composed run is one process)")
     mode = "one composed process" if args.composed else "separate processes"
     if args.pin is not None:
         mode += f", arm_plant and ftc_controller on CPU {args.pin}"

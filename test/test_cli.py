@@ -78,16 +78,16 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
     res = bench.graph(short, repeat=1, executors=("events",), domain_id=int(os.environ["ROS_DOMAIN_ID"]),
                       progress=None)
     rows = {r["layout"]: r for r in res["graph"]}
-    assert set(rows) == {"separate", "pinned", "composed"}
+    assert set(rows) == {"separate", "no-ckpt", "pinned", "composed"}
     assert all(r["real_time_factor"] > 0 and r["recording"] for r in rows.values())
-    for layout in ("separate", "pinned"):
+    for layout in ("separate", "no-ckpt", "pinned"):
         assert set(rows[layout]["cpu_percent"]) == {
             "ftc_arm", "bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"}
     assert set(rows["composed"]["cpu_percent"]) == {"composed"}
     assert rows["composed"]["cpu_percent"]["composed"] > 0
     assert res["offline_core"]["median_s"] > 0
     text = bench.format_graph(res)
-    assert all(name in text for name in ("separate", "pinned", "composed", "offline core"))
+    assert all(name in text for name in ("separate", "no-ckpt", "pinned", "composed", "offline core", "checkpoints"))
 
 
 def test_bench_table3_has_all_five_methods_ratios_and_fig5(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -110,3 +110,15 @@ def test_bench_realtime_reports_late_steps_and_latency(tmp_path: Path) -> None:
     assert 0.0 <= res["late_steps_pct"] <= 100.0
     assert 0.0 < res["latency_p50_ms"] <= res["latency_p99_ms"]
     assert "command latency p50" in bench.format_realtime(res)
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["--respawn", "-1"], "--respawn: -1 is negative"),
+    (["--respawn", "2", "--composed"], "--respawn: only for separate processes"),
+    (["--pin", "0", "--composed"], "--pin: only for separate processes"),
+])
+def test_run_refuses_options_that_cannot_apply_before_making_anything(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], words: str) -> None:
+    assert main(["run", "--out", str(tmp_path / "run"), *argv]) == 2
+    assert words in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
