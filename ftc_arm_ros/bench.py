@@ -64,9 +64,9 @@ def format_offline(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-GRAPH_LAYOUTS = ("separate", "no-ckpt", "pinned", "composed")
-"""separate and pinned write checkpoints as ``ftc_arm run`` does; no-ckpt is separate without
-them, for their cost side by side; composed is one process (nothing to resume, none written)."""
+GRAPH_LAYOUTS = ("separate", "respawn", "pinned", "composed")
+"""respawn is separate with the checkpoints ``ftc_arm run --respawn`` writes, for their cost side
+by side with separate; composed is one process."""
 """Separate processes; separate with the lockstep pair on one CPU (``ftc_arm run --pin``); one process."""
 
 
@@ -113,7 +113,7 @@ def graph(
                         stats = run_processes(
                             config, [], watch, bag, run_dir / "logs", isolated_env(domain_id),
                             pin_cpu=max(os.sched_getaffinity(0)) if layout == "pinned" else None,
-                            checkpoint_dir=None if layout == "no-ckpt" else run_dir / "checkpoints")
+                            checkpoint_dir=run_dir / "checkpoints" if layout == "respawn" else None)
                 finally:
                     if old is None:
                         os.environ.pop(EXECUTOR_ENV, None)
@@ -142,7 +142,7 @@ def graph(
     }
 
 
-GRAPH_TARGETS = {"separate": 3.0, "no-ckpt": 3.0, "pinned": 3.0, "composed": 5.0}
+GRAPH_TARGETS = {"separate": 3.0, "respawn": 3.0, "pinned": 3.0, "composed": 5.0}
 """Real-time factors the issue asks for on this machine (lockstep, 10-s paper scenario)."""
 
 
@@ -162,9 +162,9 @@ def format_graph(result: dict[str, Any]) -> str:
                      f"{row['target']:>6.0f} {ok:<4} {runs:<16}{cpu}")
     by = {(row["executor"], row["layout"]): row["real_time_factor"] for row in result["graph"]}
     for executor in dict.fromkeys(row["executor"] for row in result["graph"]):
-        with_ckpt, without = by.get((executor, "separate")), by.get((executor, "no-ckpt"))
+        with_ckpt, without = by.get((executor, "respawn")), by.get((executor, "separate"))
         if with_ckpt and without:
-            lines.append(f"checkpoints ({executor}): separate {with_ckpt:.2f} / no-ckpt {without:.2f} "
+            lines.append(f"checkpoints ({executor}): respawn {with_ckpt:.2f} / separate {without:.2f} "
                          f"= {with_ckpt / without:.3f} of the speed without them")
     core = result["offline_core"]
     lines.append(f"offline core (ftc, same run): {core['median_s']:.4f} s, "

@@ -73,7 +73,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         stats = run_processes(config, overrides, progress, bag, out / "logs",
                               isolated_env(args.domain_id, args.network), pin_cpu=args.pin,
-                              checkpoint_dir=out / "checkpoints", respawn=args.respawn)
+                              checkpoint_dir=out / "checkpoints" if args.respawn else None, respawn=args.respawn)
     cpu = ", ".join(f"{n} {p:.0f} %" for n, p in sorted(stats.cpu_percent().items(), key=lambda kv: -kv[1]))
     print(f"real-time factor {progress.real_time_factor:.2f}; CPU while stepping: {cpu}", file=sys.stderr)
     if stats.respawns:
@@ -195,7 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--respawn", type=int, metavar="N", default=0,
                        help="separate processes: restart arm_plant, ftc_controller, fault_injector or "
                             "trajectory_generator when it dies, up to N times each; it resumes the run from "
-                            "its checkpoint in DIR/checkpoints (default 0: a death ends the run)")
+                            "its checkpoint in DIR/checkpoints, which the nodes then write (a cost: see "
+                            "README); default 0: a death ends the run")
     p_run.set_defaults(func=_cmd_run)
 
     p_metrics = sub.add_parser(

@@ -78,16 +78,16 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
     res = bench.graph(short, repeat=1, executors=("events",), domain_id=int(os.environ["ROS_DOMAIN_ID"]),
                       progress=None)
     rows = {r["layout"]: r for r in res["graph"]}
-    assert set(rows) == {"separate", "no-ckpt", "pinned", "composed"}
+    assert set(rows) == {"separate", "respawn", "pinned", "composed"}
     assert all(r["real_time_factor"] > 0 and r["recording"] for r in rows.values())
-    for layout in ("separate", "no-ckpt", "pinned"):
+    for layout in ("separate", "respawn", "pinned"):
         assert set(rows[layout]["cpu_percent"]) == {
             "ftc_arm", "bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"}
     assert set(rows["composed"]["cpu_percent"]) == {"composed"}
     assert rows["composed"]["cpu_percent"]["composed"] > 0
     assert res["offline_core"]["median_s"] > 0
     text = bench.format_graph(res)
-    assert all(name in text for name in ("separate", "no-ckpt", "pinned", "composed", "offline core", "checkpoints"))
+    assert all(name in text for name in ("separate", "respawn", "pinned", "composed", "offline core", "checkpoints"))
 
 
 def test_bench_table3_has_all_five_methods_ratios_and_fig5(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
