@@ -36,6 +36,20 @@ def test_a_record_reads_back_exactly_and_a_shorter_one_hides_the_stale_tail(tmp_
     assert checkpoint.resumable(path, "arm_plant", "abc") is None  # closed: the next start is fresh
 
 
+def test_the_per_step_doubles_read_back_exactly_and_the_json_part_follows_new_objects(tmp_path: Path) -> None:
+    path = tmp_path / "node.ckpt"
+    writer = checkpoint.CheckpointWriter(path, "arm_plant", "")
+    seldom = {"alpha": [0.5, 0.7]}
+    writer.save(seldom, (0.1 + 0.2, math.pi, -0.0, 5e-324, 1e308))
+    snap = checkpoint.load(path)
+    assert snap is not None and snap.state == seldom
+    assert snap.hot == (0.1 + 0.2, math.pi, -0.0, 5e-324, 1e308) and math.copysign(1.0, snap.hot[2]) < 0
+    writer.save(seldom, (1.0,))  # the same object: only the doubles change
+    assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "", False, seldom, (1.0,))
+    writer.save({"alpha": [1.0, 1.0]}, (2.0,))  # a new object: encoded again
+    assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "", False, {"alpha": [1.0, 1.0]}, (2.0,))
+
+
 def test_no_file_or_an_empty_one_means_a_fresh_start(tmp_path: Path) -> None:
     assert checkpoint.resumable(tmp_path / "missing.ckpt", "arm_plant", "") is None
     (tmp_path / "empty.ckpt").write_bytes(b"")
@@ -77,7 +91,8 @@ def test_a_record_cannot_hold_what_json_cannot_restore_exactly(tmp_path: Path) -
 
 def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, float]]:
     """Commands of ``name`` on the faulty arm; with ``split``, the law is replaced at that step by a
-    fresh one restored from a JSON round trip of its snapshot (what a restarted controller does)."""
+    fresh one restored from its snapshot taken apart as a checkpoint stores it (what a restarted
+    controller does): the shape through JSON, the numbers through a record's doubles."""
     sc = scenario_with(fault_injector__fault_time=0.3, ftc_controller__controller=name)
     model = ArmModel(sc.plant.arm)
     law = make_controller(sc.controller)
@@ -87,7 +102,12 @@ def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, 
     out = []
     for k in range(steps):
         if k == split:
-            saved = json.loads(json.dumps(law.snapshot()))
+            shape, numbers = checkpoint.flatten(law.snapshot())
+            record = checkpoint.decode(checkpoint.encode(checkpoint.Snapshot(
+                "ftc_controller", "", False, {"shape": [list(s) for s in shape]}, tuple(numbers))), "test")
+            saved, rest = checkpoint.unflatten([(str(a), int(b)) for a, b in record.state["shape"]],
+                                               list(record.hot))
+            assert rest == []
             law = make_controller(sc.controller)
             law.know_fault(sc.fault)
             law.restore(saved)

@@ -6,13 +6,16 @@ restarted on the same file with an *open* checkpoint (one its predecessor did no
 i.e. it crashed) carries on from there; a clean shutdown closes the checkpoint, so the next
 start is a fresh run.
 
-The record is one ``pwrite`` at offset 0: a header (magic, payload length, CRC-32) and a
-JSON payload. A killed process cannot leave half a write behind (a write to a regular file
-completes before a signal is handled), and a shorter record leaves a stale tail that the
-length in the header excludes; the CRC catches anything else. There is no fsync: this
+The record is one ``pwrite`` at offset 0: a header (magic, lengths, CRC-32), a JSON part
+and a binary part. A killed process cannot leave half a write behind (a write to a regular
+file completes before a signal is handled), and a shorter record leaves a stale tail that
+the lengths in the header exclude; the CRC catches anything else. There is no fsync: this
 survives the process dying, not the machine losing power.
 
-JSON keeps floats exact (``repr`` round-trips) and the files readable with ``cat``.
+What changes every step (the arm state, the last answer) goes in the binary part as
+doubles; the rest is JSON, encoded again only when the node hands over a new object. JSON
+for everything cost a quarter of the separate-process speed (README, "Restart and resume").
+Both keep floats exact; the JSON part stays readable with ``cat``.
 """
 
 from __future__ import annotations
@@ -30,8 +33,8 @@ from typing import Any
 from .errors import CheckpointError
 
 MAGIC = b"FTCK"
-_HEADER = struct.Struct("<4sII")  # magic, payload length, CRC-32 of the payload
-VERSION = 1
+_HEADER = struct.Struct("<4sIII")  # magic, JSON length, number of doubles, CRC-32 of what follows
+VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,45 @@ class Snapshot:
     closed: bool
     """True when written by a clean shutdown: the run it belongs to is over."""
     state: dict[str, Any]
+    hot: tuple[float, ...] = ()
+    """The values that change every step, in the node's own order."""
+
+
+def flatten(state: Mapping[str, Any]) -> tuple[tuple[tuple[str, int], ...], list[float]]:
+    """A state of numbers, lists of numbers and None as (shape, doubles), for the binary part.
+
+    The shape (name and length; 0 for a number, -1 for None) changes seldom, the doubles every step.
+    """
+    shape: list[tuple[str, int]] = []
+    numbers: list[float] = []
+    for name, value in state.items():
+        if value is None:
+            shape.append((name, -1))
+        elif isinstance(value, list | tuple):
+            shape.append((name, len(value)))
+            numbers.extend(float(v) for v in value)
+        else:
+            shape.append((name, 0))
+            numbers.append(float(value))
+    return tuple(shape), numbers
+
+
+def unflatten(shape: list[tuple[str, int]], numbers: list[float]) -> tuple[dict[str, Any], list[float]]:
+    """The state :func:`flatten` took apart, and the doubles after it."""
+    state: dict[str, Any] = {}
+    i = 0
+    for name, n in shape:
+        if n < 0:
+            state[name] = None
+        elif n == 0:
+            state[name] = numbers[i]
+            i += 1
+        else:
+            state[name] = list(numbers[i:i + n])
+            i += n
+    if i > len(numbers):
+        raise CheckpointError(f"the checkpoint's shape needs {i} numbers, it holds {len(numbers)}")
+    return state, numbers[i:]
 
 
 def fingerprint(*parts: object) -> str:
@@ -52,30 +94,39 @@ def fingerprint(*parts: object) -> str:
     return hashlib.sha256(repr(parts).encode()).hexdigest()[:16]
 
 
+def _json(snapshot: Snapshot) -> bytes:
+    return json.dumps({"version": VERSION, "node": snapshot.node, "fingerprint": snapshot.fingerprint,
+                       "closed": snapshot.closed, "state": snapshot.state},
+                      separators=(",", ":"), allow_nan=False).encode()
+
+
+def _record(text: bytes, hot: tuple[float, ...] | list[float]) -> bytes:
+    floats = struct.pack(f"<{len(hot)}d", *hot)
+    return _HEADER.pack(MAGIC, len(text), len(hot), zlib.crc32(floats, zlib.crc32(text))) + text + floats
+
+
 def encode(snapshot: Snapshot) -> bytes:
     """The bytes of one record."""
-    payload = json.dumps({"version": VERSION, "node": snapshot.node, "fingerprint": snapshot.fingerprint,
-                          "closed": snapshot.closed, "state": snapshot.state},
-                         separators=(",", ":"), allow_nan=False).encode()
-    return _HEADER.pack(MAGIC, len(payload), zlib.crc32(payload)) + payload
+    return _record(_json(snapshot), snapshot.hot)
 
 
 def decode(raw: bytes, where: str) -> Snapshot:
     """A record from its bytes; :class:`CheckpointError` naming ``where`` when it is not one."""
     if len(raw) < _HEADER.size:
         raise CheckpointError(f"{where}: {len(raw)} bytes is too short for a checkpoint")
-    magic, length, crc = _HEADER.unpack_from(raw)
+    magic, length, count, crc = _HEADER.unpack_from(raw)
     if magic != MAGIC:
         raise CheckpointError(f"{where}: not a checkpoint (starts with {magic!r}, expected {MAGIC!r})")
-    payload = raw[_HEADER.size:_HEADER.size + length]
-    if len(payload) != length or zlib.crc32(payload) != crc:
+    text = raw[_HEADER.size:_HEADER.size + length]
+    floats = raw[_HEADER.size + length:_HEADER.size + length + 8 * count]
+    if len(text) != length or len(floats) != 8 * count or zlib.crc32(floats, zlib.crc32(text)) != crc:
         raise CheckpointError(f"{where}: corrupt checkpoint (length or CRC-32 does not match)")
     try:
-        doc = json.loads(payload)
+        doc = json.loads(text)
         if doc["version"] != VERSION:
             raise CheckpointError(f"{where}: checkpoint version {doc['version']}, this package reads {VERSION}")
         return Snapshot(node=str(doc["node"]), fingerprint=str(doc["fingerprint"]), closed=bool(doc["closed"]),
-                        state=dict(doc["state"]))
+                        state=dict(doc["state"]), hot=struct.unpack(f"<{count}d", floats))
     except (ValueError, KeyError, TypeError) as exc:
         raise CheckpointError(f"{where}: unreadable checkpoint payload ({exc})") from exc
 
@@ -121,28 +172,38 @@ class CheckpointWriter:
         self.fingerprint = fingerprint
         self.writes = 0
         self._length = 0
+        self._cold: Mapping[str, Any] | None = None
+        self._cold_json = b""
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fd: int | None = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             raise CheckpointError(f"{self.path}: cannot open the checkpoint for writing ({exc.strerror})") from exc
 
-    def save(self, state: Mapping[str, Any], closed: bool = False) -> None:
-        """Replace the record with ``state`` (one pwrite)."""
+    def save(self, state: Mapping[str, Any], hot: tuple[float, ...] | list[float] = (),
+             closed: bool = False) -> None:
+        """Replace the record (one pwrite).
+
+        ``state`` is encoded again only if it is another object than last time: a node builds a
+        new one when it changes and passes the same one otherwise (never one mutated in place).
+        """
         if self._fd is None:
             raise CheckpointError(f"{self.path}: checkpoint already closed")
-        raw = encode(Snapshot(self.node, self.fingerprint, closed, dict(state)))
+        if state is not self._cold or closed:
+            self._cold_json = _json(Snapshot(self.node, self.fingerprint, closed, dict(state)))
+            self._cold = None if closed else state
+        raw = _record(self._cold_json, hot)
         written = os.pwrite(self._fd, raw, 0)
         if written != len(raw):
             raise CheckpointError(f"{self.path}: short write ({written} of {len(raw)} bytes); disk full?")
         self.writes += 1
         self._length = len(raw)
 
-    def close(self, state: Mapping[str, Any]) -> None:
+    def close(self, state: Mapping[str, Any], hot: tuple[float, ...] | list[float] = ()) -> None:
         """Write the final, closed record: the next start on this file is a fresh run."""
         if self._fd is None:
             return
-        self.save(state, closed=True)
+        self.save(state, hot, closed=True)
         os.ftruncate(self._fd, self._length)  # no stale tail in the file a user may read
         os.close(self._fd)
         self._fd = None

@@ -85,8 +85,10 @@ def restore_fields(law: object, fields: tuple[str, ...], state: Mapping[str, Any
         raise CheckpointError(f"{type(law).__name__}: checkpoint state has fields {sorted(state)}, "
                               f"expected {sorted(fields)} (written by another controller or version)")
     for name in fields:
-        value = state[name]
-        if isinstance(value, list) and not isinstance(getattr(law, name), list):
+        value, current = state[name], getattr(law, name)
+        if isinstance(value, list) and isinstance(current, list):  # counters stay integers
+            value = [int(v) if isinstance(c, int) else v for v, c in zip(value, current, strict=True)]
+        elif isinstance(value, list):
             value = tuple(value)
         setattr(law, name, value)
 

@@ -61,7 +61,8 @@ class Disturbance:
 
     def __init__(self, params: DisturbanceParams) -> None:
         self.params = params
-        self._noisy = any(s > 0.0 for s in params.noise_std)
+        self.noisy = any(s > 0.0 for s in params.noise_std)
+        """True when noise is drawn: the generator then moves at every call of :meth:`at`."""
         self._rng = np.random.default_rng(params.seed)
 
     def snapshot(self) -> dict[str, Any]:
@@ -77,7 +78,7 @@ class Disturbance:
         p = self.params
         d1 = p.amplitude[0] * math.sin(p.frequency[0] * t + p.phase[0])
         d2 = p.amplitude[1] * math.sin(p.frequency[1] * t + p.phase[1])
-        if self._noisy:
+        if self.noisy:
             n1, n2 = self._rng.standard_normal(2)
             d1 += p.noise_std[0] * float(n1)
             d2 += p.noise_std[1] * float(n2)

@@ -118,6 +118,8 @@ class ArmPlant(Node):
         """Wall time each command publisher and /joint_states subscriber was first seen."""
         self.resumed_at: float | None = None
         """Sim time this plant resumed a crashed run at (None: a fresh run)."""
+        self._cold_key: object = None
+        self._cold: dict[str, Any] = {}
         self._checkpoint = self._open_checkpoint()
 
         self._state_msg = JointState()
@@ -159,26 +161,38 @@ class ArmPlant(Node):
         snap = checkpoint.resumable(path, "arm_plant", self._fingerprint()) \
             if self.params.values["resume"] else None
         if snap is not None:
-            self._restore(snap.state)
+            self._restore(snap.state, snap.hot)
             self.resumed_at = self.t
             self.get_logger().warning(
                 f"resuming the crashed run from {path} at t = {self.t:.3f} s (step {self.k}, alpha "
                 f"{list(self.alpha)}); set resume:=0 to start afresh")
         return checkpoint.CheckpointWriter(path, "arm_plant", self._fingerprint())
 
-    def _snapshot(self) -> dict[str, Any]:
-        return {"k": self.k, "x": list(self.x), "last_tau": list(self.last_tau), "alpha": list(self.alpha),
+    def _snapshot(self) -> tuple[dict[str, Any], tuple[float, ...]]:
+        """(what changes seldom, the step and the arm state as doubles).
+
+        The first part is rebuilt only when it changed, so the checkpoint re-encodes it only
+        then (every step only with disturbance noise, whose generator moves every step).
+        """
+        key = (self.alpha, self._incoming_alpha, self._scheduled, len(self._applied_events),
+               self.k if self.disturbance.noisy else None)
+        if key != self._cold_key:
+            self._cold_key = key
+            self._cold = {
+                "alpha": list(self.alpha),
                 "incoming_alpha": None if self._incoming_alpha is None else list(self._incoming_alpha),
                 "scheduled": None if self._scheduled is None else list(self._scheduled),
                 "applied_events": [list(e) for e in self._applied_events],
                 "disturbance": self.disturbance.snapshot()}
+        x, tau = self.x, self.last_tau
+        return self._cold, (float(self.k), x[0], x[1], x[2], x[3], tau[0], tau[1])
 
-    def _restore(self, state: dict[str, Any]) -> None:
+    def _restore(self, state: dict[str, Any], hot: tuple[float, ...]) -> None:
         try:
-            self.k = int(state["k"])
-            x = [float(v) for v in state["x"]]
-            self.x = (x[0], x[1], x[2], x[3])
-            self.last_tau = (float(state["last_tau"][0]), float(state["last_tau"][1]))
+            k, q1, q2, v1, v2, tau1, tau2 = hot
+            self.k = int(k)
+            self.x = (q1, q2, v1, v2)
+            self.last_tau = (tau1, tau2)
             self.alpha = (float(state["alpha"][0]), float(state["alpha"][1]))
             incoming, scheduled = state["incoming_alpha"], state["scheduled"]
             self._incoming_alpha = None if incoming is None else (float(incoming[0]), float(incoming[1]))
@@ -228,7 +242,7 @@ class ArmPlant(Node):
         msg.velocity = x[2:4]
         msg.effort = self.last_tau
         if self._checkpoint is not None:  # before it goes out: a restart resumes from what was published
-            self._checkpoint.save(self._snapshot())
+            self._checkpoint.save(*self._snapshot())
         self._state_pub.publish(msg)
         self.waiting = True
         self._state_wall = time.monotonic()
@@ -434,7 +448,7 @@ class ArmPlant(Node):
     def close(self) -> None:
         """Close the checkpoint (the next start is a fresh run); log what happened to inputs."""
         if self._checkpoint is not None:
-            self._checkpoint.close(self._snapshot())
+            self._checkpoint.close(*self._snapshot())
         closing_logger(self).info(
             f"stopped at t = {self.t:.3f} s after {self.k} steps; dropped inputs: {dict(self.drops.counts)}"
             + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}, "

@@ -43,6 +43,7 @@ from trajectory_msgs.msg import JointTrajectory
 from .. import topics
 from ..core import checkpoint
 from ..core.arm import State
+from ..core.checkpoint import flatten, unflatten
 from ..core.config import check_controller, controller_from
 from ..core.errors import CheckpointError, ConfigError
 from ..core.faults import StepFault
@@ -144,6 +145,8 @@ class FtcControllerNode(Node):
         self._trajectory_nows: deque[float] = deque(maxlen=LATCHED_QOS.depth)
         """The "now" each received trajectory was read at (a zero stamp starts it then)."""
         self._replayed_nows: list[float] = []
+        self._cold_key: object = None
+        self._cold: dict[str, object] = {}
         self._checkpoint = self._open_checkpoint()
         self.create_timer(0.1, self._check_plant, clock=steady_clock())
         diagnostics_publisher(self, self.diagnostics)
@@ -157,16 +160,17 @@ class FtcControllerNode(Node):
         snap = checkpoint.resumable(path, "ftc_controller", name) if self.params.values["resume"] else None
         if snap is not None:
             try:
-                self.law.restore(snap.state["law"])
-                self.last_t = snap.state["last_t"]
-                self.answered = int(snap.state["answered"])
+                answered, last_t, *rest = snap.hot
+                shape = [(str(name), int(n)) for name, n in snap.state["law_shape"]]
+                law_state, rest = unflatten(shape, rest)
+                self.law.restore(law_state)
+                self.answered = int(answered)
+                self.last_t = None if math.isnan(last_t) else last_t
                 self._replayed_nows = [float(t) for t in snap.state["trajectory_nows"]]
-                last = snap.state["last_answer"]
-                if last is not None:
-                    x = last["x"]
-                    self._last_answer = (float(last["t"]), (x[0], x[1], x[2], x[3]), tuple(last["alpha_hat"]),
-                                         tuple(last["u"]), tuple(last["ref"]))
-            except (KeyError, IndexError, TypeError, ValueError) as exc:
+                if snap.state["answered_before"]:
+                    t, q1, q2, v1, v2, a1, a2, u1, u2, *ref = rest
+                    self._last_answer = (t, (q1, q2, v1, v2), (a1, a2), (u1, u2), tuple(ref))
+            except (KeyError, IndexError, TypeError, ValueError, CheckpointError) as exc:
                 raise CheckpointError(
                     f"{path}: not an ftc_controller state ({exc!r}); start afresh with resume:=0") from exc
             self.resumed_at = self.last_t
@@ -175,13 +179,23 @@ class FtcControllerNode(Node):
                 f"{list(self.law.alpha_hat)}; set resume:=0 to start afresh")
         return checkpoint.CheckpointWriter(path, "ftc_controller", name)
 
-    def _snapshot(self) -> dict[str, object]:
+    def _snapshot(self) -> tuple[dict[str, object], tuple[float, ...]]:
+        """The JSON part and the doubles of the checkpoint.
+
+        JSON: the law's shape and the seldom-changing bookkeeping. Doubles: answered, last_t,
+        the law's numbers and the last answer. The JSON part is rebuilt only when it changes,
+        so the checkpoint encodes it only then.
+        """
+        shape, numbers = flatten(self.law.snapshot())
+        key = (shape, self._last_answer is None, tuple(self._trajectory_nows))
+        if key != self._cold_key:
+            self._cold_key = key
+            self._cold = {"law_shape": [list(s) for s in shape], "trajectory_nows": list(self._trajectory_nows),
+                          "answered_before": self._last_answer is not None}
         last = self._last_answer
-        return {"law": self.law.snapshot(), "last_t": self.last_t, "answered": self.answered,
-                "trajectory_nows": list(self._trajectory_nows),
-                "last_answer": None if last is None else {
-                    "t": last[0], "x": list(last[1]), "alpha_hat": list(last[2]), "u": list(last[3]),
-                    "ref": list(last[4])}}
+        answer = () if last is None else (last[0], *last[1], *last[2], *last[3], *last[4])
+        return self._cold, (float(self.answered), math.nan if self.last_t is None else self.last_t,
+                            *numbers, *answer)
 
     def _check_plant(self) -> None:
         """Report a run in progress whose plant stopped sending states."""
@@ -352,7 +366,7 @@ class FtcControllerNode(Node):
         self.answered += 1
         self._last_answer = (t, x, self.law.alpha_hat, u, tuple(ref))
         if self._checkpoint is not None:  # before the answer goes out: a restart knows it was given
-            self._checkpoint.save(self._snapshot())
+            self._checkpoint.save(*self._snapshot())
         self._publish_answer(t, self.law.alpha_hat, u, ref)
 
     def _reanswer(self) -> None:
@@ -414,7 +428,7 @@ class FtcControllerNode(Node):
     def close(self) -> None:
         """Close the checkpoint (the next start is a fresh run); log a summary."""
         if self._checkpoint is not None:
-            self._checkpoint.close(self._snapshot())
+            self._checkpoint.close(*self._snapshot())
         closing_logger(self).info(f"answered {self.answered} states; dropped inputs: {dict(self.drops.counts)}")
 
 
