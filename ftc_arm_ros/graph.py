@@ -251,7 +251,8 @@ def run_composed(
         built.append(watcher)
         subscribers += int(progress.collect_states)
         make(ArmPlant, parameter_overrides=[Parameter("wait_for_subscribers", value=subscribers),
-                                            Parameter("wait_for_fault_injector", value=1)])
+                                            Parameter("wait_for_fault_injector", value=1),
+                                            Parameter("wait_for_clock_subscribers", value=CLOCK_READERS)])
         executor = make_executor(context)
         for node in built:
             executor.add_node(node)
@@ -327,6 +328,9 @@ def _drain(executor: Any, seconds: float) -> None:
 NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
 
 
+CLOCK_READERS = 2
+"""/clock readers the plant waits for: the fault injector and the bring-up's watcher (Progress)."""
+
 CHECKPOINTED = ("arm_plant", "ftc_controller", "fault_injector")
 """The nodes that own run state and write a checkpoint in a separate-process run."""
 
@@ -396,7 +400,8 @@ def run_processes(
                 extra += [f"{name}:checkpoint:={ckpt}"]
             if name == "arm_plant":
                 needed = 1 + int(record_to is not None) + int(progress.collect_states)
-                extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1"]
+                extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1",
+                          f"arm_plant:wait_for_clock_subscribers:={CLOCK_READERS}"]
                 _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
             log = log_dir / f"{name}.log"
             argv = [executable(name), *ros_args(config, extra)]

@@ -79,7 +79,7 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
                       progress=None)
     rows = {r["layout"]: r for r in res["graph"]}
     assert set(rows) == {"separate", "respawn", "pinned", "composed"}
-    assert all(r["real_time_factor"] > 0 and r["recording"] for r in rows.values())
+    assert all(r["real_time_factor"] > 0 and r["recording"] for r in rows.values()), rows
     for layout in ("separate", "respawn", "pinned"):
         assert set(rows[layout]["cpu_percent"]) == {
             "ftc_arm", "bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"}

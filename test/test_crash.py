@@ -149,7 +149,7 @@ def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
         t = seen["t"]
         wait_for(lambda: seen["t"] > t + 1.0, "the run to go on without them")
         plant_log = next(tmp_path.glob("arm_plant-*.log")).read_text()
-        assert "no command publisher" in plant_log and "a controller is back" in plant_log
+        assert "the controller is silent or gone" in plant_log and "a controller is back" in plant_log
     finally:
         watcher.destroy_node()
         rclpy.try_shutdown(context=context)

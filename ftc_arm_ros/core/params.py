@@ -187,6 +187,10 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("wait_for_subscribers", "integer", 1,
               "Matched /joint_states subscribers (controller, recorders) needed before the first step",
               low=1.0, required=False),
+    ParamSpec("wait_for_clock_subscribers", "integer", 0,
+              "Matched /clock subscribers needed before the first step (ftc_arm run sets 2: the "
+              "fault injector and its own progress watcher, so neither misses the start)",
+              low=0.0, required=False),
     ParamSpec("wait_for_fault_injector", "integer", 0,
               "1 = take the first step only after the fault schedule has arrived "
               "(ftc_arm run sets it, so a scheduled fault cannot be missed at start-up)",

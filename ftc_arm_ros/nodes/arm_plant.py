@@ -219,8 +219,10 @@ class ArmPlant(Node):
             return
         needed = cast(int, self.params.values["wait_for_subscribers"])
         faults_known = not self.params.values["wait_for_fault_injector"] or self._heard_schedule
+        clocks = cast(int, self.params.values["wait_for_clock_subscribers"])
         if not (faults_known and self._command_sub.get_publisher_count() > 0
-                and self._state_pub.get_subscription_count() >= needed):
+                and self._state_pub.get_subscription_count() >= needed
+                and self._clock_pub.get_subscription_count() >= clocks):
             return
         pubs, subs = self._endpoints()  # the graph's view too, so a later look sees no old endpoint as new
         if pubs and len(subs) >= needed:
