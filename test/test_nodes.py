@@ -39,6 +39,15 @@ def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], boo
         executor.remove_node(n)
 
 
+def command_probe(context: rclpy.Context) -> tuple[Node, list[list[float]], Any]:
+    """A stand-in plant: a node that collects the commands and a /joint_states publisher."""
+    probe = Node("probe", context=context)
+    got: list[list[float]] = []
+    probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
+                              STEP_QOS)
+    return probe, got, probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+
+
 def state_msg(t: float, q: list[float], v: list[float], names: tuple[str, ...] = topics.JOINT_NAMES) -> JointState:
     m = JointState()
     m.header.stamp = to_stamp(t)
@@ -390,11 +399,7 @@ def test_diagnostics_show_a_failing_actuator_and_the_watchdog(context: rclpy.Con
 def test_controller_starts_a_new_run_when_sim_time_goes_back_to_zero(context: rclpy.Context) -> None:
     ctrl = FtcControllerNode(context=context)
     gen = TrajectoryGenerator(context=context)
-    probe = Node("probe", context=context)
-    got: list[list[float]] = []
-    probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
-                             STEP_QOS)
-    pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    probe, got, pub = command_probe(context)
     nodes = [ctrl, gen, probe]
     spin_until(context, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
     for k in range(3):

@@ -32,7 +32,7 @@ from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode, parse_trajectory
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator, trajectory_message
 
-from .test_nodes import spin_until, state_msg
+from .test_nodes import command_probe, spin_until, state_msg
 
 
 class Spinner:
@@ -201,11 +201,7 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
 def test_a_restarted_generators_trajectory_is_not_moved_to_now(context: rclpy.Context) -> None:
     ctrl = FtcControllerNode(context=context)
     gen = TrajectoryGenerator(context=context)
-    probe = Node("probe", context=context)
-    got: list[list[float]] = []
-    probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
-                              STEP_QOS)
-    pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    probe, got, pub = command_probe(context)
     spin = Spinner(context, ctrl, gen, probe)
     spin.until(lambda: bool(ctrl.trajectories) and pub.get_subscription_count() > 0)
     pub.publish(state_msg(0.5, [0.0, 0.0], [0.0, 0.0]))
@@ -334,11 +330,7 @@ def test_the_plant_reports_a_silent_controller_and_resends_to_a_new_one(context:
 def test_the_controller_reports_a_plant_that_stopped_mid_run(context: rclpy.Context) -> None:
     ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("state_timeout", value=0.3)])
     gen = TrajectoryGenerator(context=context)
-    probe = Node("probe", context=context)
-    got: list[list[float]] = []
-    probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
-                              STEP_QOS)
-    pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    probe, got, pub = command_probe(context)
     spin_until(context, [ctrl, gen, probe], lambda: bool(ctrl.trajectories) and pub.get_subscription_count() > 0)
     assert not ctrl.plant_silent  # not mid-run yet: nothing to miss
     pub.publish(state_msg(0.0, [0.0, 0.0], [0.0, 0.0]))
