@@ -455,9 +455,9 @@ def _supervise(procs: list[Proc], respawn: int, progress: Progress, env: dict[st
                 hint = "\n(--respawn N restarts a node that dies; it resumes the run from its checkpoint)"
             raise _died(p, code, hint)
         p.respawns += 1
-        how = "resuming from its checkpoint" if resumes and p.name in CHECKPOINTED else "starting afresh"
-        note = (f"{p.name} exited with status {code} at sim t = {progress.sim_time:.3f} s; "
-                f"respawned ({p.respawns} of {respawn}), {how}")
+        how = "on its checkpoint" if resumes and p.name in CHECKPOINTED else "afresh"
+        when = f"at sim t = {progress.sim_time:.3f} s" if progress.sim_time >= 0.0 else "before the first step"
+        note = f"{p.name} exited with status {code} {when}; respawned ({p.respawns} of {respawn}), {how}"
         print(f"ftc_arm run: {note}", file=sys.stderr, flush=True)
         with p.log.open("a") as log:
             log.write(f"--- {note} ---\n")
