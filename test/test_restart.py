@@ -10,6 +10,7 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 import rclpy
@@ -264,6 +265,38 @@ def test_a_restarted_injector_announces_the_active_fault_not_a_healthy_arm(
     fresh.close()
     fresh.destroy_node()
     spin.drop(late)
+
+
+class SchedulePublishing(FaultInjector):
+    """A fault injector that also keeps what it publishes on the schedule topic (in-process, DDS
+    can deliver a destroyed node's latched samples to a new reader, so readers cannot tell)."""
+
+    def create_publisher(self, msg_type: Any, topic: str, *args: Any, **kwargs: Any) -> Any:
+        publisher = super().create_publisher(msg_type, topic, *args, **kwargs)
+        if topic == topics.FAULT_SCHEDULE:
+            self.sent: list[list[float]] = []
+            send = publisher.publish
+
+            def publish(msg: Float64MultiArray) -> None:
+                self.sent.append(list(msg.data))
+                send(msg)
+
+            publisher.publish = publish  # type: ignore[method-assign]
+        return publisher
+
+
+def test_a_restarted_injector_announces_a_cancelled_schedule_as_cancelled(
+        context: rclpy.Context, tmp_path: Path) -> None:
+    ckpt = [Parameter("checkpoint", value=str(tmp_path / "injector.ckpt"))]
+    first = SchedulePublishing(context=context, parameter_overrides=ckpt)
+    assert first.set_parameters([Parameter("fault_time", value=-1.0)])[0].successful  # cancelled at run time
+    assert first.sent == [[4.0, 0.5, 0.7], [-1.0, 0.5, 0.7]]
+    first.destroy_node()
+    second = SchedulePublishing(context=context, parameter_overrides=ckpt)  # its command line says 4 s
+    assert second.resumed and second.fault_time == -1.0
+    assert second.sent == [[-1.0, 0.5, 0.7]]  # never the 4-s event a plant past 4 s would apply at once
+    second.close()
+    second.destroy_node()
 
 
 def test_an_injector_fires_a_scheduled_fault_only_on_a_crossing_it_sees(context: rclpy.Context) -> None:

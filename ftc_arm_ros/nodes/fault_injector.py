@@ -59,6 +59,8 @@ class FaultInjector(Node):
         self.create_service(Trigger, topics.CLEAR_SERVICE, self._clear)
         self._schedule_pending = self.fault_time >= 0.0
         self.resumed = False
+        self._restoring = False
+        """True while the checkpoint's parameter values are set: nothing is announced meanwhile."""
         self._checkpoint: checkpoint.CheckpointWriter | None = None
         path = cast(str, self.params.values["checkpoint"])
         snap = checkpoint.resumable(path, "fault_injector", "") if path and self.params.values["resume"] else None
@@ -94,7 +96,12 @@ class FaultInjector(Node):
         except (KeyError, IndexError, TypeError, ValueError) as exc:
             raise CheckpointError(
                 f"{path}: not a fault_injector state ({exc!r}); start afresh with resume:=0") from exc
-        for param, result in zip(restored, self.set_parameters(restored), strict=True):
+        self._restoring = True
+        try:
+            results = self.set_parameters(restored)
+        finally:
+            self._restoring = False
+        for param, result in zip(restored, results, strict=True):
             if not result.successful:
                 raise CheckpointError(f"{path}: checkpointed {param.name} refused: {result.reason}")
         self.alpha = None if alpha is None else (float(alpha[0]), float(alpha[1]))
@@ -137,7 +144,7 @@ class FaultInjector(Node):
         self._schedule_pub.publish(Float64MultiArray(data=self._schedule))
 
     def _on_params(self, changed: set[str]) -> None:
-        if not hasattr(self, "resumed"):  # the checkpoint's values being restored in __init__
+        if self._restoring:  # the checkpoint's values: the restored schedule goes out after them
             return
         if "fault_time" in changed:
             self._schedule_pending = self.fault_time >= self.sim_time
