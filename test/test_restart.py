@@ -346,7 +346,7 @@ def test_the_plant_reports_a_silent_controller_and_resends_to_a_new_one(context:
     spin_until(context, [plant, old], lambda: len(states) == 2)
     spin_until(context, [plant, old], lambda: plant.controller_silent)  # no answer to step 1
     level = {s.name.split(": ")[-1]: s.level for s in plant.diagnostics()}
-    assert level["commands"] == b"\x02"  # ERROR
+    assert level["commands"] == b"\x01"  # WARN: silent (gone shows as ERROR once no publisher is left)
     new = Node("new_controller", context=context)  # a restarted controller missed step 1
     again: list[JointState] = []
     new.create_subscription(JointState, topics.JOINT_STATES, again.append, STEP_QOS)

@@ -207,7 +207,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               low=0.0, low_open=True, required=False),
     ParamSpec("lockstep_timeout", "double", 1.0,
               "Lockstep: wall seconds waiting for the command before the controller is reported "
-              "silent (/diagnostics ERROR and a log line; sim time keeps waiting)",
+              "silent (a log line and /diagnostics WARN; sim time keeps waiting)",
               low=0.0, low_open=True, required=False),
     *_checkpoint_params("the step, the arm state, the applied alpha and the fault events"),
 )

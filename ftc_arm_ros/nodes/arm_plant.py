@@ -19,7 +19,8 @@ no valid command came for ``command_timeout`` wall seconds, the plant applies
 the next valid command releases it.
 
 Controller loss and restart (lockstep): a controller silent for ``lockstep_timeout`` is
-reported (log, /diagnostics ERROR). When a new command publisher appears while the plant
+reported (log and /diagnostics WARN: one whose trajectory ended is silent too; ERROR once no
+command publisher is left). When a new command publisher appears while the plant
 waits, the state it waits on is sent again (a new controller missed it: volatile) and the run
 continues; a controller that had answered it answers it again with the same command.
 
@@ -398,9 +399,10 @@ class ArmPlant(Node):
         timeout = cast(float, self.params.values["lockstep_timeout"])
         if silent_for > timeout and not self.controller_silent:
             self.controller_silent = True
-            self.get_logger().error(
+            self.get_logger().warning(
                 f"no command for {silent_for:.1f} s at t = {self.t:.3f} s (lockstep_timeout {timeout:g} s): "
-                f"the controller is silent or gone; sim time waits ({len(pubs)} command publisher(s) known)")
+                "the controller is silent or gone (or its trajectory ended); sim time waits "
+                f"({len(pubs)} command publisher(s) known; a killed one stays known until its DDS lease ends)")
         fresh = [g for g in pubs if self._first_seen[g] > self._state_wall]
         if silent_for > RESEND_AFTER_S and fresh and any(self._first_seen[g] > self._state_wall for g in subs):
             self.resent_states += 1
@@ -418,8 +420,8 @@ class ArmPlant(Node):
             cmd = ("ERROR", f"watchdog: no command, applying '{self.config.watchdog_action}'")
         elif self.controller_lost:
             cmd = ("ERROR", "no controller: waiting for a command publisher")
-        elif self.controller_silent:
-            cmd = ("ERROR", f"controller silent: no command for {time.monotonic() - self._state_wall:.1f} s")
+        elif self.controller_silent:  # WARN: a controller whose trajectory ended is silent too
+            cmd = ("WARN", f"controller silent: no command for {time.monotonic() - self._state_wall:.1f} s")
         else:
             cmd = ("OK", "commands arriving" if self.started else "waiting to start")
         timing: dict[str, object] = {}
