@@ -124,11 +124,16 @@ class Progress:
     collect_diagnostics: bool = False
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
     """Latest key-values of each /diagnostics status seen, by status name."""
+    _diagnostics_after_end: bool = False
 
     @property
     def done(self) -> bool:
-        """True once the controller has answered its last step."""
-        return self.finished
+        """True once the controller has answered its last step.
+
+        When collecting /diagnostics, also once a plant report sent after that has arrived: it
+        is the one that covers the whole run.
+        """
+        return self.finished and (not self.collect_diagnostics or self._diagnostics_after_end)
 
     def on_clock(self, msg: ClockMsg) -> None:
         """Advance the sim time seen."""
@@ -163,6 +168,8 @@ class Progress:
         """Keep the latest values of every status."""
         for status in msg.status:
             self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+        if self.finished and any(s.name.startswith("arm_plant") for s in msg.status):
+            self._diagnostics_after_end = True
 
     @property
     def real_time_factor(self) -> float:
@@ -252,7 +259,8 @@ def run_composed(
         subscribers += int(progress.collect_states)
         make(ArmPlant, parameter_overrides=[Parameter("wait_for_subscribers", value=subscribers),
                                             Parameter("wait_for_fault_injector", value=1),
-                                            Parameter("wait_for_clock_subscribers", value=CLOCK_READERS)])
+                                            Parameter("wait_for_clock_subscribers",
+                                                      value=CLOCK_READERS + int(record_to is not None))])
         executor = make_executor(context)
         for node in built:
             executor.add_node(node)
@@ -329,7 +337,8 @@ NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "f
 
 
 CLOCK_READERS = 2
-"""/clock readers the plant waits for: the fault injector and the bring-up's watcher (Progress)."""
+"""/clock readers the plant waits for besides a recorder: the fault injector and the bring-up's
+watcher (Progress)."""
 
 CHECKPOINTED = ("arm_plant", "ftc_controller", "fault_injector")
 """The nodes that own run state and write a checkpoint in a separate-process run."""
@@ -401,7 +410,7 @@ def run_processes(
             if name == "arm_plant":
                 needed = 1 + int(record_to is not None) + int(progress.collect_states)
                 extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1",
-                          f"arm_plant:wait_for_clock_subscribers:={CLOCK_READERS}"]
+                          f"arm_plant:wait_for_clock_subscribers:={CLOCK_READERS + int(record_to is not None)}"]
                 _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
             log = log_dir / f"{name}.log"
             argv = [executable(name), *ros_args(config, extra)]

@@ -188,8 +188,8 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "Matched /joint_states subscribers (controller, recorders) needed before the first step",
               low=1.0, required=False),
     ParamSpec("wait_for_clock_subscribers", "integer", 0,
-              "Matched /clock subscribers needed before the first step (ftc_arm run sets 2: the "
-              "fault injector and its own progress watcher, so neither misses the start)",
+              "Matched /clock subscribers needed before the first step (ftc_arm run counts the "
+              "fault injector, the recorder and its own progress watcher, so none misses the start)",
               low=0.0, required=False),
     ParamSpec("wait_for_fault_injector", "integer", 0,
               "1 = take the first step only after the fault schedule has arrived "
