@@ -442,11 +442,7 @@ class ArmPlant(Node):
             self, "torque saturation", "WARN" if new_sat else "OK",
             f"{new_sat} saturated steps since the last report" if new_sat else "within limits",
             {"limit_nm": list(self.config.torque_limit), "saturated_steps": self.saturated_steps}))
-        new_drops = self._new_since_report("drops", self.drops.total)
-        statuses.append(diagnostic(
-            self, "inputs", "WARN" if new_drops else "OK",
-            f"{new_drops} inputs dropped since the last report" if new_drops else "no bad input",
-            {"dropped": dict(self.drops.counts)}))
+        statuses.append(self.drops.status())
         return statuses
 
     def close(self) -> None:

@@ -171,6 +171,7 @@ class DropCounter:
         self.counts: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
         """Messages taken per topic, valid or not (drops are a part of them)."""
+        self._reported = 0
 
     def took(self, topic: str) -> None:
         """Count one message taken on ``topic``."""
@@ -188,6 +189,17 @@ class DropCounter:
             f"dropped a message on {topic}: {reason} ({self.counts[topic]} dropped there so far)",
             throttle_duration_sec=1.0,
         )
+
+    def status(self, values: dict[str, object] | None = None) -> DiagnosticStatus:
+        """The node's "inputs" status for /diagnostics, shared by the nodes that report one.
+
+        WARN when inputs were dropped since the previous one; ``values`` go before the counts.
+        """
+        new = self.total - self._reported
+        self._reported = self.total
+        return diagnostic(self._node, "inputs", "WARN" if new else "OK",
+                          f"{new} inputs dropped since the last report" if new else "no bad input",
+                          {**(values or {}), "dropped": dict(self.counts)})
 
 
 DIAGNOSTICS_PERIOD_S = 1.0

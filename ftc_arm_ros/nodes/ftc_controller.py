@@ -119,9 +119,9 @@ class FtcControllerNode(Node):
         self.last_t: float | None = None
         self.answered = 0
         self.withheld = 0
+        """States whose command came out non-finite and was not sent."""
         self.runs_started = 0
         """Times sim time went back to 0 (a restarted plant) and the law was reset."""
-        """States whose command came out non-finite and was not sent."""
         self.finished = False
         self._pending: tuple[float, State] | None = None
         self._alpha_msg, self._cmd_msg, self._ref_msg = Float64MultiArray(), Float64MultiArray(), JointState()
@@ -135,7 +135,6 @@ class FtcControllerNode(Node):
         self.known_fault: StepFault | None = None
         self._outputs_matched = False
         self._retry_timer = self.create_timer(0.02, self._retry_pending, clock=steady_clock())
-        self._drops_reported = 0
         self.reanswered = 0
         """States received again (same stamp and values) and answered again with the same command."""
         self._last_answer: Answer | None = None
@@ -409,13 +408,8 @@ class FtcControllerNode(Node):
                 self, f"actuator {name}", level, f"{words[level]}: effectiveness estimate {a:.3f}",
                 {"alpha_hat": f"{a:.4f}", "controller": self.law.name,
                  "alpha_warn": self.params.values["alpha_warn"], "alpha_error": self.params.values["alpha_error"]}))
-        new_drops = self.drops.total - self._drops_reported
-        self._drops_reported = self.drops.total
-        statuses.append(diagnostic(
-            self, "inputs", "WARN" if new_drops else "OK",
-            f"{new_drops} inputs dropped since the last report" if new_drops else "no bad input",
-            {"answered": self.answered, "withheld": self.withheld, "answered_again": self.reanswered,
-             "dropped": dict(self.drops.counts)}))
+        statuses.append(self.drops.status(
+            {"answered": self.answered, "withheld": self.withheld, "answered_again": self.reanswered}))
         if self.plant_silent:
             statuses.append(diagnostic(self, "joint states", "ERROR",
                                        f"plant silent: no joint state for more than "
