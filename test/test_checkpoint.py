@@ -23,30 +23,30 @@ def test_a_record_reads_back_exactly_and_a_shorter_one_hides_the_stale_tail(tmp_
     path = tmp_path / "node.ckpt"
     writer = checkpoint.CheckpointWriter(path, "arm_plant", "abc")
     long_state = {"x": [0.1 + 0.2, math.pi, 1e-300, -0.0], "k": 2**70, "note": "é" * 50}
-    writer.save(long_state)
+    writer.save(lambda: long_state)
     assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "abc", False, long_state)
-    writer.save({"k": 1})  # shorter: the file still holds the old bytes after it
+    writer.save(lambda: {"k": 1})  # shorter: the file still holds the old bytes after it
     assert path.stat().st_size > len(checkpoint.encode(checkpoint.Snapshot("arm_plant", "abc", False, {"k": 1})))
     assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "abc", False, {"k": 1})
     assert checkpoint.resumable(path, "arm_plant", "abc") is not None  # open: its writer did not close it
-    writer.close({"k": 2})
+    writer.close(lambda: {"k": 2})
     snap = checkpoint.load(path)
     assert snap is not None and snap.closed and snap.state == {"k": 2}
     assert path.stat().st_size == len(checkpoint.encode(snap))  # closed files carry no stale tail
     assert checkpoint.resumable(path, "arm_plant", "abc") is None  # closed: the next start is fresh
 
 
-def test_the_per_step_doubles_read_back_exactly_and_the_json_part_follows_new_objects(tmp_path: Path) -> None:
+def test_the_per_step_doubles_read_back_exactly_and_the_json_part_follows_its_key(tmp_path: Path) -> None:
     path = tmp_path / "node.ckpt"
     writer = checkpoint.CheckpointWriter(path, "arm_plant", "")
     seldom = {"alpha": [0.5, 0.7]}
-    writer.save(seldom, (0.1 + 0.2, math.pi, -0.0, 5e-324, 1e308))
+    writer.save(lambda: seldom, (0.1 + 0.2, math.pi, -0.0, 5e-324, 1e308), key=1)
     snap = checkpoint.load(path)
     assert snap is not None and snap.state == seldom
     assert snap.hot == (0.1 + 0.2, math.pi, -0.0, 5e-324, 1e308) and math.copysign(1.0, snap.hot[2]) < 0
-    writer.save(seldom, (1.0,))  # the same object: only the doubles change
+    writer.save(lambda: {"not": "asked for"}, (1.0,), key=1)  # the same key: only the doubles change
     assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "", False, seldom, (1.0,))
-    writer.save({"alpha": [1.0, 1.0]}, (2.0,))  # a new object: encoded again
+    writer.save(lambda: {"alpha": [1.0, 1.0]}, (2.0,), key=2)  # a new key: built and encoded again
     assert checkpoint.load(path) == checkpoint.Snapshot("arm_plant", "", False, {"alpha": [1.0, 1.0]}, (2.0,))
 
 
@@ -58,7 +58,7 @@ def test_no_file_or_an_empty_one_means_a_fresh_start(tmp_path: Path) -> None:
 
 def test_an_open_checkpoint_of_another_node_or_configuration_is_refused_with_the_way_out(tmp_path: Path) -> None:
     path = tmp_path / "node.ckpt"
-    checkpoint.CheckpointWriter(path, "arm_plant", "abc").save({"k": 1})
+    checkpoint.CheckpointWriter(path, "arm_plant", "abc").save(lambda: {"k": 1})
     with pytest.raises(CheckpointError, match="written by arm_plant, not ftc_controller"):
         checkpoint.resumable(path, "ftc_controller", "abc")
     with pytest.raises(CheckpointError, match=r"another configuration .*resume: 0") as exc:
@@ -69,7 +69,7 @@ def test_an_open_checkpoint_of_another_node_or_configuration_is_refused_with_the
 @pytest.mark.parametrize("damage", ["flip", "truncate", "magic", "short"])
 def test_damaged_records_are_refused_naming_the_file(tmp_path: Path, damage: str) -> None:
     path = tmp_path / "node.ckpt"
-    checkpoint.CheckpointWriter(path, "arm_plant", "").save({"x": [1.0, 2.0, 3.0]})
+    checkpoint.CheckpointWriter(path, "arm_plant", "").save(lambda: {"x": [1.0, 2.0, 3.0]})
     raw = bytearray(path.read_bytes())
     if damage == "flip":
         raw[-3] ^= 0x01
@@ -86,7 +86,7 @@ def test_damaged_records_are_refused_naming_the_file(tmp_path: Path, damage: str
 
 def test_a_record_cannot_hold_what_json_cannot_restore_exactly(tmp_path: Path) -> None:
     with pytest.raises(ValueError):
-        checkpoint.CheckpointWriter(tmp_path / "n.ckpt", "arm_plant", "").save({"x": math.nan})
+        checkpoint.CheckpointWriter(tmp_path / "n.ckpt", "arm_plant", "").save(lambda: {"x": math.nan})
 
 
 def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, float]]:

@@ -23,8 +23,10 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from ftc_arm_ros import topics
+from ftc_arm_ros.core import checkpoint
 from ftc_arm_ros.core.arm import ArmModel, ArmParams, State
 from ftc_arm_ros.core.config import controller_from
+from ftc_arm_ros.core.errors import CheckpointError
 from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams
 from ftc_arm_ros.core.simulation import applied_torque, make_controller
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
@@ -265,6 +267,19 @@ def test_a_restarted_injector_announces_the_active_fault_not_a_healthy_arm(
     fresh.close()
     fresh.destroy_node()
     spin.drop(late)
+
+
+def test_an_open_checkpoint_that_is_not_the_nodes_state_is_refused_naming_the_file(
+        context: rclpy.Context, tmp_path: Path) -> None:
+    path = tmp_path / "injector.ckpt"
+    checkpoint.CheckpointWriter(path, "fault_injector", "").save(lambda: {"alpha": None})  # fields missing
+    with pytest.raises(CheckpointError, match=f"{path}: not a fault_injector state .*resume:=0"):
+        FaultInjector(context=context, parameter_overrides=[Parameter("checkpoint", value=str(path))])
+    fresh = FaultInjector(context=context, parameter_overrides=[Parameter("checkpoint", value=str(path)),
+                                                                Parameter("resume", value=0)])
+    assert not fresh.resumed  # resume:=0 starts afresh over it
+    fresh.close()
+    fresh.destroy_node()
 
 
 class SchedulePublishing(FaultInjector):

@@ -13,7 +13,7 @@ the lengths in the header exclude; the CRC catches anything else. There is no fs
 survives the process dying, not the machine losing power.
 
 What changes every step (the arm state, the last answer) goes in the binary part as
-doubles; the rest is JSON, encoded again only when the node hands over a new object. JSON
+doubles; the rest is JSON, encoded again only when the key the node gives with it changes. JSON
 for everything cost a quarter of the separate-process speed (README, "Restart and resume").
 Both keep floats exact; the JSON part stays readable with ``cat``.
 """
@@ -25,7 +25,7 @@ import json
 import os
 import struct
 import zlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -163,6 +163,10 @@ def resumable(path: str | Path, node: str, fingerprint: str) -> Snapshot | None:
     return snap
 
 
+_ALWAYS = object()
+"""The key of a save whose JSON part is encoded whatever came before."""
+
+
 class CheckpointWriter:
     """Keeps the checkpoint file open and rewrites its record in place."""
 
@@ -172,34 +176,35 @@ class CheckpointWriter:
         self.fingerprint = fingerprint
         self.writes = 0
         self._length = 0
-        self._cold: Mapping[str, Any] | None = None
-        self._cold_json = b""
+        self._key: object = _ALWAYS
+        self._json = b""
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fd: int | None = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             raise CheckpointError(f"{self.path}: cannot open the checkpoint for writing ({exc.strerror})") from exc
 
-    def save(self, state: Mapping[str, Any], hot: tuple[float, ...] | list[float] = (),
-             closed: bool = False) -> None:
+    def save(self, state: Callable[[], Mapping[str, Any]], hot: tuple[float, ...] | list[float] = (),
+             key: object = _ALWAYS, closed: bool = False) -> None:
         """Replace the record (one pwrite).
 
-        ``state`` is encoded again only if it is another object than last time: a node builds a
-        new one when it changes and passes the same one otherwise (never one mutated in place).
+        ``state()`` gives the JSON part. It is called and encoded again only when ``key``
+        differs from the previous save's (without a key: every time), so a node passes as key
+        what the JSON part is made of, and the doubles change freely.
         """
         if self._fd is None:
             raise CheckpointError(f"{self.path}: checkpoint already closed")
-        if state is not self._cold or closed:
-            self._cold_json = _json(Snapshot(self.node, self.fingerprint, closed, dict(state)))
-            self._cold = None if closed else state
-        raw = _record(self._cold_json, hot)
+        if key is _ALWAYS or key != self._key or closed:
+            self._json = _json(Snapshot(self.node, self.fingerprint, closed, dict(state())))
+            self._key = _ALWAYS if closed else key
+        raw = _record(self._json, hot)
         written = os.pwrite(self._fd, raw, 0)
         if written != len(raw):
             raise CheckpointError(f"{self.path}: short write ({written} of {len(raw)} bytes); disk full?")
         self.writes += 1
         self._length = len(raw)
 
-    def close(self, state: Mapping[str, Any], hot: tuple[float, ...] | list[float] = ()) -> None:
+    def close(self, state: Callable[[], Mapping[str, Any]], hot: tuple[float, ...] | list[float] = ()) -> None:
         """Write the final, closed record: the next start on this file is a fresh run."""
         if self._fd is None:
             return

@@ -53,7 +53,6 @@ from .. import topics
 from ..core import checkpoint
 from ..core.arm import ArmModel
 from ..core.config import check_arm, plant_from
-from ..core.errors import CheckpointError
 from ..core.faults import Disturbance, reached
 from ..core.params import PLANT_PARAMS
 from ..core.simulation import applied_torque
@@ -67,6 +66,7 @@ from .common import (
     diagnostics_publisher,
     effectiveness_pair,
     finite_pair,
+    open_checkpoint,
     run_node,
     schedule_event,
     steady_clock,
@@ -119,9 +119,7 @@ class ArmPlant(Node):
         """Wall time each command publisher and /joint_states subscriber was first seen."""
         self.resumed_at: float | None = None
         """Sim time this plant resumed a crashed run at (None: a fresh run)."""
-        self._cold_key: object = None
-        self._cold: dict[str, Any] = {}
-        self._checkpoint = self._open_checkpoint()
+        self._checkpoint = open_checkpoint(self, self.params.values, "arm_plant", self._fingerprint(), self._restore)
 
         self._state_msg = JointState()
         self._state_msg.name = list(topics.JOINT_NAMES)
@@ -154,57 +152,39 @@ class ArmPlant(Node):
         c = self.config
         return checkpoint.fingerprint(c.arm, c.dt, c.initial_state, c.disturbance)
 
-    def _open_checkpoint(self) -> checkpoint.CheckpointWriter | None:
-        """Resume from an open checkpoint if there is one (and ``resume``), then keep writing it."""
-        path = cast(str, self.params.values["checkpoint"])
-        if not path:
-            return None
-        snap = checkpoint.resumable(path, "arm_plant", self._fingerprint()) \
-            if self.params.values["resume"] else None
-        if snap is not None:
-            self._restore(snap.state, snap.hot)
-            self.resumed_at = self.t
-            self.get_logger().warning(
-                f"resuming the crashed run from {path} at t = {self.t:.3f} s (step {self.k}, alpha "
-                f"{list(self.alpha)}); set resume:=0 to start afresh")
-        return checkpoint.CheckpointWriter(path, "arm_plant", self._fingerprint())
+    def _seldom_key(self) -> object:
+        """What the JSON part of the checkpoint is made of (the noise generator moves every step)."""
+        return (self.alpha, self._incoming_alpha, self._scheduled, len(self._applied_events),
+                self.k if self.disturbance.noisy else None)
 
-    def _snapshot(self) -> tuple[dict[str, Any], tuple[float, ...]]:
-        """(what changes seldom, the step and the arm state as doubles).
-
-        The first part is rebuilt only when it changed, so the checkpoint re-encodes it only
-        then (every step only with disturbance noise, whose generator moves every step).
-        """
-        key = (self.alpha, self._incoming_alpha, self._scheduled, len(self._applied_events),
-               self.k if self.disturbance.noisy else None)
-        if key != self._cold_key:
-            self._cold_key = key
-            self._cold = {
-                "alpha": list(self.alpha),
+    def _seldom(self) -> dict[str, Any]:
+        """The checkpoint's JSON part: alpha, the fault events and the noise generator."""
+        return {"alpha": list(self.alpha),
                 "incoming_alpha": None if self._incoming_alpha is None else list(self._incoming_alpha),
                 "scheduled": None if self._scheduled is None else list(self._scheduled),
                 "applied_events": [list(e) for e in self._applied_events],
                 "disturbance": self.disturbance.snapshot()}
-        x, tau = self.x, self.last_tau
-        return self._cold, (float(self.k), x[0], x[1], x[2], x[3], tau[0], tau[1])
 
-    def _restore(self, state: dict[str, Any], hot: tuple[float, ...]) -> None:
-        try:
-            k, q1, q2, v1, v2, tau1, tau2 = hot
-            self.k = int(k)
-            self.x = (q1, q2, v1, v2)
-            self.last_tau = (tau1, tau2)
-            self.alpha = (float(state["alpha"][0]), float(state["alpha"][1]))
-            incoming, scheduled = state["incoming_alpha"], state["scheduled"]
-            self._incoming_alpha = None if incoming is None else (float(incoming[0]), float(incoming[1]))
-            self._scheduled = None if scheduled is None else (
-                float(scheduled[0]), float(scheduled[1]), float(scheduled[2]))
-            self._applied_events = [(float(e[0]), float(e[1]), float(e[2])) for e in state["applied_events"]]
-            self.disturbance.restore(state["disturbance"])
-        except (KeyError, IndexError, TypeError, ValueError) as exc:
-            raise CheckpointError(
-                f"{self.params.values['checkpoint']}: not an arm_plant state ({exc!r}); "
-                "start afresh with resume:=0") from exc
+    def _hot(self) -> tuple[float, ...]:
+        """The checkpoint's doubles: the step and the arm state."""
+        x, tau = self.x, self.last_tau
+        return (float(self.k), x[0], x[1], x[2], x[3], tau[0], tau[1])
+
+    def _restore(self, snap: checkpoint.Snapshot) -> str:
+        state = snap.state
+        k, q1, q2, v1, v2, tau1, tau2 = snap.hot
+        self.k = int(k)
+        self.x = (q1, q2, v1, v2)
+        self.last_tau = (tau1, tau2)
+        self.alpha = (float(state["alpha"][0]), float(state["alpha"][1]))
+        incoming, scheduled = state["incoming_alpha"], state["scheduled"]
+        self._incoming_alpha = None if incoming is None else (float(incoming[0]), float(incoming[1]))
+        self._scheduled = None if scheduled is None else (
+            float(scheduled[0]), float(scheduled[1]), float(scheduled[2]))
+        self._applied_events = [(float(e[0]), float(e[1]), float(e[2])) for e in state["applied_events"]]
+        self.disturbance.restore(state["disturbance"])
+        self.resumed_at = self.t
+        return f" at t = {self.t:.3f} s (step {self.k}, alpha {list(self.alpha)})"
 
     def _reconfigure(self, changed: set[str]) -> None:
         self.config = plant_from(self.params.values)
@@ -245,7 +225,7 @@ class ArmPlant(Node):
         msg.velocity = x[2:4]
         msg.effort = self.last_tau
         if self._checkpoint is not None:  # before it goes out: a restart resumes from what was published
-            self._checkpoint.save(*self._snapshot())
+            self._checkpoint.save(self._seldom, self._hot(), key=self._seldom_key())
         self._state_pub.publish(msg)
         self.waiting = True
         self._state_wall = time.monotonic()
@@ -448,7 +428,7 @@ class ArmPlant(Node):
     def close(self) -> None:
         """Close the checkpoint (the next start is a fresh run); log what happened to inputs."""
         if self._checkpoint is not None:
-            self._checkpoint.close(*self._snapshot())
+            self._checkpoint.close(self._seldom, self._hot())
         closing_logger(self).info(
             f"stopped at t = {self.t:.3f} s after {self.k} steps; dropped inputs: {dict(self.drops.counts)}"
             + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}, "

@@ -33,7 +33,7 @@ from .. import topics
 from ..core import checkpoint
 from ..core.errors import CheckpointError, ConfigError
 from ..core.params import FAULT_PARAMS, ParamValue
-from .common import LATCHED_QOS, STEP_QOS, SchemaParameters, closing_logger, from_stamp, run_node
+from .common import LATCHED_QOS, STEP_QOS, SchemaParameters, closing_logger, from_stamp, open_checkpoint, run_node
 
 Pair = tuple[float, float]
 
@@ -62,12 +62,7 @@ class FaultInjector(Node):
         self._restoring = False
         """True while the checkpoint's parameter values are set: nothing is announced meanwhile."""
         self._checkpoint: checkpoint.CheckpointWriter | None = None
-        path = cast(str, self.params.values["checkpoint"])
-        snap = checkpoint.resumable(path, "fault_injector", "") if path and self.params.values["resume"] else None
-        if snap is not None:
-            self._restore(path, snap.state)
-        if path:
-            self._checkpoint = checkpoint.CheckpointWriter(path, "fault_injector", "")
+        self._checkpoint = open_checkpoint(self, self.params.values, "fault_injector", "", self._restore)
         if self.resumed:
             if self.alpha is not None:
                 self._publish_alpha(self.alpha)
@@ -86,16 +81,13 @@ class FaultInjector(Node):
         """Effectiveness the fault sets."""
         return cast(Pair, self.params.values["alpha_fault"])
 
-    def _restore(self, path: str, state: dict[str, Any]) -> None:
-        try:
-            restored = [Parameter("alpha_fault", value=[float(a) for a in state["alpha_fault"]]),
-                        Parameter("fault_time", value=float(state["fault_time"]))]
-            alpha = state["alpha"]
-            schedule = [float(v) for v in state["schedule"]]
-            active, pending, last_clock = bool(state["active"]), bool(state["schedule_pending"]), state["last_clock"]
-        except (KeyError, IndexError, TypeError, ValueError) as exc:
-            raise CheckpointError(
-                f"{path}: not a fault_injector state ({exc!r}); start afresh with resume:=0") from exc
+    def _restore(self, snap: checkpoint.Snapshot) -> str:
+        state = snap.state
+        restored = [Parameter("alpha_fault", value=[float(a) for a in state["alpha_fault"]]),
+                    Parameter("fault_time", value=float(state["fault_time"]))]
+        alpha = state["alpha"]
+        schedule = [float(v) for v in state["schedule"]]
+        active, pending, last_clock = bool(state["active"]), bool(state["schedule_pending"]), state["last_clock"]
         self._restoring = True
         try:
             results = self.set_parameters(restored)
@@ -103,20 +95,20 @@ class FaultInjector(Node):
             self._restoring = False
         for param, result in zip(restored, results, strict=True):
             if not result.successful:
-                raise CheckpointError(f"{path}: checkpointed {param.name} refused: {result.reason}")
+                raise CheckpointError(
+                    f"{self.params.values['checkpoint']}: checkpointed {param.name} refused: {result.reason}")
         self.alpha = None if alpha is None else (float(alpha[0]), float(alpha[1]))
         self._schedule, self.active, self._schedule_pending = schedule, active, pending
         self._last_clock = None if last_clock is None else float(last_clock)
         self.sim_time = self._last_clock or 0.0
         self.resumed = True
-        self.get_logger().warning(
-            f"resuming the crashed run from {path}: alpha {'unknown' if alpha is None else list(alpha)}, "
-            f"fault {'active' if active else 'not active'}, schedule {schedule} "
-            f"({'pending' if pending else 'done'}); set resume:=0 to start afresh")
+        return (f": alpha {'unknown' if alpha is None else list(alpha)}, "
+                f"fault {'active' if active else 'not active'}, schedule {schedule} "
+                f"({'pending' if pending else 'done'})")
 
     def _save(self) -> None:
         if self._checkpoint is not None:
-            self._checkpoint.save(self._state())
+            self._checkpoint.save(self._state)
 
     def _state(self) -> dict[str, Any]:
         return {"alpha": None if self.alpha is None else list(self.alpha), "active": self.active,
@@ -208,7 +200,7 @@ class FaultInjector(Node):
     def close(self) -> None:
         """Close the checkpoint: the next start is a fresh run."""
         if self._checkpoint is not None:
-            self._checkpoint.close(self._state())
+            self._checkpoint.close(self._state)
             closing_logger(self).info("checkpoint closed")
 
 

@@ -45,7 +45,7 @@ from ..core import checkpoint
 from ..core.arm import State
 from ..core.checkpoint import flatten, unflatten
 from ..core.config import check_controller, controller_from
-from ..core.errors import CheckpointError, ConfigError
+from ..core.errors import ConfigError
 from ..core.faults import StepFault
 from ..core.params import CONTROLLER_PARAMS, ParamValue
 from ..core.simulation import make_controller
@@ -59,6 +59,7 @@ from .common import (
     diagnostic,
     diagnostics_publisher,
     from_stamp,
+    open_checkpoint,
     run_node,
     schedule_event,
     steady_clock,
@@ -144,57 +145,47 @@ class FtcControllerNode(Node):
         self._trajectory_nows: deque[float] = deque(maxlen=LATCHED_QOS.depth)
         """The "now" each received trajectory was read at (a zero stamp starts it then)."""
         self._replayed_nows: list[float] = []
-        self._cold_key: object = None
-        self._cold: dict[str, object] = {}
-        self._checkpoint = self._open_checkpoint()
+        self._checkpoint = open_checkpoint(self, self.params.values, "ftc_controller",
+                                           cast(str, self.params.values["controller"]), self._restore)
         self.create_timer(0.1, self._check_plant, clock=steady_clock())
         diagnostics_publisher(self, self.diagnostics)
 
-    def _open_checkpoint(self) -> checkpoint.CheckpointWriter | None:
-        """Resume from an open checkpoint if there is one (and ``resume``), then keep writing it."""
-        path = cast(str, self.params.values["checkpoint"])
-        if not path:
-            return None
-        name = cast(str, self.params.values["controller"])
-        snap = checkpoint.resumable(path, "ftc_controller", name) if self.params.values["resume"] else None
-        if snap is not None:
-            try:
-                answered, last_t, *rest = snap.hot
-                shape = [(str(name), int(n)) for name, n in snap.state["law_shape"]]
-                law_state, rest = unflatten(shape, rest)
-                self.law.restore(law_state)
-                self.answered = int(answered)
-                self.last_t = None if math.isnan(last_t) else last_t
-                self._replayed_nows = [float(t) for t in snap.state["trajectory_nows"]]
-                if snap.state["answered_before"]:
-                    t, q1, q2, v1, v2, a1, a2, u1, u2, *ref = rest
-                    self._last_answer = (t, (q1, q2, v1, v2), (a1, a2), (u1, u2), tuple(ref))
-            except (KeyError, IndexError, TypeError, ValueError, CheckpointError) as exc:
-                raise CheckpointError(
-                    f"{path}: not an ftc_controller state ({exc!r}); start afresh with resume:=0") from exc
-            self.resumed_at = self.last_t
-            self.get_logger().warning(
-                f"resuming the crashed run from {path} at t = {self.last_t} s with alpha_hat "
-                f"{list(self.law.alpha_hat)}; set resume:=0 to start afresh")
-        return checkpoint.CheckpointWriter(path, "ftc_controller", name)
+    def _restore(self, snap: checkpoint.Snapshot) -> str:
+        answered, last_t, *rest = snap.hot
+        shape = [(str(name), int(n)) for name, n in snap.state["law_shape"]]
+        law_state, rest = unflatten(shape, rest)
+        self.law.restore(law_state)
+        self.answered = int(answered)
+        self.last_t = None if math.isnan(last_t) else last_t
+        self._replayed_nows = [float(t) for t in snap.state["trajectory_nows"]]
+        if snap.state["answered_before"]:
+            t, q1, q2, v1, v2, a1, a2, u1, u2, *ref = rest
+            self._last_answer = (t, (q1, q2, v1, v2), (a1, a2), (u1, u2), tuple(ref))
+        self.resumed_at = self.last_t
+        return f" at t = {self.last_t} s with alpha_hat {list(self.law.alpha_hat)}"
 
-    def _snapshot(self) -> tuple[dict[str, object], tuple[float, ...]]:
-        """The JSON part and the doubles of the checkpoint.
+    def _write_checkpoint(self, final: bool = False) -> None:
+        """Save (or, ``final``, close) the checkpoint.
 
-        JSON: the law's shape and the seldom-changing bookkeeping. Doubles: answered, last_t,
-        the law's numbers and the last answer. The JSON part is rebuilt only when it changes,
-        so the checkpoint encodes it only then.
+        JSON: the law's shape and the seldom-changing bookkeeping, encoded again only when they
+        change. Doubles: answered, last_t, the law's numbers and the last answer.
         """
+        assert self._checkpoint is not None
         shape, numbers = flatten(self.law.snapshot())
-        key = (shape, self._last_answer is None, tuple(self._trajectory_nows))
-        if key != self._cold_key:
-            self._cold_key = key
-            self._cold = {"law_shape": [list(s) for s in shape], "trajectory_nows": list(self._trajectory_nows),
-                          "answered_before": self._last_answer is not None}
+        answered_before = self._last_answer is not None
+        nows = tuple(self._trajectory_nows)
+
+        def seldom() -> dict[str, object]:
+            return {"law_shape": [list(s) for s in shape], "trajectory_nows": list(nows),
+                    "answered_before": answered_before}
+
         last = self._last_answer
         answer = () if last is None else (last[0], *last[1], *last[2], *last[3], *last[4])
-        return self._cold, (float(self.answered), math.nan if self.last_t is None else self.last_t,
-                            *numbers, *answer)
+        hot = (float(self.answered), math.nan if self.last_t is None else self.last_t, *numbers, *answer)
+        if final:
+            self._checkpoint.close(seldom, hot)
+        else:
+            self._checkpoint.save(seldom, hot, key=(shape, answered_before, nows))
 
     def _check_plant(self) -> None:
         """Report a run in progress whose plant stopped sending states."""
@@ -365,7 +356,7 @@ class FtcControllerNode(Node):
         self.answered += 1
         self._last_answer = (t, x, self.law.alpha_hat, u, tuple(ref))
         if self._checkpoint is not None:  # before the answer goes out: a restart knows it was given
-            self._checkpoint.save(*self._snapshot())
+            self._write_checkpoint()
         self._publish_answer(t, self.law.alpha_hat, u, ref)
 
     def _reanswer(self) -> None:
@@ -422,7 +413,7 @@ class FtcControllerNode(Node):
     def close(self) -> None:
         """Close the checkpoint (the next start is a fresh run); log a summary."""
         if self._checkpoint is not None:
-            self._checkpoint.close(*self._snapshot())
+            self._write_checkpoint(final=True)
         closing_logger(self).info(f"answered {self.answered} states; dropped inputs: {dict(self.drops.counts)}")
 
 
