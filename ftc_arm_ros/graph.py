@@ -260,7 +260,7 @@ def run_composed(
         make(ArmPlant, parameter_overrides=[Parameter("wait_for_subscribers", value=subscribers),
                                             Parameter("wait_for_fault_injector", value=1),
                                             Parameter("wait_for_clock_subscribers",
-                                                      value=CLOCK_READERS + int(record_to is not None))])
+                                                      value=clock_readers(record_to is not None))])
         executor = make_executor(context)
         for node in built:
             executor.add_node(node)
@@ -336,9 +336,13 @@ def _drain(executor: Any, seconds: float) -> None:
 NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
 
 
-CLOCK_READERS = 2
-"""/clock readers the plant waits for besides a recorder: the fault injector and the bring-up's
-watcher (Progress)."""
+def clock_readers(recording: bool) -> int:
+    """The /clock readers the plant waits for before its first step.
+
+    They are the fault injector, the bring-up's watcher (Progress) and, when recording, the
+    recorder, which records /clock.
+    """
+    return 2 + int(recording)
 
 CHECKPOINTED = ("arm_plant", "ftc_controller", "fault_injector")
 """The nodes that own run state and write a checkpoint in a separate-process run."""
@@ -410,7 +414,7 @@ def run_processes(
             if name == "arm_plant":
                 needed = 1 + int(record_to is not None) + int(progress.collect_states)
                 extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1",
-                          f"arm_plant:wait_for_clock_subscribers:={CLOCK_READERS + int(record_to is not None)}"]
+                          f"arm_plant:wait_for_clock_subscribers:={clock_readers(record_to is not None)}"]
                 _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
             log = log_dir / f"{name}.log"
             argv = [executable(name), *ros_args(config, extra)]
@@ -446,9 +450,9 @@ def run_processes(
 
 
 def _spawn(argv: list[str], log: Path, env: dict[str, str], mode: str) -> subprocess.Popen[str]:
-    handle = log.open(mode)
-    return subprocess.Popen(argv, env=env, stdout=handle, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    with log.open(mode) as handle:  # the child has its own copy of the descriptor
+        return subprocess.Popen(argv, env=env, stdout=handle, stderr=subprocess.STDOUT, text=True,
+                                start_new_session=True)
 
 
 def _supervise(procs: list[Proc], respawn: int, progress: Progress, env: dict[str, str], pin_cpu: int | None,
