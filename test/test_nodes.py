@@ -39,6 +39,14 @@ def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], boo
         executor.remove_node(n)
 
 
+def controller_probe(context: rclpy.Context, name: str = "probe") -> tuple[Node, list[JointState], Any]:
+    """A stand-in controller: a node that collects the joint states and a command publisher."""
+    probe = Node(name, context=context)
+    states: list[JointState] = []
+    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    return probe, states, probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+
+
 def command_probe(context: rclpy.Context) -> tuple[Node, list[list[float]], Any]:
     """A stand-in plant: a node that collects the commands and a /joint_states publisher."""
     probe = Node("probe", context=context)
@@ -131,10 +139,7 @@ def test_controller_refuses_a_switch_mid_run_and_bad_gains(context: rclpy.Contex
 
 def test_plant_integrates_publishes_and_survives_bad_commands(context: rclpy.Context) -> None:
     plant = ArmPlant(context=context)
-    probe = Node("probe", context=context)
-    states: list[JointState] = []
-    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
-    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    probe, states, cmd = controller_probe(context)
     spin_until(context, [plant, probe], lambda: len(states) == 1)
     for data in ([math.nan, 1.0], [1.0], [], [math.inf, 0.0]):
         cmd.publish(Float64MultiArray(data=data))
@@ -209,10 +214,7 @@ def test_realtime_plant_holds_the_latest_command_and_counts_missing_ones(context
     plant = ArmPlant(context=context, parameter_overrides=[
         Parameter("sync", value="realtime"), Parameter("real_time_factor", value=1.0),
         Parameter("initial_positions", value=[0.2, -0.3]), Parameter("initial_velocities", value=[0.0, 0.0])])
-    probe = Node("probe", context=context)
-    states: list[JointState] = []
-    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
-    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    probe, _states, cmd = controller_probe(context)
     spin_until(context, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
     u = (1.5, -0.4)
     cmd.publish(Float64MultiArray(data=list(u)))  # one command, then silence: the plant holds it
@@ -248,10 +250,7 @@ def test_realtime_plant_counts_late_steps_when_the_period_is_too_short(context: 
 
 def test_lockstep_plant_does_not_move_without_a_command(context: rclpy.Context) -> None:
     plant = ArmPlant(context=context)
-    probe = Node("probe", context=context)
-    states: list[JointState] = []
-    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
-    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    probe, states, cmd = controller_probe(context)
     spin_until(context, [plant, probe], lambda: len(states) == 1)
     cmd.publish(Float64MultiArray(data=[0.1, 0.1]))
     spin_until(context, [plant, probe], lambda: len(states) == 2)
@@ -317,10 +316,7 @@ def _realtime_plant(context: rclpy.Context, action: str) -> tuple[ArmPlant, Node
         Parameter("sync", value="realtime"), Parameter("real_time_factor", value=1.0),
         Parameter("command_timeout", value=0.05), Parameter("watchdog_action", value=action),
         Parameter("initial_positions", value=[0.3, -0.2])])
-    probe = Node("probe", context=context)
-    states: list[JointState] = []
-    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
-    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    probe, states, cmd = controller_probe(context)
     spin_until(context, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
     return plant, probe, states, cmd
 

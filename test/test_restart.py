@@ -35,7 +35,7 @@ from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode, parse_trajectory
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator, trajectory_message
 
-from .test_nodes import command_probe, spin_until, state_msg
+from .test_nodes import command_probe, controller_probe, spin_until, state_msg
 
 
 class Spinner:
@@ -71,10 +71,7 @@ def _u(k: int) -> tuple[float, float]:
 
 def test_a_restarted_plant_resumes_the_crashed_run_exactly(context: rclpy.Context, tmp_path: Path) -> None:
     ckpt = [Parameter("checkpoint", value=str(tmp_path / "plant.ckpt"))]
-    probe = Node("probe", context=context)
-    states: list[JointState] = []
-    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
-    cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    probe, states, cmd = controller_probe(context)
     schedule = probe.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
     schedule.publish(Float64MultiArray(data=[0.01, 0.5, 0.7]))  # applies at step 10; latched, heard again later
     clearer = Node("clearer", context=context)
@@ -352,20 +349,14 @@ def test_an_injector_fires_a_scheduled_fault_only_on_a_crossing_it_sees(context:
 
 def test_the_plant_reports_a_silent_controller_and_resends_to_a_new_one(context: rclpy.Context) -> None:
     plant = ArmPlant(context=context, parameter_overrides=[Parameter("lockstep_timeout", value=0.3)])
-    old = Node("old_controller", context=context)
-    states: list[JointState] = []
-    old.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
-    cmd = old.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    old, states, cmd = controller_probe(context, "old_controller")
     spin_until(context, [plant, old], lambda: len(states) == 1)
     cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
     spin_until(context, [plant, old], lambda: len(states) == 2)
     spin_until(context, [plant, old], lambda: plant.controller_silent)  # no answer to step 1
     level = {s.name.split(": ")[-1]: s.level for s in plant.diagnostics()}
     assert level["commands"] == b"\x01"  # WARN: silent (gone shows as ERROR once no publisher is left)
-    new = Node("new_controller", context=context)  # a restarted controller missed step 1
-    again: list[JointState] = []
-    new.create_subscription(JointState, topics.JOINT_STATES, again.append, STEP_QOS)
-    new_cmd = new.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+    new, again, new_cmd = controller_probe(context, "new_controller")  # a restarted controller missed step 1
     spin_until(context, [plant, old, new], lambda: len(again) == 1)
     assert plant.resent_states == 1 and again[0].header.stamp == states[1].header.stamp
     new_cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
