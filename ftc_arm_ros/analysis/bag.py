@@ -28,7 +28,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
@@ -125,6 +125,12 @@ class BagData:
     """The bag timestamps are not sim time, so the unstamped topics' times were derived."""
 
 
+def first_per_stamp(t_ns: ArrayLike) -> IntArray:
+    """Indices of the first sample of each stamp, in the order they came (repeats left out)."""
+    _, first = np.unique(np.asarray(t_ns, dtype=np.int64), return_index=True)
+    return np.sort(first)
+
+
 def _times(t_ns: list[int]) -> tuple[IntArray, FloatArray]:
     ns = np.array(t_ns, dtype=np.int64)
     return _frozen(ns), _frozen(ns / 1e9)
@@ -178,8 +184,7 @@ class _JointCollector:
         A sample sent again with its stamp (a state resent to a restarted controller, a step
         answered again) is kept once, where it first appeared.
         """
-        _, first = np.unique(np.array(self.t_ns, dtype=np.int64), return_index=True)
-        keep = sorted(int(i) for i in first)
+        keep = first_per_stamp(self.t_ns).tolist()
 
         def pick(rows: list[Any]) -> list[Any]:
             return rows if len(keep) == len(rows) else [rows[i] for i in keep]

@@ -201,13 +201,14 @@ def _alpha_hat_per_step(data: BagData) -> FloatArray:
     recorder's rule (rarely off by a step: the recorder may see an answer before its state);
     then a single surplus at the end is dropped. Raises :class:`BagError` when nothing fits.
     """
+    from .bag import first_per_stamp  # here: this module does not need rosbags otherwise
+
     ref = data.reference
     steps = ref.t_ns
     answered = steps if ref.answered_ns is None else ref.answered_ns
     values, times = data.alpha_hat.values, data.alpha_hat.t_ns
     if values.shape[0] == answered.size:
-        _, first = np.unique(answered, return_index=True)
-        return np.asarray(values[np.sort(first)])
+        return np.asarray(values[first_per_stamp(answered)])
     first_at: dict[int, int] = {}
     for i, t in enumerate(times.tolist()):
         first_at.setdefault(int(t), i)
@@ -215,8 +216,7 @@ def _alpha_hat_per_step(data: BagData) -> FloatArray:
     if all(r is not None for r in rows):
         return np.asarray(values[[r for r in rows if r is not None]])
     if values.shape[0] == answered.size + 1:  # stopped between a step's alpha_hat and its reference
-        _, first = np.unique(answered, return_index=True)
-        return np.asarray(values[np.sort(first)])
+        return np.asarray(values[first_per_stamp(answered)])
     missing = sum(r is None for r in rows)
     raise BagError(f"{data.path}: {values.shape[0]} alpha_hat messages for {answered.size} answered control "
                    f"steps, {missing} steps without one at their time; the bag lost messages")
