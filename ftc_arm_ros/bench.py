@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from .core.config import Scenario
-from .core.simulation import simulate
+from .core.simulation import SimulationResult, simulate
 
 
 def offline(
@@ -19,18 +19,24 @@ def offline(
     controllers: Sequence[str] = ("ctc", "ftc"),
     repeat: int = 7,
     progress: TextIO | None = sys.stderr,
+    results: dict[str, SimulationResult] | None = None,
 ) -> dict[str, Any]:
     """Median wall time of the whole scenario per controller, runs interleaved.
 
     Interleaving (ctc, ftc, ctc, ftc, ...) exposes both to the same machine load, so the
-    ratio stays meaningful on a noisy shared host even when absolute times drift.
+    ratio stays meaningful on a noisy shared host even when absolute times drift. ``results``,
+    when given, receives each controller's last run (the runs are deterministic), so a caller
+    that also needs the traces does not simulate again.
     """
     times: dict[str, list[float]] = {c: [] for c in controllers}
     simulate(scenario, controllers[0])  # warm caches and imports before timing
     started = time.perf_counter()
     for i in range(repeat):
         for c in controllers:
-            times[c].append(simulate(scenario, c).exec_time_s)
+            run = simulate(scenario, c)
+            times[c].append(run.exec_time_s)
+            if results is not None:
+                results[c] = run
         if progress is not None:
             print(f"\r  offline bench: round {i + 1}/{repeat} ({time.perf_counter() - started:.1f} s)",
                   end="", file=progress, flush=True)
@@ -199,11 +205,12 @@ def table3(
 
     scenario = load_scenario(config)
     t_f = scenario.fault.fault_time
-    timing = offline(scenario, CONTROLLER_NAMES, repeat=repeat, progress=progress)
+    simulated: dict[str, SimulationResult] = {}
+    timing = offline(scenario, CONTROLLER_NAMES, repeat=repeat, progress=progress, results=simulated)
     rows: dict[str, dict[str, Any]] = {}
     runs = []
     for name in CONTROLLER_NAMES:
-        res = simulate(scenario, name)
+        res = simulated[name]
         rep = result_report(res, t_f)
         rep["exec_time_s"] = timing["controllers"][name]["median_s"]
         rows[name] = {"report": rep, "ratio_to_ctc": timing["ratio_to_ctc"][name],
