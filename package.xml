@@ -12,18 +12,36 @@
   <maintainer email="dev@ftc-arm-ros.invalid">ftc_arm_ros developers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>trajectory_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
+  <!-- Every module ftc_arm_ros/ imports, as its rosdep key; test/test_package_xml.py keeps this in step. -->
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <!-- launch/: the Python launch file imports launch and launch_ros; the XML one needs
+       launch_xml, and both the ros2 launch command (ros2launch). -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>launch_xml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- rosbags is on PyPI only; rosdep installs it with pip. -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
 
+  <!-- Modules only test/ and tools/ import. -->
+  <!-- mcap_ros2 (PyPI mcap-ros2-support): rosdistro's key for it is mcap-ros2-support, not python3-...-pip. -->
+  <test_depend>mcap-ros2-support</test_depend>
+  <!-- mcap (PyPI only): rosdistro has no key for it yet; python3-mcap-pip follows rosdep's pip naming
+       and has to be added to rosdistro's rosdep/python.yaml (or skipped with skip-keys) before
+       rosdep install resolves it. mcap-ros2-support pulls mcap in through pip meanwhile. -->
+  <test_depend>python3-mcap-pip</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -14,6 +14,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
+        # ros2 launch ftc_arm_ros ftc_arm.launch.xml (or .launch.py) finds them here.
+        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.xml") + glob("launch/*.launch.py"))),
     ],
     python_requires=">=3.10",
     # ROS wheels are deliberately absent: on a ROS machine rclpy comes from the ROS install;

@@ -1,6 +1,7 @@
 # The paper scenario (Darajat et al. 2026): Table 1 arm, fault alpha = [0.5, 0.7] at 4 s, 10 s run.
 # Values the paper does not give are ours; README "Calibration" says why each was chosen.
-arm_plant:
+# Sections are "/**/<node>": rcl applies them in any namespace (one file for every arm).
+/**/arm_plant:
   ros__parameters:
     link_masses: [1.0, 0.8]          # Table 1, kg
     link_lengths: [0.5, 0.4]         # Table 1, m
@@ -19,8 +20,14 @@ arm_plant:
     disturbance_seed: 0
     command_timeout: 0.05
     clock_period: 0.01               # /clock at 100 Hz; step data carry their own stamps
+    # Start gate: the first step waits until these read joint_states / the clock and the
+    # fault schedule has arrived, so nodes started by hand in any order record step 0.
+    # Without a recorder: wait_for_readers: [ftc_controller], wait_for_clock_readers: [].
+    wait_for_readers: [ftc_controller, bag_recorder]
+    wait_for_clock_readers: [bag_recorder]
+    wait_for_fault_injector: 1
 
-trajectory_generator:
+/**/trajectory_generator:
   ros__parameters:
     amplitude: [0.5, 0.5]
     frequency: [1.0, 1.0]
@@ -28,7 +35,7 @@ trajectory_generator:
     offset: [0.0, 0.0]
     duration: 10.0
 
-ftc_controller:
+/**/ftc_controller:
   ros__parameters:
     controller: ftc
     lambda: [5.0, 5.0]
@@ -40,6 +47,7 @@ ftc_controller:
     link_lengths: [0.5, 0.4]
     gravity: 9.81
     coriolis: consistent
+    wait_for_readers: [bag_recorder]  # the first answer waits for the recorder ([] without one)
     # Comparison methods of Table 3 (README, "Comparison methods"; tools/tune_comparison.py):
     # the same feedback budget as ftc (stiffness <= Ks Lambda, damping <= Ks + Lambda M_ii),
     # free parameters from a grid search for the lowest post-fault RMSE(q).
@@ -55,13 +63,13 @@ ftc_controller:
     smc_power: 0.3
     smc_boundary: 0.002
 
-fault_injector:
+/**/fault_injector:
   ros__parameters:
     alpha_fault: [0.5, 0.7]
     fault_time: 4.0
     profile: step
 
-bag_recorder:
+/**/bag_recorder:
   ros__parameters:
     output: bag
     storage: mcap

@@ -71,9 +71,11 @@ def format_offline(result: dict[str, Any]) -> str:
 
 
 GRAPH_LAYOUTS = ("separate", "respawn", "pinned", "composed")
-"""respawn is separate with the checkpoints ``ftc_arm run --respawn`` writes, for their cost side
-by side with separate; composed is one process."""
-"""Separate processes; separate with the lockstep pair on one CPU (``ftc_arm run --pin``); one process."""
+"""Separate processes; separate with the checkpoints ``ftc_arm run --respawn`` writes (their cost
+side by side with separate); separate with the lockstep pair on one CPU (``ftc_arm run --pin``);
+one composed process."""
+QUICK_GRAPH_LAYOUTS = ("separate", "composed")
+"""What ``ftc_arm bench --graph`` measures without ``--full``: the two ways ``ftc_arm run`` works."""
 
 
 def graph(

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import bench
+from . import bench, topics
 from .analysis.tables import table2, table3
 from .core.config import default_config_path, load_scenario
 from .core.errors import FtcArmError
@@ -52,6 +52,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise FtcArmError(f"--respawn: {args.respawn} is negative; give how many restarts per node to allow (>= 0)")
     if args.respawn and args.composed:
         raise FtcArmError("--respawn: only for separate processes (a composed run is one process)")
+    try:
+        namespace = topics.normalize_namespace(args.namespace)
+    except topics.NamespaceError as exc:
+        raise FtcArmError(f"--namespace: {exc}") from None
     config = (args.config or default_config_path()).resolve()
     scenario = load_scenario(config)
     out: Path = args.out
@@ -59,7 +63,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if bag.exists():
         raise FtcArmError(f"--out: {bag} already exists; choose a new folder (bags are never overwritten)")
     out.mkdir(parents=True, exist_ok=True)
-    overrides = [f"ftc_controller:controller:={args.controller}"]
     progress = Progress(duration=scenario.duration, dt=scenario.plant.dt)
     where = "network-wide discovery" if args.network else "discovery limited to localhost"
     mode = "one composed process" if args.composed else "separate processes"
@@ -67,13 +70,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
         mode += f", arm_plant and ftc_controller on CPU {args.pin}"
     if args.respawn:
         mode += f", a node that dies restarted (up to {args.respawn} times) from its checkpoint"
+    if namespace != "/":
+        mode += f", in namespace {namespace}"
     print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
+    env = isolated_env(args.domain_id, args.network)
     if args.composed:
-        stats = run_composed(config, overrides, progress, bag, env=isolated_env(args.domain_id, args.network))
+        stats = run_composed(config, [], progress, bag, env=env, controller=args.controller, namespace=namespace)
     else:
-        stats = run_processes(config, overrides, progress, bag, out / "logs",
-                              isolated_env(args.domain_id, args.network), pin_cpu=args.pin,
-                              checkpoint_dir=out / "checkpoints" if args.respawn else None, respawn=args.respawn)
+        stats = run_processes(config, [], progress, bag, out / "logs", env, pin_cpu=args.pin,
+                              checkpoint_dir=out / "checkpoints" if args.respawn else None, respawn=args.respawn,
+                              controller=args.controller, namespace=namespace)
     cpu = ", ".join(f"{n} {p:.0f} %" for n, p in sorted(stats.cpu_percent().items(), key=lambda kv: -kv[1]))
     print(f"real-time factor {progress.real_time_factor:.2f}; CPU while stepping: {cpu}", file=sys.stderr)
     if stats.respawns:
@@ -81,9 +87,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     (out / RUN_INFO).write_text(json.dumps({
         "controller": args.controller, "config": str(config),
         "layout": "composed" if args.composed else "separate", "domain_id": args.domain_id,
-        "respawns": stats.respawns,
+        "namespace": namespace, "respawns": stats.respawns,
     }, indent=2) + "\n")
-    result = analyse_bag(bag, args.controller, scenario.fault.fault_time)
+    result = analyse_bag(bag, args.controller, scenario.fault.fault_time, namespace=namespace)
     (out / "metrics.json").write_text(json.dumps(result.report, indent=2) + "\n")
     figures = write_figures([result.run], out)
     _print_tables([result.report])
@@ -109,7 +115,7 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.config or default_config_path())
     results = []
     for bag, name in zip(args.bags, controllers, strict=True):
-        result = analyse_bag(bag, name, scenario.fault.fault_time)
+        result = analyse_bag(bag, name, scenario.fault.fault_time, namespace=args.namespace)
         if result.recovery is not None:
             print(recovery_line(result.recovery), file=sys.stderr)
         results.append(result)
@@ -133,7 +139,9 @@ def _cmd_fault(args: argparse.Namespace) -> int:
 
     if args.alpha is not None and args.action == "clear":
         raise FtcArmError("--alpha: only with inject or status (clear restores alpha = [1, 1])")
-    print(fault_command(args.action, args.alpha, args.timeout))
+    # A namespace ROS would refuse is a FaultCallError (an FtcArmError) with the reason: main
+    # prints it on one line and exits 2, before any ROS node is started.
+    print(fault_command(args.action, args.alpha, args.timeout, namespace=args.namespace))
     return 0
 
 
@@ -155,7 +163,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         results["table3"] = t3
         texts.append(bench.format_table3(t3))
     if args.graph:
-        graph = bench.graph(config, repeat=args.repeat or 3, executors=args.executor or ("events", "single"),
+        executors = args.executor or (EXECUTOR_NAMES if args.full else ("events",))
+        layouts = bench.GRAPH_LAYOUTS if args.full else bench.QUICK_GRAPH_LAYOUTS
+        graph = bench.graph(config, repeat=args.repeat or 3, executors=executors, layouts=layouts,
                             record=not args.no_record, domain_id=args.domain_id)
         results["graph"] = graph
         texts.append(bench.format_graph(graph))
@@ -189,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--domain-id", type=int, default=None,
                        help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
     p_run.add_argument("--network", action="store_true", help="discover beyond localhost (default: localhost only)")
+    p_run.add_argument("--namespace", default="/", metavar="NS",
+                       help="the arm's namespace, e.g. /arm1: every topic and service moves under it and "
+                            "the arm keeps its own sim clock (NS/clock), so several arms share one domain")
     p_run.add_argument("--pin", type=int, metavar="CPU", default=None,
                        help="separate processes: run arm_plant and ftc_controller (which take turns in "
                             "lockstep) on this CPU and the other nodes on the others; faster here, see README")
@@ -206,6 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_metrics.add_argument("--controller", choices=CONTROLLER_NAMES, nargs="+",
                            help="the controller of each bag, in order (default: from run.json beside each bag)")
     _add_config(p_metrics)
+    p_metrics.add_argument("--namespace", default=None, metavar="NS",
+                           help="the arm whose topics to read (default: the one arm the bag holds)")
     p_metrics.add_argument("--json", action="store_true", help="print the metrics as JSON (DESIGN.md section 6 keys)")
     p_metrics.add_argument("--plots", type=Path, metavar="DIR",
                            help="write fig3_tracking.png, fig4_alpha_hat.png, fig5_comparison.png and "
@@ -217,6 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_fault.add_argument("--alpha", type=float, nargs=2, metavar=("A1", "A2"),
                          help="set alpha_fault first (each in (0, 1])")
     p_fault.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the graph")
+    p_fault.add_argument("--namespace", default="/", metavar="NS",
+                         help="namespace of the fault_injector (its -r __ns:=NS; default: /)")
     p_fault.set_defaults(func=_cmd_fault)
 
     p_bench = sub.add_parser("bench", help="benchmarks (median wall times, ratios measured in one run)")
@@ -242,7 +259,10 @@ def build_parser() -> argparse.ArgumentParser:
     p_bench.add_argument("--repeat", type=int, default=None,
                          help="runs per case (offline: at least 5, default 7; graph: at least 3, default 3)")
     p_bench.add_argument("--executor", action="append", choices=EXECUTOR_NAMES,
-                         help="graph: executor to measure (repeatable; default: events and single)")
+                         help="graph: executor to measure (repeatable; default: events, with --full both)")
+    p_bench.add_argument("--full", action="store_true",
+                         help="graph: every executor and layout (separate, respawn, pinned, composed; about "
+                              "15 minutes here); default: the events executor, separate and composed")
     p_bench.add_argument("--no-record", action="store_true", help="graph: run without the bag recorder")
     p_bench.add_argument("--domain-id", type=int, default=None, help="graph: ROS domain (default: ROS_DOMAIN_ID)")
     p_bench.add_argument("--json", action="store_true", help="print the figures as JSON")

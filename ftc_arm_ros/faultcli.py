@@ -1,15 +1,22 @@
-"""``ftc_arm fault``: what ``ros2 service call`` and ``ros2 param set`` do, for machines without ros2cli."""
+"""``ftc_arm fault``: what ``ros2 service call`` and ``ros2 param set`` do, for machines without ros2cli.
+
+The injector is addressed as ``<namespace>/fault_injector``: its services, its parameter
+services (through rclpy's :class:`~rclpy.parameter_client.AsyncParameterClient`) and its
+latched topics, all qualified with :func:`topics.qualify`, so one domain can hold several arms.
+"""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
@@ -17,60 +24,148 @@ from . import topics
 from .core.errors import FtcArmError
 from .nodes.common import LATCHED_QOS
 
+INJECTOR = "fault_injector"
+"""The injector's node name, relative to its namespace."""
+
+_STATUS_PARAMS = ["alpha_fault", "fault_time", "profile"]
+
 
 class FaultCallError(FtcArmError, RuntimeError):
     """The running graph could not be reached or refused the request."""
 
 
-def _call(node: Node, srv_type: type, name: str, request: object, timeout: float) -> object:
-    client = node.create_client(srv_type, name)
-    if not client.wait_for_service(timeout_sec=timeout):
-        raise FaultCallError(f"service {name} not available within {timeout:g} s: is fault_injector running "
-                             "on this ROS_DOMAIN_ID?")
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    if not future.done() or future.result() is None:
-        raise FaultCallError(f"service {name} did not answer within {timeout:g} s")
-    return future.result()
+class _Session:
+    """One CLI node on an rclpy Context of its own, so a caller's global context is untouched."""
+
+    def __init__(self, namespace: str, timeout: float) -> None:
+        self.namespace = namespace
+        self.timeout = timeout
+        self.context = rclpy.Context()
+        rclpy.init(args=["--ros-args"], context=self.context)  # no signal handlers: Ctrl-C stays KeyboardInterrupt
+        self.node: Node | None = None
+        self.executor: Executor | None = None
+        try:
+            self.node = Node("ftc_arm_fault", context=self.context)
+            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor.add_node(self.node)
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self.executor is not None:
+            self.executor.shutdown()
+        if self.node is not None:
+            self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def name(self, relative: str) -> str:
+        return topics.qualify(relative, self.namespace)
+
+    def unavailable(self, service: str) -> FaultCallError:
+        """Why nothing answered, with the two usual causes: another namespace or another domain."""
+        assert self.node is not None
+        elsewhere = sorted(topics.qualify(INJECTOR, ns) for name, ns in self.node.get_node_names_and_namespaces()
+                           if name == INJECTOR and topics.qualify(INJECTOR, ns) != self.name(INJECTOR))
+        seen = f"; a fault_injector is running as {', '.join(elsewhere)}" if elsewhere else ""
+        return FaultCallError(
+            f"service {service} not available within {self.timeout:g} s: no fault_injector in namespace "
+            f"{self.namespace} on ROS_DOMAIN_ID {self.context.get_domain_id()}{seen}; give its namespace with "
+            "--namespace NS, or set ROS_DOMAIN_ID to its domain")
+
+    def wait(self, future: Future, what: str) -> Any:
+        """The future's result, spun on this session's executor (rclpy's global one has the wrong context)."""
+        assert self.executor is not None
+        self.executor.spin_until_future_complete(future, timeout_sec=self.timeout)
+        if not future.done():
+            future.cancel()
+            raise FaultCallError(f"{what} did not answer within {self.timeout:g} s")
+        error = future.exception()
+        if error is not None:
+            raise FaultCallError(f"{what} failed: {error}") from error
+        result = future.result()
+        if result is None:
+            raise FaultCallError(f"{what} gave no answer")
+        return result
+
+    def parameters(self, using: str) -> AsyncParameterClient:
+        """The injector's rclpy AsyncParameterClient, once all its parameter services are up.
+
+        ``using`` (``set_parameters`` or ``get_parameters``) names the service in the error.
+        """
+        assert self.node is not None
+        # The remote name must be absolute: AsyncParameterClient appends /set_parameters etc.
+        # and a relative name would resolve against this node's namespace instead.
+        client = AsyncParameterClient(self.node, self.name(INJECTOR))
+        if not client.wait_for_services(timeout_sec=self.timeout):
+            raise self.unavailable(self.name(f"{INJECTOR}/{using}"))
+        return client
+
+    def trigger(self, relative: str) -> str:
+        """Call a std_srvs/Trigger service of the injector; its message, or FaultCallError with it."""
+        assert self.node is not None
+        service = self.name(relative)
+        client = self.node.create_client(Trigger, service)
+        if not client.wait_for_service(timeout_sec=self.timeout):
+            raise self.unavailable(service)
+        res = self.wait(client.call_async(Trigger.Request()), f"service {service}")
+        if not res.success:
+            raise FaultCallError(res.message)
+        return str(res.message)
 
 
-def fault_command(action: str, alpha: list[float] | None, timeout: float = 5.0) -> str:
-    """Run ``inject`` (optionally setting alpha_fault first), ``clear`` or ``status``; returns a report."""
-    rclpy.init(args=["--ros-args"])
-    node = Node("ftc_arm_fault")
+def fault_command(action: str, alpha: list[float] | None, timeout: float = 5.0, namespace: str = "/") -> str:
+    """Run ``inject`` (optionally setting alpha_fault first), ``clear`` or ``status``; returns a report.
+
+    ``namespace`` is the injector's (``-r __ns:=...``); a name ROS would refuse raises
+    :class:`FaultCallError` with the reason before anything is started.
+    """
+    try:
+        ns = topics.normalize_namespace(namespace)
+    except topics.NamespaceError as exc:
+        raise FaultCallError(str(exc)) from None
+    session = _Session(ns, timeout)
     try:
         lines = []
         if alpha is not None:
-            req = SetParameters.Request()
-            req.parameters = [ParameterMsg(name="alpha_fault", value=ParameterValue(
-                type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=alpha))]
-            res = _call(node, SetParameters, "/fault_injector/set_parameters", req, timeout)
-            result = res.results[0]  # type: ignore[attr-defined]
+            params = session.parameters("set_parameters")
+            value = [float(a) for a in alpha]  # an int list would be an INTEGER_ARRAY, which the schema refuses
+            res = session.wait(params.set_parameters([Parameter("alpha_fault", value=value)]),
+                               f"{session.name(INJECTOR)}/set_parameters")
+            result = res.results[0]
             if not result.successful:
                 raise FaultCallError(f"alpha_fault refused: {result.reason}")
-            lines.append(f"alpha_fault set to {alpha}")
+            lines.append(f"alpha_fault set to {value}")
         if action in ("inject", "clear"):
-            service = topics.INJECT_SERVICE if action == "inject" else topics.CLEAR_SERVICE
-            res = _call(node, Trigger, service, Trigger.Request(), timeout)
-            ok, message = res.success, res.message  # type: ignore[attr-defined]
-            if not ok:
-                raise FaultCallError(message)
-            lines.append(message)
+            lines.append(session.trigger(topics.INJECT_SERVICE if action == "inject" else topics.CLEAR_SERVICE))
         if action == "status":
-            req = GetParameters.Request(names=["alpha_fault", "fault_time", "profile"])
-            res = _call(node, GetParameters, "/fault_injector/get_parameters", req, timeout)
-            values = res.values  # type: ignore[attr-defined]
-            lines.append(f"alpha_fault = {list(values[0].double_array_value)}, "
-                         f"fault_time = {values[1].double_value:g} s, profile = {values[2].string_value}")
-            lines += _announced(node, min(timeout, 2.0))
+            params = session.parameters("get_parameters")
+            res = session.wait(params.get_parameters(_STATUS_PARAMS), f"{session.name(INJECTOR)}/get_parameters")
+            values = [parameter_value_to_python(v) for v in res.values]
+            if len(values) != len(_STATUS_PARAMS) or None in values:
+                raise FaultCallError(f"{session.name(INJECTOR)} lacks some of the parameters "
+                                     f"{', '.join(_STATUS_PARAMS)}: is it this package's fault_injector?")
+            lines.append(f"alpha_fault = {list(values[0])}, fault_time = {values[1]:g} s, profile = {values[2]}")
+            lines += _announced(session, min(timeout, 2.0))
         return "\n".join(lines)
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        session.close()
 
 
-def _announced(node: Node, timeout: float) -> list[str]:
-    """What the injector announced last on its latched topics: the schedule and the true alpha."""
+def _announced(session: _Session, timeout: float) -> list[str]:
+    """What the injector announced last on its latched topics: the schedule and the true alpha.
+
+    A subscription of our own, not ``rclpy.wait_for_message``. wait_for_message takes the
+    latched QoS and a timeout and does read a transient_local history, but it returns the
+    *first* sample it takes: with the injector's depth-10 history that is the oldest one (after
+    two sets of alpha_fault it still returns the start-up schedule), and with a depth-1 reader
+    it is whatever was newest when the first sample of the burst woke it. It also waits on one
+    topic at a time, and the alpha topic stays empty until a fault: it would wait out its whole
+    timeout there. Here both readers start together and the last sample received wins.
+    """
+    assert session.node is not None and session.executor is not None
+    schedule_topic = session.name(topics.FAULT_SCHEDULE)
+    alpha_topic = session.name(topics.ACTUATOR_EFFECTIVENESS)
     latest: dict[str, list[float]] = {}
 
     def keeper(topic: str) -> Callable[[Float64MultiArray], None]:
@@ -78,23 +173,23 @@ def _announced(node: Node, timeout: float) -> list[str]:
             latest[topic] = list(msg.data)
         return keep
 
-    for topic in (topics.FAULT_SCHEDULE, topics.ACTUATOR_EFFECTIVENESS):
-        node.create_subscription(Float64MultiArray, topic, keeper(topic), LATCHED_QOS)
+    for topic in (schedule_topic, alpha_topic):
+        session.node.create_subscription(Float64MultiArray, topic, keeper(topic), LATCHED_QOS)
     deadline = time.monotonic() + timeout
     settle: float | None = None
     while time.monotonic() < deadline and (settle is None or time.monotonic() < settle):
-        rclpy.spin_once(node, timeout_sec=0.05)
-        if settle is None and topics.FAULT_SCHEDULE in latest:
-            settle = time.monotonic() + 0.3  # the alpha, if any, comes from the same writer's history
+        session.executor.spin_once(timeout_sec=0.05)
+        if settle is None and schedule_topic in latest:
+            settle = time.monotonic() + 0.3  # the rest of the history, and the alpha's, follow at once
     lines = []
-    schedule = latest.get(topics.FAULT_SCHEDULE)
+    schedule = latest.get(schedule_topic)
     if schedule is None:
-        lines.append(f"schedule: nothing on {topics.FAULT_SCHEDULE} within {timeout:g} s")
+        lines.append(f"schedule: nothing on {schedule_topic} within {timeout:g} s")
     elif len(schedule) == 3 and schedule[0] >= 0.0:
         lines.append(f"schedule: fault alpha = {schedule[1:]} at t = {schedule[0]:g} s")
     else:
         lines.append("schedule: no fault pending")
-    alpha = latest.get(topics.ACTUATOR_EFFECTIVENESS)
+    alpha = latest.get(alpha_topic)
     lines.append(f"true alpha (last announced): {alpha}" if alpha is not None else
                  "true alpha: none announced since start ([1, 1] unless a scheduled fault has fired)")
     return lines

@@ -1,8 +1,8 @@
 """Bring-up of the node graph for ``ftc_arm run``: separate processes or one composed process.
 
-Both ways start the same nodes with the same parameter file, keep discovery on localhost
-unless asked otherwise, wait until the controller's reference reaches the end of the
-scenario, then stop every node with SIGINT (or shutdown, when composed).
+Both ways start the nodes :mod:`ftc_arm_ros.bringup` describes with the same parameter file,
+keep discovery on localhost unless asked otherwise, wait until the controller's trajectory
+status says "ended", then stop every node with SIGINT (or shutdown, when composed).
 """
 
 from __future__ import annotations
@@ -19,22 +19,18 @@ from pathlib import Path
 from typing import IO, Any
 
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from . import topics
+from .bringup import CHECKPOINTED, CLOCK_REMAP, RESPAWNABLE, WATCHER, NodeStart, graph_nodes, split_overrides
 from .core.errors import FtcArmError
-from .nodes.common import STEP_QOS, from_stamp, make_executor, steady_clock
-
-# /rosout offers reliable, transient_local; a volatile reader matches and skips old records.
-ROSOUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                        history=HistoryPolicy.KEEP_LAST, depth=100)
+from .nodes.common import CLOCK_QOS, STATUS_QOS, STEP_QOS, from_stamp, make_executor, steady_clock
 
 
 class GraphError(FtcArmError, RuntimeError):
@@ -100,12 +96,12 @@ class CpuWindow:
 
 @dataclass
 class Progress:
-    """Follows a run from /clock and the controller's log, with no per-step subscription.
+    """Follows a run from its sim clock and the controller's trajectory status, with no per-step topic.
 
-    Progress and the real-time factor come from /clock (every ``clock_period``); the run is
-    done when ftc_controller logs that the trajectory ended, which it does on the first state
-    past the end, i.e. after answering the last step. Subscribing to a per-step topic would
-    cost this process a wake-up per step on the same cores as the graph.
+    Progress and the real-time factor come from the clock (every ``clock_period``); the run is
+    done when ftc_controller's latched ``trajectory_status`` says "ended", which it publishes on
+    the first state past the end, i.e. after answering the last step. Subscribing to a per-step
+    topic would cost this process a wake-up per step on the same cores as the graph.
     """
 
     duration: float
@@ -116,7 +112,7 @@ class Progress:
     started_wall: float = field(default_factory=time.monotonic)
     first_wall: float | None = None
     first_sim: float = 0.0
-    """Sim time of the first /clock seen (discovery may have missed the first ones)."""
+    """Sim time of the first clock seen."""
     last_wall: float = 0.0
     _last_line: float = -1e9
     collect_states: bool = False
@@ -144,20 +140,25 @@ class Progress:
             if self.first_wall is None:
                 self.first_wall, self.first_sim = self.last_wall, t
 
-    def on_log(self, msg: Log) -> None:
-        """Notice the controller's end-of-trajectory record."""
-        if msg.name == "ftc_controller" and msg.msg.startswith(topics.TRAJECTORY_ENDED):
-            self.finished = True
+    def on_status(self, msg: DiagnosticArray) -> None:
+        """Notice the controller's "ended" trajectory status."""
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.endswith(": trajectory") and values.get("state") == "ended":
+                self.finished = True
 
     def on_state(self, msg: JointState) -> None:
         """Keep (t, q1, q2, qdot1, qdot2) of each plant state (tests compare them with the core)."""
         self.states.append((from_stamp(msg.header.stamp), *msg.position, *msg.velocity))
 
-    def watcher(self, context: rclpy.Context) -> Node:
-        """The bring-up's own node, subscribed to what this progress tracker needs."""
-        node = Node("ftc_arm_run", context=context)
-        node.create_subscription(ClockMsg, topics.CLOCK, self.on_clock, STEP_QOS)
-        node.create_subscription(Log, topics.ROSOUT, self.on_log, ROSOUT_QOS)
+    def watcher(self, context: rclpy.Context, namespace: str = "/") -> Node:
+        """The bring-up's own node (:data:`WATCHER`), subscribed to what this tracker needs.
+
+        Its context carries the clock remapping of the run, so ``/clock`` is the arm's clock.
+        """
+        node = Node(WATCHER, namespace=topics.normalize_namespace(namespace), context=context)
+        node.create_subscription(ClockMsg, topics.CLOCK, self.on_clock, CLOCK_QOS)
+        node.create_subscription(DiagnosticArray, topics.TRAJECTORY_STATUS, self.on_status, STATUS_QOS)
         if self.collect_states:
             node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
         if self.collect_diagnostics:
@@ -168,7 +169,7 @@ class Progress:
         """Keep the latest values of every status."""
         for status in msg.status:
             self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
-        if self.finished and any(s.name.startswith("arm_plant") for s in msg.status):
+        if self.finished and any(s.name.split(": ", 1)[0].endswith("arm_plant") for s in msg.status):
             self._diagnostics_after_end = True
 
     @property
@@ -193,12 +194,40 @@ class Progress:
             print(line, file=self.out, flush=True)
 
 
-def ros_args(config: Path, overrides: Sequence[str]) -> list[str]:
-    """Command-line ROS arguments: the parameter file, sim time, then ``node:name:=value`` overrides."""
-    args = ["--ros-args", "--params-file", str(config), "-p", "use_sim_time:=true"]
+def ros_args(config: Path, overrides: Sequence[str], namespace: str = "/") -> list[str]:
+    """Command-line ROS arguments of a node of the run.
+
+    The parameter file, sim time, the arm's own clock (:data:`~ftc_arm_ros.bringup.CLOCK_REMAP`),
+    the namespace (when not the root), then the ``-p`` overrides (``name:=value`` for the node
+    of a one-node process), which win.
+    """
+    args = ["--ros-args", "--params-file", str(config), "-p", "use_sim_time:=true",
+            "-r", f"{CLOCK_REMAP[0]}:={CLOCK_REMAP[1]}"]
+    ns = topics.normalize_namespace(namespace)
+    if ns != "/":
+        args += ["-r", f"__ns:={ns}"]
     for o in overrides:
         args += ["-p", o]
     return args
+
+
+def parameters_of(overrides: Sequence[str]) -> list[Parameter]:
+    """``name:=value`` overrides as rclpy parameters, the values read as YAML as rcl reads ``-p``.
+
+    An empty list can only be a string array here (the reader lists), which rclpy cannot infer.
+    """
+    out = []
+    for text in overrides:
+        name, _, literal = text.partition(":=")
+        value = yaml.safe_load(literal)
+        out.append(Parameter(name, Parameter.Type.STRING_ARRAY, []) if value == [] else Parameter(name, value=value))
+    return out
+
+
+def run_nodes(progress: Progress, controller: str | None, record_to: Path | None, storage: str) -> list[NodeStart]:
+    """The nodes of an ``ftc_arm run`` (:func:`~ftc_arm_ros.bringup.graph_nodes`, with the watcher)."""
+    return graph_nodes(controller, record_to is not None, str(record_to), storage, watcher=True,
+                       watcher_reads_states=progress.collect_states)
 
 
 def isolated_env(domain_id: int | None, network: bool = False) -> dict[str, str]:
@@ -220,47 +249,39 @@ def run_composed(
     timeout_s: float = 600.0,
     quiet: bool = False,
     env: dict[str, str] | None = None,
+    controller: str | None = None,
+    namespace: str = "/",
 ) -> RunStats:
     """All nodes in this process on one executor (``quiet``: no node logs on the console).
 
-    ``env`` (from :func:`isolated_env`) sets the ROS domain and discovery range of the run.
+    ``env`` (from :func:`isolated_env`) sets the ROS domain and discovery range of the run;
+    ``controller`` the control law (None: the parameter file's); ``namespace`` the arm's.
+    ``overrides`` (``node:name:=value``) come last and win.
     """
     from .nodes.arm_plant import ArmPlant
+    from .nodes.bag_recorder import BagRecorder
     from .nodes.fault_injector import FaultInjector
     from .nodes.ftc_controller import FtcControllerNode
     from .nodes.trajectory_generator import TrajectoryGenerator
 
+    factories: dict[str, Callable[..., Node]] = {
+        "bag_recorder": BagRecorder, "fault_injector": FaultInjector, "trajectory_generator": TrajectoryGenerator,
+        "ftc_controller": FtcControllerNode, "arm_plant": ArmPlant}
+    nodes = run_nodes(progress, controller, record_to, storage)
+    extra = split_overrides(list(overrides))
     context = rclpy.Context()
     restore = _apply_ros_env(env)
-    # quiet only silences the console: /rosout keeps every record (the controller's
-    # end-of-trajectory record there ends the run)
+    # quiet only silences the console: /rosout keeps every record
     quiet_args = ["--disable-stdout-logs"] if quiet else []
-    rclpy.init(args=ros_args(config, overrides) + quiet_args, context=context)
+    rclpy.init(args=ros_args(config, [], namespace) + quiet_args, context=context)
     built: list[Node] = []
     try:
-        def make(factory: Callable[..., Node], **kw: Any) -> Node:
-            node = factory(context=context, **kw)
-            built.append(node)
-            return node
-
-        subscribers = 1
-        if record_to is not None:
-            from .nodes.bag_recorder import BagRecorder
-
-            make(BagRecorder, parameter_overrides=[
-                Parameter("output", value=str(record_to)), Parameter("storage", value=storage)])
-            subscribers = 2
-        make(FaultInjector)
-        make(TrajectoryGenerator)
-        controller = make(FtcControllerNode, parameter_overrides=[
-            Parameter("wait_for_recorders", value=int(record_to is not None))])
-        watcher = progress.watcher(context)
+        for start in nodes:  # one process, several nodes: each gets its own overrides
+            built.append(factories[start.executable](
+                context=context, parameter_overrides=parameters_of(start.ros_overrides(extra))))
+        controller_node = next(n for n in built if isinstance(n, FtcControllerNode))
+        watcher = progress.watcher(context, namespace)
         built.append(watcher)
-        subscribers += int(progress.collect_states)
-        make(ArmPlant, parameter_overrides=[Parameter("wait_for_subscribers", value=subscribers),
-                                            Parameter("wait_for_fault_injector", value=1),
-                                            Parameter("wait_for_clock_subscribers",
-                                                      value=clock_readers(record_to is not None))])
         executor = make_executor(context)
         for node in built:
             executor.add_node(node)
@@ -283,7 +304,7 @@ def run_composed(
         progress.report(final=True)
         if not progress.done:
             raise GraphError(f"composed run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
-        if getattr(controller, "answered", 0) <= 0:
+        if controller_node.answered <= 0:
             raise GraphError("ftc_controller answered no state")
         return RunStats(codes={"composed": 0}, cpu_s=cpu.stats, window_s=cpu.window_s)
     finally:
@@ -333,24 +354,6 @@ def _drain(executor: Any, seconds: float) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
-NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
-
-
-def clock_readers(recording: bool) -> int:
-    """The /clock readers the plant waits for before its first step.
-
-    They are the fault injector, the bring-up's watcher (Progress) and, when recording, the
-    recorder, which records /clock.
-    """
-    return 2 + int(recording)
-
-CHECKPOINTED = ("arm_plant", "ftc_controller", "fault_injector")
-"""The nodes that own run state and write a checkpoint in a separate-process run."""
-
-RESPAWNABLE = frozenset({*CHECKPOINTED, "trajectory_generator"})
-"""What ``--respawn`` restarts: not the recorder, whose successor would start a second bag."""
-
-
 @dataclass
 class Proc:
     """One started node process (``argv`` to start it again)."""
@@ -380,9 +383,13 @@ def run_processes(
     pin_cpu: int | None = None,
     checkpoint_dir: Path | None = None,
     respawn: int = 0,
+    controller: str | None = None,
+    namespace: str = "/",
 ) -> RunStats:
     """Each node as its own process through its console script, as ``ros2 run`` would.
 
+    The nodes start in :data:`~ftc_arm_ros.bringup.NODE_EXECUTABLES` order without waiting on
+    each other: the start gates hold the first step until every reader named is there.
     ``pin_cpu``: put the lockstep pair on that CPU and the other nodes on the rest (see :func:`pin`).
     ``checkpoint_dir``: the plant, controller and injector keep a checkpoint there (any left
     from an earlier run is removed first: this is a fresh run). ``respawn``: restart a node of
@@ -394,30 +401,22 @@ def run_processes(
     procs: list[Proc] = []
     context = rclpy.Context()
     restore = _apply_ros_env(env)
-    rclpy.init(args=["--ros-args"], context=context)
-    watcher = progress.watcher(context)
+    rclpy.init(args=["--ros-args", "-r", f"{CLOCK_REMAP[0]}:={CLOCK_REMAP[1]}"], context=context)
+    watcher = progress.watcher(context, namespace)
     executor = make_executor(context)
     executor.add_node(watcher)
+    extra_by_node = split_overrides(list(overrides))
     try:
-        names = [n for n in NODE_EXECUTABLES if record_to is not None or n != "bag_recorder"]
-        for name in names:
-            extra = list(overrides)
-            if name == "bag_recorder" and record_to is not None:
-                extra += [f"bag_recorder:output:={record_to}", f"bag_recorder:storage:={storage}"]
-            if name == "ftc_controller":
-                extra += [f"ftc_controller:wait_for_recorders:={int(record_to is not None)}"]
+        for start in run_nodes(progress, controller, record_to, storage):
+            name = start.executable
+            extra = start.ros_overrides(extra_by_node)
             if checkpoint_dir is not None and name in CHECKPOINTED:
                 checkpoint_dir.mkdir(parents=True, exist_ok=True)
                 ckpt = checkpoint_dir / f"{name}.ckpt"
                 ckpt.unlink(missing_ok=True)
-                extra += [f"{name}:checkpoint:={ckpt}"]
-            if name == "arm_plant":
-                needed = 1 + int(record_to is not None) + int(progress.collect_states)
-                extra += [f"arm_plant:wait_for_subscribers:={needed}", "arm_plant:wait_for_fault_injector:=1",
-                          f"arm_plant:wait_for_clock_subscribers:={clock_readers(record_to is not None)}"]
-                _wait_for_nodes(executor, watcher, [n for n in names if n != "arm_plant"], procs, 30.0)
+                extra += [f"checkpoint:={ckpt}"]
             log = log_dir / f"{name}.log"
-            argv = [executable(name), *ros_args(config, extra)]
+            argv = [executable(name), *ros_args(config, extra, namespace)]
             procs.append(Proc(name, _spawn(argv, log, env, "w"), log, argv))
             if pin_cpu is not None:
                 pin(procs[-1].popen.pid, name, pin_cpu)
@@ -494,18 +493,6 @@ def pin(pid: int, name: str, cpu: int) -> None:
         raise GraphError(f"--pin: CPU {cpu} is not available here; choose one of {sorted(allowed)}")
     others = allowed - {cpu} or {cpu}
     os.sched_setaffinity(pid, {cpu} if name in LOCKSTEP_PAIR else others)
-
-
-def _wait_for_nodes(executor: Any, watcher: Node, names: list[str], procs: list[Proc], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while True:
-        seen = set(watcher.get_node_names())
-        if all(n in seen for n in names):
-            return
-        _check_alive(procs)
-        if time.monotonic() > deadline:
-            raise GraphError(f"node(s) not discovered within {timeout:g} s: {sorted(set(names) - seen)}")
-        executor.spin_once(timeout_sec=0.05)
 
 
 def _died(p: Proc, code: int, hint: str = "") -> GraphError:

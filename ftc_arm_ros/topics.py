@@ -1,29 +1,34 @@
-"""Topic and service names of DESIGN.md section 4-5 (defaults; all remappable)."""
+"""Topic and service names of the graph, relative to each node's namespace.
+
+At the root namespace they resolve to ``/joint_states``, ``/ftc_controller/reference`` and so
+on; a node started with ``-r __ns:=/arm1`` finds them all under ``/arm1``. ``/clock``,
+``/diagnostics`` and ``/rosout`` stay absolute, as in every ROS graph; two simulated arms on
+one domain each remap their own clock (``-r /clock:=/arm1/clock``, :func:`clock_topic`).
+"""
 
 from __future__ import annotations
 
 CLOCK = "/clock"
-JOINT_STATES = "/joint_states"
-COMMANDS = "/effort_controller/commands"
-JOINT_TRAJECTORY = "/ftc_controller/joint_trajectory"
-REFERENCE = "/ftc_controller/reference"
-ALPHA_HAT = "/ftc_controller/alpha_hat"
-ACTUATOR_EFFECTIVENESS = "/fault_injector/actuator_effectiveness"
+JOINT_STATES = "joint_states"
+COMMANDS = "effort_controller/commands"
+JOINT_TRAJECTORY = "ftc_controller/joint_trajectory"
+REFERENCE = "ftc_controller/reference"
+ALPHA_HAT = "ftc_controller/alpha_hat"
+# diagnostic_msgs/DiagnosticArray, latched, on every change: waiting, running, ended (the end
+# of a run is this message: the controller sends a zero command and publishes "ended").
+TRAJECTORY_STATUS = "ftc_controller/trajectory_status"
+ACTUATOR_EFFECTIVENESS = "fault_injector/actuator_effectiveness"
 # Time-tagged fault events [t_effective_s, alpha1, alpha2]: lets the plant apply a scheduled
-# fault at exactly the first step with t >= t_f whatever the delivery delay (README, Design).
-FAULT_SCHEDULE = "/fault_injector/schedule"
-INJECT_SERVICE = "/fault_injector/inject"
-CLEAR_SERVICE = "/fault_injector/clear"
+# fault at exactly the first step with t >= t_f whatever the delivery delay.
+FAULT_SCHEDULE = "fault_injector/schedule"
+INJECT_SERVICE = "fault_injector/inject"
+CLEAR_SERVICE = "fault_injector/clear"
 
-ROSOUT = "/rosout"
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from arm_plant and ftc_controller, 1 Hz
-# ftc_controller logs this (then the end time) once it has answered the last step of the
-# trajectory; ftc_arm run's watcher ends the run on it.
-TRAJECTORY_ENDED = "trajectory ended at"
 
 JOINT_NAMES = ("joint1", "joint2")
 
-# What bag_recorder records by default, with message types.
+# What bag_recorder records by default, with message types (names relative to its namespace).
 RECORDED: dict[str, str] = {
     CLOCK: "rosgraph_msgs/msg/Clock",
     JOINT_STATES: "sensor_msgs/msg/JointState",
@@ -34,3 +39,40 @@ RECORDED: dict[str, str] = {
     ACTUATOR_EFFECTIVENESS: "std_msgs/msg/Float64MultiArray",
     FAULT_SCHEDULE: "std_msgs/msg/Float64MultiArray",
 }
+
+
+class NamespaceError(ValueError):
+    """A namespace that ROS would refuse."""
+
+
+def normalize_namespace(namespace: str) -> str:
+    """``''``, ``'/'``, ``'arm1'`` or ``'/arm1/'`` as ROS writes it: ``'/'`` or ``'/arm1'``.
+
+    Raises :class:`NamespaceError` naming the bad part: each token must start with a letter or
+    an underscore and hold only letters, digits and underscores, with no ``__`` (rcl's rules).
+    """
+    tokens = [t for t in namespace.strip("/").split("/")] if namespace.strip("/") else []
+    for token in tokens:
+        if not token:
+            raise NamespaceError(f"namespace {namespace!r}: empty token (a '//' in it)")
+        if not (token[0].isascii() and (token[0].isalpha() or token[0] == "_")):
+            raise NamespaceError(f"namespace {namespace!r}: token {token!r} must start with a letter or '_'")
+        if not all(c.isascii() and (c.isalnum() or c == "_") for c in token):
+            raise NamespaceError(f"namespace {namespace!r}: token {token!r} may hold only letters, digits and '_'")
+        if "__" in token:
+            raise NamespaceError(f"namespace {namespace!r}: token {token!r} holds '__', which ROS reserves")
+    return "/" + "/".join(tokens)
+
+
+def qualify(name: str, namespace: str = "/") -> str:
+    """The absolute name a node in ``namespace`` gives the relative ``name`` (absolute ones stay)."""
+    if name.startswith("/"):
+        return name
+    ns = normalize_namespace(namespace)
+    return f"/{name}" if ns == "/" else f"{ns}/{name}"
+
+
+def clock_topic(namespace: str = "/") -> str:
+    """The sim clock of the arm in ``namespace``: ``/clock`` at the root, ``<ns>/clock`` below it."""
+    ns = normalize_namespace(namespace)
+    return CLOCK if ns == "/" else f"{ns}/clock"

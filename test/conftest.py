@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
+import types
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -11,7 +13,8 @@ from typing import Any
 import pytest
 import yaml
 
-from ftc_arm_ros.core.config import Scenario, scenario_from_mapping
+from ftc_arm_ros import topics
+from ftc_arm_ros.core.config import Scenario, scenario_from_mapping, section_node
 
 # Every test run gets its own ROS domain with discovery on this host only, so parallel runs
 # on a shared machine cannot hear each other (set before any test imports rclpy).
@@ -19,6 +22,14 @@ os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)  # 10..99: clear of eph
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 REPO = Path(__file__).resolve().parents[1]
+
+root_topics: Any = types.SimpleNamespace(
+    **{k: topics.qualify(v) for k, v in vars(topics).items() if k.isupper() and isinstance(v, str)},
+    JOINT_NAMES=topics.JOINT_NAMES,
+    RECORDED={topics.qualify(k): v for k, v in topics.RECORDED.items()},
+)
+"""The package's names as a node at the root namespace resolves them: what a bag recorded there
+holds. Bag tests import it as ``topics``."""
 PAPER_YAML = REPO / "config" / "paper.yaml"
 
 
@@ -27,12 +38,18 @@ def paper_document() -> dict[str, Any]:
     return doc
 
 
+def params(doc: dict[str, Any], node: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node`` in a parameter document, whatever form its key takes."""
+    found: dict[str, Any] = next(body["ros__parameters"] for key, body in doc.items() if section_node(key) == node)
+    return found
+
+
 def scenario_with(**overrides: Any) -> Scenario:
     """The paper scenario with ``node__key=value`` overrides (e.g. ftc_controller__gamma=[1, 1])."""
     doc = copy.deepcopy(paper_document())
     for name, value in overrides.items():
         node, key = name.split("__")
-        doc[node]["ros__parameters"][key] = value
+        params(doc, node)[key] = value
     return scenario_from_mapping(doc, "test")
 
 
@@ -44,12 +61,30 @@ def paper() -> Scenario:
 @pytest.fixture
 def context() -> Iterator[Any]:
     """An rclpy Context of its own for one test, shut down after it (rclpy imported here, after
-    the environment above is set)."""
+    the environment above is set).
+
+    Every node made during the test is destroyed afterwards, also when the test failed before
+    destroying its own: a live node keeps its DDS participant, whose latched writers would go
+    on serving later tests on this domain (a stale trajectory once stalled a later run).
+    """
     import rclpy
+    from rclpy.node import Node
+
+    made: list[Node] = []
+    original = Node.__init__
+
+    def tracked(self: Node, *args: Any, **kwargs: Any) -> None:
+        original(self, *args, **kwargs)
+        made.append(self)
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
+    Node.__init__ = tracked  # type: ignore[method-assign]
     try:
         yield ctx
     finally:
+        Node.__init__ = original  # type: ignore[method-assign]
+        for node in made:
+            with contextlib.suppress(Exception):  # destroyed by the test already
+                node.destroy_node()  # type: ignore[no-untyped-call]
         rclpy.try_shutdown(context=ctx)

@@ -27,7 +27,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.bag import Series, read_bag
 from ftc_arm_ros.analysis.report import bag_report
 from ftc_arm_ros.analysis.runs import series_from_bag, true_alpha
@@ -36,6 +35,7 @@ from ftc_arm_ros.core.simulation import SimulationResult, result_report, simulat
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder
 from ftc_arm_ros.nodes.common import LATCHED_QOS
 
+from .conftest import root_topics as topics
 from .test_bag_recorder import PUB_QOS, STORAGES, clock_msg, joint_msg, recorder, spin_until, stamp_ns
 
 

@@ -12,7 +12,7 @@ import yaml
 from ftc_arm_ros.analysis.paper import TABLE3
 from ftc_arm_ros.cli import main
 
-from .conftest import PAPER_YAML
+from .conftest import PAPER_YAML, params
 
 DESIGN_KEYS = {
     "controller", "rmse_q", "rmse_qdot", "peak_q", "ss_mae_q", "exec_time_s", "alpha_settling_s",
@@ -71,8 +71,8 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
     from ftc_arm_ros import bench
 
     doc = yaml.safe_load(PAPER_YAML.read_text())
-    doc["trajectory_generator"]["ros__parameters"]["duration"] = 0.4
-    doc["fault_injector"]["ros__parameters"]["fault_time"] = 0.2
+    params(doc, "trajectory_generator")["duration"] = 0.4
+    params(doc, "fault_injector")["fault_time"] = 0.2
     short = tmp_path / "short.yaml"
     short.write_text(yaml.safe_dump(doc))
     res = bench.graph(short, repeat=1, executors=("events",), domain_id=int(os.environ["ROS_DOMAIN_ID"]),
@@ -116,6 +116,8 @@ def test_bench_realtime_reports_late_steps_and_latency(tmp_path: Path) -> None:
     (["--respawn", "-1"], "--respawn: -1 is negative"),
     (["--respawn", "2", "--composed"], "--respawn: only for separate processes"),
     (["--pin", "0", "--composed"], "--pin: only for separate processes"),
+    (["--namespace", "arm 1"], "--namespace: namespace 'arm 1': token 'arm 1' may hold only letters"),
+    (["--namespace", "/a//b"], "--namespace: namespace '/a//b': empty token"),
 ])
 def test_run_refuses_options_that_cannot_apply_before_making_anything(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], words: str) -> None:

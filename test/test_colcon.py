@@ -46,6 +46,17 @@ def test_every_console_script_is_in_lib_package(install_prefix: Path) -> None:
         assert path.is_file() and os.access(path, os.X_OK), f"{exe} missing at {path}"
     assert (install_prefix / "share" / "ftc_arm_ros" / "config" / "paper.yaml").is_file()
     assert (install_prefix / "share" / "ament_index" / "resource_index" / "packages" / "ftc_arm_ros").is_file()
+    # ros2 launch ftc_arm_ros <file> looks in share/ftc_arm_ros/launch; every file the launch file
+    # names through $(find-pkg-share ftc_arm_ros) must be in the install, not only in the checkout.
+    share = install_prefix / "share" / "ftc_arm_ros"
+    for launch_file in ("ftc_arm.launch.xml", "ftc_arm.launch.py"):
+        assert (share / "launch" / launch_file).is_file(), f"{launch_file} is not installed"
+    xml = (share / "launch" / "ftc_arm.launch.xml").read_text()
+    named = [part.split('"')[0] for part in xml.split("$(find-pkg-share ftc_arm_ros)")[1:]]
+    assert named, "the launch file names no file of the package"
+    for relative in named:
+        assert relative.startswith("/") and (share / relative.lstrip("/")).is_file(), (
+            f"$(find-pkg-share ftc_arm_ros){relative} is not in {share}")
 
 
 def test_ament_index_finds_the_prefix_as_ros2_run_does(install_prefix: Path) -> None:

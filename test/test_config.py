@@ -12,18 +12,18 @@ from ftc_arm_ros.core.config import default_config_path, load_scenario, scenario
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.core.params import NODE_PARAMS, validate
 
-from .conftest import PAPER_YAML, paper_document
+from .conftest import PAPER_YAML, paper_document, params
 
 
 def _with(node: str, key: str, value: Any) -> dict[str, Any]:
     doc = copy.deepcopy(paper_document())
-    doc[node]["ros__parameters"][key] = value
+    params(doc, node)[key] = value
     return doc
 
 
 def _without(node: str, key: str) -> dict[str, Any]:
     doc = copy.deepcopy(paper_document())
-    del doc[node]["ros__parameters"][key]
+    del params(doc, node)[key]
     return doc
 
 
@@ -72,25 +72,35 @@ def test_structure_errors() -> None:
     with pytest.raises(ConfigError, match="top level must be a mapping"):
         scenario_from_mapping([1, 2])
     doc = copy.deepcopy(paper_document())
-    del doc["fault_injector"]
+    del doc["/**/fault_injector"]
     with pytest.raises(ConfigError, match="missing node section 'fault_injector'"):
         scenario_from_mapping(doc)
     doc = copy.deepcopy(paper_document())
-    doc["arm_plantt"] = doc.pop("arm_plant")
+    doc["arm_plantt"] = doc.pop("/**/arm_plant")
     with pytest.raises(ConfigError, match="unknown node section 'arm_plantt'"):
         scenario_from_mapping(doc)
     doc = copy.deepcopy(paper_document())
-    doc["arm_plant"] = {"parameters": {}}
+    doc["/**/arm_plant"] = {"parameters": {}}
     with pytest.raises(ConfigError, match=r"arm_plant\.ros__parameters: missing or not a mapping"):
         scenario_from_mapping(doc)
 
 
-def test_ros_file_conventions_are_accepted() -> None:
+@pytest.mark.parametrize("key", ["arm_plant", "/arm_plant", "/**/arm_plant", "/arm1/arm_plant", "arm1/arm_plant"])
+def test_ros_file_conventions_are_accepted(key: str) -> None:
+    """Every key form rcl applies to a node called arm_plant (in some namespace) is its section."""
     doc = copy.deepcopy(paper_document())
-    doc["/arm_plant"] = doc.pop("arm_plant")
+    doc[key] = doc.pop("/**/arm_plant")
+    params(doc, "arm_plant")["dt"] = 0.002
     doc["/**"] = {"ros__parameters": {"use_sim_time": True}}
-    doc["ftc_controller"]["ros__parameters"]["use_sim_time"] = True
-    assert scenario_from_mapping(doc).plant.dt == 0.001
+    params(doc, "ftc_controller")["use_sim_time"] = True
+    assert scenario_from_mapping(doc).plant.dt == 0.002
+
+
+def test_two_sections_for_one_node_are_refused() -> None:
+    doc = copy.deepcopy(paper_document())
+    doc["arm_plant"] = copy.deepcopy(doc["/**/arm_plant"])
+    with pytest.raises(ConfigError, match="two sections for arm_plant"):
+        scenario_from_mapping(doc)
 
 
 def test_file_errors(tmp_path: Path) -> None:

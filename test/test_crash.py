@@ -27,7 +27,7 @@ from ftc_arm_ros.core.simulation import result_report, simulate
 from ftc_arm_ros.graph import GraphError, Progress, executable, isolated_env, ros_args, run_processes
 from ftc_arm_ros.nodes.common import STEP_QOS, from_stamp, make_executor
 
-from .conftest import PAPER_YAML
+from .conftest import PAPER_YAML, params
 
 
 def _crash_env(offset: int) -> dict[str, str]:
@@ -39,7 +39,7 @@ def _crash_env(offset: int) -> dict[str, str]:
 
 def _config(tmp_path: Path, duration: float) -> Path:
     doc = yaml.safe_load(PAPER_YAML.read_text())
-    doc["trajectory_generator"]["ros__parameters"]["duration"] = duration
+    params(doc, "trajectory_generator")["duration"] = duration
     path = tmp_path / f"scenario-{duration:g}.yaml"  # a unique path: it identifies this test's processes
     path.write_text(yaml.safe_dump(doc))
     return path
@@ -95,6 +95,12 @@ def graph(tmp_path: Path) -> Iterator[tuple[Path, dict[str, subprocess.Popen[byt
         p.wait()
 
 
+NO_RECORDER = {"ftc_controller": ["wait_for_readers:=[]"],
+               "arm_plant": ["wait_for_readers:=[ftc_controller]", "wait_for_clock_readers:=[]",
+                             "wait_for_fault_injector:=1"]}
+"""The start gates of a graph without a recorder (the parameter file names one)."""
+
+
 def _start(procs: dict[str, subprocess.Popen[bytes]], name: str, config: Path, env: dict[str, str],
            tmp_path: Path, extra: list[str] | None = None) -> None:
     log = (tmp_path / f"{name}-{len(procs)}.log").open("wb")
@@ -124,11 +130,12 @@ def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
             ex.spin_once(timeout_sec=0.05)
 
     try:
-        for name in ("fault_injector", "trajectory_generator", "ftc_controller"):
+        for name in ("fault_injector", "trajectory_generator"):
             _start(procs, name, config, env, tmp_path)
+        _start(procs, "ftc_controller", config, env, tmp_path, NO_RECORDER["ftc_controller"])
         wait_for(lambda: {"fault_injector", "trajectory_generator", "ftc_controller"} <= set(watcher.get_node_names()),
                  "discovery")
-        _start(procs, "arm_plant", config, env, tmp_path, ["arm_plant:wait_for_fault_injector:=1"])
+        _start(procs, "arm_plant", config, env, tmp_path, NO_RECORDER["arm_plant"])
         wait_for(lambda: seen["t"] > 0.5, "the run to start")
         controller = next(p for n, p in procs.items() if n.startswith("ftc_controller"))
         controller.send_signal(signal.SIGKILL)
@@ -140,7 +147,7 @@ def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
         assert seen["t"] - stopped_at < 0.05
         alive = {n: p.poll() for n, p in procs.items() if not n.startswith("ftc_controller")}
         assert all(code is None for code in alive.values()), f"others died with the controller: {alive}"
-        _start(procs, "ftc_controller", config, env, tmp_path)  # restarted
+        _start(procs, "ftc_controller", config, env, tmp_path, NO_RECORDER["ftc_controller"])  # restarted
         wait_for(lambda: seen["t"] > stopped_at + 1.0, "the run to resume")
         for name in ("trajectory_generator", "fault_injector"):  # these may die without stopping the run
             victim = next(p for n, p in procs.items() if n.startswith(name))

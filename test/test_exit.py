@@ -16,7 +16,8 @@ import pytest
 import rclpy
 from rclpy.node import Node
 
-from ftc_arm_ros.graph import NODE_EXECUTABLES, executable, isolated_env, ros_args
+from ftc_arm_ros.bringup import NODE_EXECUTABLES
+from ftc_arm_ros.graph import executable, isolated_env, ros_args
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER_YAML = REPO / "config" / "paper.yaml"

@@ -296,7 +296,9 @@ def test_recorder_and_generator_survive_junk_and_random_parameters(context: rclp
     ex = make_executor(context)
     for n in (rec, gen, fuzzer):
         ex.add_node(n)
-    spin_until(ex, lambda: all(t in rec.counts for t in pubs) and bool(trajectories), "the recorder's subscriptions")
+    recorded = {t: topics.qualify(t) for t in pubs}  # the recorder counts by resolved name
+    spin_until(ex, lambda: all(recorded[t] in rec.counts for t in pubs) and bool(trajectories),
+               "the recorder's subscriptions")
     sent = dict.fromkeys(pubs, 0)
     negative = 0
     for i in range(2000):
@@ -315,10 +317,11 @@ def test_recorder_and_generator_survive_junk_and_random_parameters(context: rclp
         negative += topic != topics.ALPHA_HAT and sec < 0
         sent[topic] += 1
         pubs[topic].publish(msg)
-        spin_until(ex, lambda: rec.counts.get(topic, 0) == sent[topic], "a recorded message")  # noqa: B023
+        spin_until(ex, lambda: rec.counts.get(recorded[topic], 0) == sent[topic], "a recorded message")  # noqa: B023
         if i % 20 == 0:
             fuzz_params(rng, rec, RECORDER_PARAMS, 1)
             fuzz_params(rng, gen, TRAJECTORY_PARAMS, 1)
+    sent = {recorded[t]: n for t, n in sent.items()}
     assert rec.counts == {**rec.counts, **sent}, f"seed {SEED}: recorded {rec.counts}, sent {sent}"
     assert rec.unreadable_stamps == negative, f"seed {SEED}: {rec.unreadable_stamps} unreadable, {negative} sent"
     assert gen.set_parameters([Parameter("amplitude", value=[0.1, 0.1])])[0].successful  # still serving

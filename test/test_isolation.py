@@ -19,12 +19,12 @@ from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import simulate
 
-from .conftest import PAPER_YAML
+from .conftest import PAPER_YAML, params
 
 
 def test_two_graphs_on_two_domains_run_side_by_side(tmp_path: Path) -> None:
     doc = yaml.safe_load(PAPER_YAML.read_text())
-    doc["trajectory_generator"]["ros__parameters"]["duration"] = 4.5
+    params(doc, "trajectory_generator")["duration"] = 4.5
     config = tmp_path / "short.yaml"
     config.write_text(yaml.safe_dump(doc))
     base = int(os.environ["ROS_DOMAIN_ID"])
@@ -50,4 +50,5 @@ def test_two_graphs_on_two_domains_run_side_by_side(tmp_path: Path) -> None:
         rows = [int(np.flatnonzero(js.t_ns == t)[0]) for t in data.reference.t_ns]
         assert data.reference.t_ns.size == sim.t.size
         assert np.max(np.abs(js.q[rows] - sim.q)) < 1e-9, name
-        assert data.counts["/effort_controller/commands"] == sim.t.size  # no command of the other graph
+        # one command per step and the zero command at the end: none of the other graph's
+        assert data.counts["/effort_controller/commands"] == sim.t.size + 1

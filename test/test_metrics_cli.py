@@ -16,7 +16,7 @@ import yaml
 from ftc_arm_ros.cli import main
 from ftc_arm_ros.graph import Progress, run_composed
 
-from .conftest import PAPER_YAML
+from .conftest import PAPER_YAML, params
 
 DURATION = 4.5  # crosses the fault at 4 s and leaves 0.5 s after it
 FAULT = 4.0
@@ -27,7 +27,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """A short paper scenario file and the bag of one composed ftc run of it."""
     root = tmp_path_factory.mktemp("metrics_cli")
     doc = yaml.safe_load(PAPER_YAML.read_text())
-    doc["trajectory_generator"]["ros__parameters"]["duration"] = DURATION
+    params(doc, "trajectory_generator")["duration"] = DURATION
     config = root / "short.yaml"
     config.write_text(yaml.safe_dump(doc))
     run_composed(config, ["ftc_controller:controller:=ftc"], Progress(duration=DURATION, dt=1e-3, out=None),

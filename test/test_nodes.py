@@ -263,7 +263,7 @@ def test_lockstep_plant_does_not_move_without_a_command(context: rclpy.Context) 
 
 
 def test_controller_holds_the_first_answer_until_the_recorder_has_matched(context: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("wait_for_recorders", value=1)])
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("wait_for_readers", value=["recorder"])])
     gen = TrajectoryGenerator(context=context)
     plant_side = Node("plant_side", context=context)
     commands: list[list[float]] = []
@@ -277,6 +277,7 @@ def test_controller_holds_the_first_answer_until_the_recorder_has_matched(contex
     deadline = time.monotonic() + 0.3  # a recorder is missing: nothing may go out meanwhile
     spin_until(context, nodes, lambda: time.monotonic() > deadline)
     assert commands == [] and ctrl.answered == 0
+    assert "recorder reading /ftc_controller/alpha_hat" in ctrl.waiting_for()
     recorder = Node("recorder", context=context)
     seen: dict[str, list[object]] = {t: [] for t in (topics.ALPHA_HAT, topics.REFERENCE, topics.COMMANDS)}
     for topic, kind in ((topics.ALPHA_HAT, Float64MultiArray), (topics.REFERENCE, JointState),

@@ -31,13 +31,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.analysis.recover import needs_recovery, recover_bag, recovered_path, scan_mcap
 from ftc_arm_ros.core.errors import BagError
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE
 from ftc_arm_ros.nodes.common import LATCHED_QOS
 
+from .conftest import root_topics as topics
 from .test_bag_recorder import (
     PUB_QOS,
     STORAGES,

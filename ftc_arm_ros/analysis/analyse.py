@@ -60,8 +60,11 @@ def fault_time_of(data: BagData, default: float) -> float:
     return default
 
 
-def analyse_bag(bag: Path, controller: str | None, default_fault_time: float) -> BagAnalysis:
+def analyse_bag(bag: Path, controller: str | None, default_fault_time: float,
+                namespace: str | None = None) -> BagAnalysis:
     """Recover if needed, read, align and compute the metrics of one bag.
+
+    ``namespace``: the arm whose topics to read (None: the one arm the bag holds).
 
     Raises :class:`BagError` naming the bag: not a bag, a needed topic missing, a controller
     that cannot be told.
@@ -80,7 +83,7 @@ def analyse_bag(bag: Path, controller: str | None, default_fault_time: float) ->
     if bag.is_dir() and needs_recovery(bag) is not None:
         recovery = recover_bag(bag)
         read_from = recovery.recovered
-    data = read_bag(read_from)
+    data = read_bag(read_from, namespace=namespace)
     fault_time = fault_time_of(data, default_fault_time)
     rep = bag_report(data, name, fault_time)
     rep["exec_time_s"] = None  # a recorded run has no single loop to time

@@ -223,8 +223,11 @@ def _clock_ns(raw: bytes) -> int:
     return int(sec) * 1_000_000_000 + int(nsec)
 
 
-def read_bag(path: str | Path, required: Collection[str] = REQUIRED) -> BagData:
+def read_bag(path: str | Path, required: Collection[str] = REQUIRED, namespace: str | None = None) -> BagData:
     """Read the analysis topics of the bag at ``path`` (a rosbag2 folder or storage file).
+
+    ``namespace``: the arm to read (its topics under it); None finds the one the bag holds.
+    ``required`` names topics relative to it, as in :mod:`ftc_arm_ros.topics`, or absolute.
 
     Raises :class:`BagError` naming the path if it is missing or not a readable bag, and
     naming the topic too if one of ``required`` has no messages, has an unexpected type or
@@ -242,7 +245,7 @@ def read_bag(path: str | Path, required: Collection[str] = REQUIRED) -> BagData:
             hint = " (a folder without metadata.yaml: not a rosbag2, or its recorder was killed before closing it)"
         raise BagError(f"{bag}: not a readable rosbag2{hint}: {exc}") from None
     try:
-        return _read(reader, bag, required)
+        return _read(reader, bag, required, namespace)
     except BagError:
         raise
     except Exception as exc:  # corrupt data, undecodable message
@@ -251,48 +254,83 @@ def read_bag(path: str | Path, required: Collection[str] = REQUIRED) -> BagData:
         reader.close()
 
 
-def _read(reader: AnyReader, bag: Path, required: Collection[str]) -> BagData:
+def arm_namespace(bag_topics: Collection[str], namespace: str | None = None) -> str:
+    """The namespace of the arm a bag holds: ``namespace`` if given, else the one it finds.
+
+    An arm in ``/arm1`` records ``/arm1/ftc_controller/reference``; a bag of two arms must be
+    told which one to read (:class:`BagError` lists them).
+    """
+    if namespace is not None:
+        return topics.normalize_namespace(namespace)
+    found = set()
+    for marker in (topics.REFERENCE, topics.JOINT_STATES):
+        suffix = topics.qualify(marker)
+        found = {t[: -len(suffix)] or "/" for t in bag_topics if t.endswith(suffix)}
+        if found:
+            break
+    if len(found) > 1:
+        raise BagError(f"the bag holds the topics of several arms ({', '.join(sorted(found))}); "
+                       "choose one with --namespace")
+    return found.pop() if found else "/"
+
+
+def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: str | None) -> BagData:
     counts: dict[str, int] = {}
     for conn in reader.connections:
         counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
+    try:
+        ns = arm_namespace(counts, namespace)
+    except (BagError, topics.NamespaceError) as exc:
+        raise BagError(f"{bag}: {exc}") from None
+    relative = {topics.qualify(name, ns): name for name in _EXPECTED_TYPE}
+    clock = topics.clock_topic(ns)
     wanted = []
+    names: dict[int, str] = {}
+    """Connection id -> the topic's name relative to the arm's namespace."""
     for conn in reader.connections:
-        if conn.topic == topics.CLOCK and conn.msgtype == CLOCK:
+        if conn.topic == clock and conn.msgtype == CLOCK:
             wanted.append(conn)  # only for the derived times
+            names[conn.id] = topics.CLOCK
             continue
-        expected = _EXPECTED_TYPE.get(conn.topic)
-        if expected is None:
+        name = relative.get(conn.topic)
+        if name is None:
             continue
+        expected = _EXPECTED_TYPE[name]
         if conn.msgtype != expected:
             raise BagError(f"{bag}: topic {conn.topic} has type {conn.msgtype}, expected {expected}")
         wanted.append(conn)
+        names[conn.id] = name
     present = {c.topic for c in wanted}
-    for topic in required:
+    needed = [topics.qualify(t, ns) for t in required]  # relative to the arm, or absolute
+    for topic in needed:
         if topic not in present:
             raise BagError(f"{bag}: topic {topic} is not in the bag (needed for the analysis); "
                            f"the bag has {sorted(counts) or 'no topics'}")
-    joints = {t: _JointCollector(f"{bag}: topic {t}") for t in (topics.JOINT_STATES, topics.REFERENCE)}
-    arrays = {t: _ArrayCollector(f"{bag}: topic {t}") for t in _UNSTAMPED}
+    joints = {t: _JointCollector(f"{bag}: topic {topics.qualify(t, ns)}")
+              for t in (topics.JOINT_STATES, topics.REFERENCE)}
+    arrays = {t: _ArrayCollector(f"{bag}: topic {topics.qualify(t, ns)}") for t in _UNSTAMPED}
     deserialize = reader.deserialize
     latest = 0  # the recorder's rule: the largest sim time seen so far in bag order
     bag_is_sim_time = True
     js = joints[topics.JOINT_STATES]
     for conn, t_ns, raw in reader.messages(connections=wanted):
-        if conn.topic == topics.CLOCK:
+        topic = names[conn.id]
+        if topic == topics.CLOCK:
             with suppress(struct.error, IndexError):  # a malformed /clock only loses one time hint
                 latest = max(latest, _clock_ns(raw))
             continue
         msg = deserialize(raw, conn.msgtype)
-        col = joints.get(conn.topic)
+        col = joints.get(topic)
         if col is not None:
             col.add(msg)
             latest = max(latest, col.t_ns[-1])
             if col is js and t_ns != col.t_ns[-1]:
                 bag_is_sim_time = False
         else:
-            arrays[conn.topic].add(msg, t_ns, latest)
-    for topic in required:
-        found = joints.get(topic) or arrays.get(topic)
+            arrays[topic].add(msg, t_ns, latest)
+    for topic in needed:
+        name = relative.get(topic, "")
+        found = joints.get(name) or arrays.get(name)
         if found is not None and not found.t_ns:
             raise BagError(f"{bag}: topic {topic} has no messages (needed for the analysis)")
     derived = bool(js.t_ns) and not bag_is_sim_time

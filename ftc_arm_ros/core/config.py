@@ -116,6 +116,16 @@ def node_values(node: str, raw: dict[str, Any], where: str | None = None) -> dic
     return values
 
 
+def section_node(key: str) -> str:
+    """The node a parameter-file section is for: its key's last token.
+
+    ``arm_plant``, ``/arm_plant``, ``/**/arm_plant`` and ``/arm1/arm_plant`` are all arm_plant's.
+    The package's own files use ``/**/node``, which rcl applies in any namespace, so one file
+    serves every arm of a multi-arm graph.
+    """
+    return key.rsplit("/", 1)[-1]
+
+
 def _sections(document: object, source: str) -> dict[str, dict[str, Any]]:
     if not isinstance(document, dict):
         raise ConfigError(f"{source}: top level must be a mapping of node names, got {type(document).__name__}")
@@ -124,7 +134,9 @@ def _sections(document: object, source: str) -> dict[str, dict[str, Any]]:
         name = str(key)
         if name == WILDCARD:
             continue
-        node = name.lstrip("/")
+        node = section_node(name)
+        if node in sections:
+            raise ConfigError(f"{source}: two sections for {node} (one is {name!r}); keep one")
         if node not in NODE_PARAMS:
             raise ConfigError(
                 f"{source}: unknown node section {name!r}; expected some of "

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from ..topics import NamespaceError, normalize_namespace
 from .errors import ConfigError
 
 ParamKind = Literal["double", "double_array", "string", "string_array", "integer"]
@@ -34,6 +35,8 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     read_only: bool = False
     required: bool = True
+    node_names: bool = False
+    """string_array only: each element must be a valid ROS node name (relative or absolute)."""
 
     def allowed(self) -> str:
         """Human-readable description of the accepted values."""
@@ -43,7 +46,7 @@ class ParamSpec:
             "double": "a number",
             "double_array": f"a list of {self.length} numbers",
             "string": "a string",
-            "string_array": "a list of strings",
+            "string_array": "a list of node names" if self.node_names else "a list of strings",
             "integer": "an integer",
         }[self.kind]
         bounds = []
@@ -104,6 +107,14 @@ def validate(spec: ParamSpec, value: object, where: str = "") -> ParamValue:
     if spec.kind == "string_array":
         if not all(isinstance(v, str) for v in value):
             raise refuse("list holds a non-string")
+        if spec.node_names:
+            for v in value:
+                try:
+                    normalize_namespace(v)
+                except NamespaceError as exc:
+                    raise refuse(f"{v!r} is not a node name ({str(exc).split(': ', 1)[-1]})") from None
+                if not v.strip("/"):
+                    raise refuse("an empty node name")
         return tuple(str(v) for v in value)
     if spec.length is not None and len(value) != spec.length:
         raise refuse(f"wrong length {len(value)}")
@@ -184,13 +195,15 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "Nodes only need sim time for logs, timers and fault scheduling; step data carry "
               "their own stamps",
               low=0.0, high=1.0, required=False),
-    ParamSpec("wait_for_subscribers", "integer", 1,
-              "Matched /joint_states subscribers (controller, recorders) needed before the first step",
-              low=1.0, required=False),
-    ParamSpec("wait_for_clock_subscribers", "integer", 0,
-              "Matched /clock subscribers needed before the first step (ftc_arm run counts the "
-              "fault injector, the recorder and its own progress watcher, so none misses the start)",
-              low=0.0, required=False),
+    ParamSpec("wait_for_readers", "string_array", (),
+              "Nodes (by name, relative to the plant's namespace) that must read joint_states before "
+              "the first step, e.g. [ftc_controller, bag_recorder] so the bag holds step 0; "
+              "empty = any one reader. The plant logs what it still waits for",
+              required=False, node_names=True),
+    ParamSpec("wait_for_clock_readers", "string_array", (),
+              "Nodes that must read the sim clock before the first step (ftc_arm run names its "
+              "progress watcher, so the real-time factor is measured from the start)",
+              required=False, node_names=True),
     ParamSpec("wait_for_fault_injector", "integer", 0,
               "1 = take the first step only after the fault schedule has arrived "
               "(ftc_arm run sets it, so a scheduled fault cannot be missed at start-up)",
@@ -260,11 +273,11 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("alpha_error", "double", 0.6,
               "/diagnostics: an actuator whose alpha_hat is below this is ERROR (failing); < alpha_warn",
               low=0.0, high=1.0, required=False),
-    ParamSpec("wait_for_recorders", "integer", 0,
-              "Recorders that must be subscribed to alpha_hat, the reference and the command "
-              "before the first state is answered (ftc_arm run sets 1 when recording, so the "
-              "bag has the first step)",
-              low=0.0, required=False),
+    ParamSpec("wait_for_readers", "string_array", (),
+              "Nodes (by name, relative to the controller's namespace) that must read alpha_hat, the "
+              "reference and the command before the first state is answered, e.g. [bag_recorder] "
+              "so the bag has the answer to step 0",
+              required=False, node_names=True),
     ParamSpec("state_timeout", "double", 1.0,
               "Wall seconds without a joint state, mid-run, before the plant is reported silent "
               "(/diagnostics ERROR and a log line)",

@@ -72,6 +72,7 @@ from .common import (
     steady_clock,
     to_stamp,
 )
+from .readers import WAITING_LOG_PERIOD_S, missing_readers
 
 RESEND_AFTER_S = 0.25
 """Lockstep: the state is resent to a new controller only after this long without an answer, so
@@ -129,8 +130,10 @@ class ArmPlant(Node):
             Float64MultiArray, topics.COMMANDS, self._on_command, STEP_QOS)
         self.create_subscription(
             Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, self._on_alpha, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
+        self._schedule_topic = self.create_subscription(
+            Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS).topic_name
         steady = steady_clock()
+        self._waiting_logged = time.monotonic() - WAITING_LOG_PERIOD_S + 1.0  # first line after 1 s
         self._start_timer = self.create_timer(0.02, self._try_start, clock=steady)
         self._tick_timer = None
         self._watch_timer = self.create_timer(0.1, self._check_controller, clock=steady)
@@ -194,25 +197,41 @@ class ArmPlant(Node):
         if changed & {"initial_positions", "initial_velocities"} and not self.started and self.resumed_at is None:
             self.x = self.config.initial_state
 
+    def waiting_for(self) -> list[str]:
+        """What the first step still waits for, in words (empty: ready)."""
+        values = self.params.values
+        missing = []
+        if values["wait_for_fault_injector"] and not self._heard_schedule:
+            missing.append(f"the fault schedule on {self._schedule_topic} (fault_injector)")
+        if self.config.sync == "lockstep" and self._command_sub.get_publisher_count() == 0:
+            missing.append(f"a controller publishing {self._command_sub.topic_name}")
+        state_readers = missing_readers(self, self._state_pub, cast(tuple[str, ...], values["wait_for_readers"]))
+        missing += [f"{r} reading {self._state_pub.topic_name}" for r in state_readers]
+        clock_readers = missing_readers(self, self._clock_pub, cast(tuple[str, ...], values["wait_for_clock_readers"]),
+                                        at_least=0)
+        missing += [f"{r} reading {self._clock_pub.topic_name}" for r in clock_readers]
+        return missing
+
     def _try_start(self) -> None:
         if self.started:
             self._start_timer.cancel()
             return
-        needed = cast(int, self.params.values["wait_for_subscribers"])
-        faults_known = not self.params.values["wait_for_fault_injector"] or self._heard_schedule
-        clocks = cast(int, self.params.values["wait_for_clock_subscribers"])
-        if not (faults_known and self._command_sub.get_publisher_count() > 0
-                and self._state_pub.get_subscription_count() >= needed
-                and self._clock_pub.get_subscription_count() >= clocks):
+        missing = self.waiting_for()
+        if missing:
+            now = time.monotonic()
+            if now - self._waiting_logged >= WAITING_LOG_PERIOD_S:
+                self._waiting_logged = now
+                self.get_logger().info("waiting to take the first step for: " + "; ".join(missing)
+                                       + " (parameters wait_for_readers, wait_for_clock_readers, "
+                                         "wait_for_fault_injector)")
             return
         pubs, subs = self._endpoints()  # the graph's view too, so a later look sees no old endpoint as new
-        if pubs and len(subs) >= needed:
-            self.started = True
-            self._start_timer.cancel()
-            now = time.monotonic()
-            for gid in pubs | subs:
-                self._first_seen.setdefault(gid, now)
-            self._publish_state()
+        self.started = True
+        self._start_timer.cancel()
+        now = time.monotonic()
+        for gid in pubs | subs:
+            self._first_seen.setdefault(gid, now)
+        self._publish_state()
 
     def _publish_state(self) -> None:
         stamp = to_stamp(self.t)

@@ -137,7 +137,7 @@ def offered_qos(infos: Sequence[TopicEndpointInfo]) -> list[Qos]:
     return out
 
 
-def subscription_qos(topic: str, infos: Sequence[TopicEndpointInfo]) -> QoSProfile:
+def subscription_qos(latched_topic: bool, infos: Sequence[TopicEndpointInfo]) -> QoSProfile:
     """Reliable, depth STEP_DEPTH, volatile; transient_local for latched topics; matched to the offers.
 
     A best-effort publisher would never match a reliable subscription, nor a volatile one a
@@ -145,7 +145,7 @@ def subscription_qos(topic: str, infos: Sequence[TopicEndpointInfo]) -> QoSProfi
     nothing.
     """
     offered = [i.qos_profile for i in infos]
-    latched = topic in LATCHED_TOPICS or (
+    latched = latched_topic or (
         bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered))
     if any(q.durability == DurabilityPolicy.VOLATILE for q in offered):
         latched = False
@@ -174,6 +174,9 @@ class BagRecorder(Node):
         self.path = Path(str(values["output"])).absolute()
         self.storage = str(values["storage"])
         self.wanted = self._resolve_topics(values["topics"])
+        self._known_types = {self.resolve_topic_name(name): t for name, t in topics.RECORDED.items()}
+        """The package's topics as this recorder resolves them (namespace, remapping), with types."""
+        self._latched = {self.resolve_topic_name(name) for name in LATCHED_TOPICS}
         self._latest_ns = 0
         self._conns: dict[str, Connection] = {}
         self._subs: list[Subscription] = []
@@ -257,7 +260,7 @@ class BagRecorder(Node):
 
     def _start(self, topic: str, infos: list[TopicEndpointInfo]) -> None:
         offered_types = sorted({i.topic_type for i in infos})
-        msgtype = topics.RECORDED.get(topic)
+        msgtype = self._known_types.get(topic)
         if msgtype is None:
             msgtype = offered_types[0]
             if len(offered_types) > 1:
@@ -272,7 +275,7 @@ class BagRecorder(Node):
             cls = message_class(msgtype)
             conn = self._writer.add_connection(topic, msgtype, typestore=TYPESTORE,
                                                offered_qos_profiles=offered_qos(infos))
-            qos = subscription_qos(topic, infos)
+            qos = subscription_qos(topic in self._latched, infos)
             callback = self._stamped_callback(topic, conn) if stamped(msgtype) else self._plain_callback(topic, conn)
             events = SubscriptionEventCallbacks(message_lost=functools.partial(self._on_lost, topic))
             self._subs.append(self.create_subscription(cls, topic, callback, qos, raw=True,

@@ -45,6 +45,18 @@ LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10,
 )
 
+# The sim clock as rclpy's TimeSource and `ros2 bag play --clock` read it: only the latest
+# value matters, and a best-effort reader also matches a best-effort clock publisher.
+CLOCK_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+)
+# A status that changes seldom and must reach a reader that joins late (the end of a run).
+STATUS_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+)
+
 _TYPES = {
     "double": Parameter.Type.DOUBLE,
     "double_array": Parameter.Type.DOUBLE_ARRAY,
@@ -209,11 +221,20 @@ LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": Dia
 
 
 def diagnostic(node: Node, what: str, level: str, message: str, values: dict[str, object]) -> DiagnosticStatus:
-    """One status of ``node`` for /diagnostics; ``level`` is OK, WARN or ERROR."""
+    """One status of ``node`` for /diagnostics; ``level`` is OK, WARN or ERROR.
+
+    Named after the node, with its namespace when it has one (``arm1/ftc_controller: ...``),
+    since /diagnostics is shared by every arm on the domain.
+    """
     return DiagnosticStatus(
-        level=LEVELS[level], name=f"{node.get_name()}: {what}", message=message, hardware_id="ftc_arm",
+        level=LEVELS[level], name=f"{status_prefix(node)}: {what}", message=message, hardware_id="ftc_arm",
         values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
     )
+
+
+def status_prefix(node: Node) -> str:
+    """The node's name as its statuses give it: ``ftc_controller``, or ``arm1/ftc_controller``."""
+    return node.get_fully_qualified_name().lstrip("/")
 
 
 def diagnostics_publisher(node: Node, report: Callable[[], list[DiagnosticStatus]]) -> None:

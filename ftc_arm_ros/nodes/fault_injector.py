@@ -33,7 +33,7 @@ from .. import topics
 from ..core import checkpoint
 from ..core.errors import CheckpointError, ConfigError
 from ..core.params import FAULT_PARAMS, ParamValue
-from .common import LATCHED_QOS, STEP_QOS, SchemaParameters, closing_logger, from_stamp, open_checkpoint, run_node
+from .common import CLOCK_QOS, LATCHED_QOS, SchemaParameters, closing_logger, from_stamp, open_checkpoint, run_node
 
 Pair = tuple[float, float]
 
@@ -54,7 +54,7 @@ class FaultInjector(Node):
         self._schedule: list[float] = []
         self._alpha_pub = self.create_publisher(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, LATCHED_QOS)
         self._schedule_pub = self.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
-        self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, STEP_QOS)
+        self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, CLOCK_QOS)
         self.create_service(Trigger, topics.INJECT_SERVICE, self._inject)
         self.create_service(Trigger, topics.CLEAR_SERVICE, self._clear)
         self._schedule_pending = self.fault_time >= 0.0
@@ -177,7 +177,7 @@ class FaultInjector(Node):
         """Publish ``alpha`` now (the plant applies it from its next step), or say why not."""
         if self._alpha_pub.get_subscription_count() == 0:
             response.success = False
-            response.message = (f"cannot {verb}: no subscriber on {topics.ACTUATOR_EFFECTIVENESS}: "
+            response.message = (f"cannot {verb}: no subscriber on {self._alpha_pub.topic_name}: "
                                 "is arm_plant running on this domain?")
             return response
         self._expire_schedule()

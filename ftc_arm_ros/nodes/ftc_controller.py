@@ -34,7 +34,7 @@ from collections import deque
 from math import isfinite
 from typing import Any, cast
 
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -52,6 +52,7 @@ from ..core.simulation import make_controller
 from ..core.trajectory import QuinticTrajectory
 from .common import (
     LATCHED_QOS,
+    STATUS_QOS,
     STEP_QOS,
     DropCounter,
     SchemaParameters,
@@ -65,6 +66,7 @@ from .common import (
     steady_clock,
     to_stamp,
 )
+from .readers import WAITING_LOG_PERIOD_S, missing_readers
 
 
 def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | str:
@@ -130,11 +132,13 @@ class FtcControllerNode(Node):
         self._alpha_pub = self.create_publisher(Float64MultiArray, topics.ALPHA_HAT, STEP_QOS)
         self._ref_pub = self.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
         self._cmd_pub = self.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, topics.TRAJECTORY_STATUS, STATUS_QOS)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_QOS)
         self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
         self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
         self.known_fault: StepFault | None = None
         self._outputs_matched = False
+        self._waiting_logged = time.monotonic() - WAITING_LOG_PERIOD_S + 1.0  # first line after 1 s
         self._retry_timer = self.create_timer(0.02, self._retry_pending, clock=steady_clock())
         self.reanswered = 0
         """States received again (same stamp and values) and answered again with the same command."""
@@ -149,6 +153,7 @@ class FtcControllerNode(Node):
                                            cast(str, self.params.values["controller"]), self._restore)
         self.create_timer(0.1, self._check_plant, clock=steady_clock())
         diagnostics_publisher(self, self.diagnostics)
+        self._publish_status()
 
     def _restore(self, snap: checkpoint.Snapshot) -> str:
         answered, last_t, *rest = snap.hot
@@ -252,7 +257,9 @@ class FtcControllerNode(Node):
         kept = [i for i, tr in enumerate(self.trajectories) if tr.start < traj.start]
         self.trajectories = [self.trajectories[i] for i in kept] + [traj]
         self._messages = [self._messages[i] for i in kept] + [msg]
-        self.finished = False
+        if self.finished:
+            self.finished = False
+            self._publish_status()
         if self._pending is not None:
             t, x = self._pending
             self._pending = None
@@ -304,13 +311,18 @@ class FtcControllerNode(Node):
         self._answer(t, x)
 
     def _outputs_ready(self) -> bool:
-        """True once the recorders asked for are subscribed to every output (then for good)."""
+        """True once the readers asked for read every output and the plant takes commands (then for good)."""
         if not self._outputs_matched:
-            n = cast(int, self.params.values["wait_for_recorders"])
-            self._outputs_matched = (self._alpha_pub.get_subscription_count() >= n
-                                     and self._ref_pub.get_subscription_count() >= n
-                                     and self._cmd_pub.get_subscription_count() >= n + 1)
+            self._outputs_matched = not self.waiting_for()
         return self._outputs_matched
+
+    def waiting_for(self) -> list[str]:
+        """What the first answer still waits for, in words (empty: ready)."""
+        names = cast(tuple[str, ...], self.params.values["wait_for_readers"])
+        missing = []
+        for pub, at_least in ((self._alpha_pub, 0), (self._ref_pub, 0), (self._cmd_pub, 1)):
+            missing += [f"{r} reading {pub.topic_name}" for r in missing_readers(self, pub, names, at_least)]
+        return missing
 
     def _retry_pending(self) -> None:
         if self._outputs_matched and self._pending is None:
@@ -319,6 +331,12 @@ class FtcControllerNode(Node):
             t, x = self._pending
             self._pending = None
             self._answer(t, x)
+        elif self._pending is not None and not self._outputs_matched:
+            now = time.monotonic()
+            if now - self._waiting_logged >= WAITING_LOG_PERIOD_S:
+                self._waiting_logged = now
+                self.get_logger().info("holding the first answer until: " + "; ".join(self.waiting_for())
+                                       + " (parameter wait_for_readers)")
 
     def _is_last_answered(self, t: float, x: State) -> bool:
         return self._last_answer is not None and self._last_answer[0] == t and self._last_answer[1] == x
@@ -335,8 +353,12 @@ class FtcControllerNode(Node):
             if self.trajectories and t > self.trajectories[-1].end:
                 if not self.finished:
                     self.finished = True
-                    self.get_logger().info(f"{topics.TRAJECTORY_ENDED} {self.trajectories[-1].end:g} s "
-                                           f"after {self.answered} answered states; holding off")
+                    # an effort interface holds the last torque it got: release the arm
+                    self._cmd_msg.data = (0.0, 0.0)
+                    self._cmd_pub.publish(self._cmd_msg)
+                    self._publish_status()
+                    self.get_logger().info(f"trajectory ended at {self.trajectories[-1].end:g} s after "
+                                           f"{self.answered} answered states; sent a zero command")
             else:
                 self._pending = (t, x)
             return
@@ -354,6 +376,8 @@ class FtcControllerNode(Node):
                 f"too large?); withheld ({self.withheld} so far)", throttle_duration_sec=1.0)
             return
         self.answered += 1
+        if self.answered == 1:
+            self._publish_status()
         self._last_answer = (t, x, self.law.alpha_hat, u, tuple(ref))
         if self._checkpoint is not None:  # before the answer goes out: a restart knows it was given
             self._write_checkpoint()
@@ -381,6 +405,20 @@ class FtcControllerNode(Node):
         r.effort = u
         self._ref_pub.publish(r)
 
+    def trajectory_status(self) -> DiagnosticStatus:
+        """Where the run stands: waiting for the first answer, running, or ended (the end of a run)."""
+        state = "ended" if self.finished else "running" if self.answered else "waiting"
+        end = self.trajectories[-1].end if self.trajectories else math.nan
+        return diagnostic(self, "trajectory", "OK", {
+            "waiting": "waiting to answer the first state", "running": "following the trajectory",
+            "ended": f"trajectory ended at {end:g} s; a zero command was sent"}[state],
+            {"state": state, "end_time_s": "" if math.isnan(end) else f"{end:.9g}", "answered": self.answered})
+
+    def _publish_status(self) -> None:
+        msg = DiagnosticArray(status=[self.trajectory_status()])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._status_pub.publish(msg)
+
     def effectiveness_level(self, alpha_hat: float) -> str:
         """OK, WARN or ERROR of one actuator from its alpha_hat and the thresholds."""
         if alpha_hat < cast(float, self.params.values["alpha_error"]):
@@ -399,6 +437,7 @@ class FtcControllerNode(Node):
                 self, f"actuator {name}", level, f"{words[level]}: effectiveness estimate {a:.3f}",
                 {"alpha_hat": f"{a:.4f}", "controller": self.law.name,
                  "alpha_warn": self.params.values["alpha_warn"], "alpha_error": self.params.values["alpha_error"]}))
+        statuses.append(self.trajectory_status())
         statuses.append(self.drops.status(
             {"answered": self.answered, "withheld": self.withheld, "answered_again": self.reanswered}))
         if self.plant_silent:

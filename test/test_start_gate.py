@@ -1,0 +1,118 @@
+"""The start gates by name, the best-effort clock, and the end of a run as a message (in-process)."""
+
+from __future__ import annotations
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ftc_arm_ros import topics
+from ftc_arm_ros.core.errors import ConfigError
+from ftc_arm_ros.nodes.arm_plant import ArmPlant
+from ftc_arm_ros.nodes.common import CLOCK_QOS, LATCHED_QOS, STATUS_QOS, STEP_QOS, to_stamp
+from ftc_arm_ros.nodes.fault_injector import FaultInjector
+from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
+
+from .test_nodes import controller_probe, spin_until, state_msg
+
+
+def _reader(context: rclpy.Context, name: str, topic: str) -> Node:
+    """A node called ``name`` reading joint states on ``topic`` (what a recorder looks like to a gate)."""
+    node = Node(name, context=context)
+    node.create_subscription(JointState, topic, lambda _m: None, STEP_QOS)
+    return node
+
+
+def test_the_plant_waits_for_each_named_reader_and_says_which(context: rclpy.Context) -> None:
+    plant = ArmPlant(context=context, parameter_overrides=[
+        Parameter("wait_for_readers", value=["probe", "bag_recorder"]),
+        Parameter("wait_for_clock_readers", value=["bag_recorder"])])
+    probe, states, _ = controller_probe(context)
+    # the controller alone is not enough: the recorder named is missing on both topics
+    spin_until(context, [plant, probe], lambda: not any("probe" in w for w in plant.waiting_for()))
+    waits = plant.waiting_for()
+    assert "bag_recorder reading /joint_states" in waits and "bag_recorder reading /clock" in waits
+    assert not plant.started and not states
+    # a recorder that reads joint_states but not yet the clock still holds the start
+    recorder = _reader(context, "bag_recorder", topics.JOINT_STATES)
+    spin_until(context, [plant, probe, recorder],
+               lambda: "bag_recorder reading /joint_states" not in plant.waiting_for())
+    assert plant.waiting_for() == ["bag_recorder reading /clock"] and not plant.started
+    recorder.create_subscription(ClockMsg, topics.CLOCK, lambda _m: None, STEP_QOS)
+    spin_until(context, [plant, probe, recorder], lambda: plant.started and len(states) > 0)
+    assert states[0].header.stamp.sec == 0 and states[0].header.stamp.nanosec == 0
+    for n in (plant, probe, recorder):
+        n.destroy_node()
+
+
+@pytest.mark.parametrize("names", [["bad name"], ["a//b"], ["/"], ["1st"]])
+def test_a_reader_name_ros_would_refuse_is_refused_at_start(context: rclpy.Context, names: list[str]) -> None:
+    with pytest.raises(ConfigError, match=r"wait_for_readers: .* is not a node name|an empty node name"):
+        ArmPlant(context=context, parameter_overrides=[Parameter("wait_for_readers", value=names)])
+
+
+def test_a_reader_name_set_at_run_time_is_checked_too(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context)
+    result = ctrl.set_parameters([Parameter("wait_for_readers", value=["ok", "not ok"])])[0]
+    assert not result.successful and "'not ok' is not a node name" in result.reason
+    assert ctrl.params.values["wait_for_readers"] == ()
+    ctrl.destroy_node()
+
+
+def test_the_injector_follows_a_best_effort_clock(context: rclpy.Context) -> None:
+    """As from `ros2 bag play --clock`: a best-effort /clock publisher still drives the schedule."""
+    injector = FaultInjector(context=context, parameter_overrides=[Parameter("fault_time", value=0.5)])
+    player = Node("player", context=context)
+    clock = player.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)
+    alphas: list[list[float]] = []
+    player.create_subscription(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS,
+                               lambda m: alphas.append(list(m.data)), LATCHED_QOS)  # type: ignore[attr-defined]
+    spin_until(context, [injector, player], lambda: clock.get_subscription_count() > 0)
+    ticks = iter(range(10_000))
+
+    def tick_and_check() -> bool:
+        clock.publish(ClockMsg(clock=to_stamp(0.1 * next(ticks))))
+        return bool(alphas)
+
+    spin_until(context, [injector, player], tick_and_check, timeout=20.0)
+    assert alphas[-1] == [0.5, 0.7] and injector.active
+    injector.destroy_node()
+    player.destroy_node()
+
+
+def test_the_end_of_the_trajectory_is_a_zero_command_and_a_latched_status(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="ctc")])
+    plant_side = Node("plant_side", context=context)
+    got: list[list[float]] = []
+    plant_side.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
+    states = plant_side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    traj = plant_side.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
+    traj.publish(JointTrajectory(joint_names=list(topics.JOINT_NAMES), points=[
+        JointTrajectoryPoint(positions=[0.3, 0.2], velocities=[0.0, 0.0], accelerations=[0.0, 0.0],
+                             time_from_start=to_stamp(t)) for t in (0.0, 0.002)]))
+    spin_until(context, [ctrl, plant_side], lambda: len(ctrl.trajectories) == 1 and states.get_subscription_count() > 0)
+    for k in range(3):  # t = 0, 1, 2 ms are on the trajectory
+        states.publish(state_msg(0.001 * k, [0.0, 0.0], [0.0, 0.0]))
+    spin_until(context, [ctrl, plant_side], lambda: len(got) == 3)
+    assert all(abs(u[0]) > 0.0 for u in got)  # holding q_d = 0.3 away from q = 0 takes torque
+    states.publish(state_msg(0.003, [0.0, 0.0], [0.0, 0.0]))  # past the end
+    spin_until(context, [ctrl, plant_side], lambda: len(got) == 4)
+    assert got[-1] == [0.0, 0.0] and ctrl.finished
+    states.publish(state_msg(0.004, [0.0, 0.0], [0.0, 0.0]))  # the plant's step under the zero command
+    late = Node("late_watcher", context=context)  # joins after the end: the latched status still says so
+    seen: list[dict[str, str]] = []
+    late.create_subscription(DiagnosticArray, topics.TRAJECTORY_STATUS,
+                             lambda m: seen.extend({kv.key: kv.value for kv in s.values} for s in m.status),  # type: ignore[attr-defined]
+                             STATUS_QOS)
+    spin_until(context, [ctrl, plant_side, late], lambda: bool(seen))
+    assert seen[-1]["state"] == "ended" and float(seen[-1]["end_time_s"]) == pytest.approx(0.002)
+    assert seen[-1]["answered"] == "3"
+    assert len(got) == 4  # one zero command, not one per state past the end
+    for n in (ctrl, plant_side, late):
+        n.destroy_node()
