@@ -276,7 +276,8 @@ def realtime(
     The plant steps on a wall-clock timer at ``rate_hz`` (dt = 1 / rate_hz, real-time factor
     1) for ``duration`` seconds; a busy-loop process per other CPU loads the machine. Late
     steps and command latency (state published to the first command after it) come from the
-    plant's /diagnostics.
+    plant's /diagnostics. A control loop made unstable by the latencies ends the run where the
+    arm diverged (``diverged``), with the figures up to there.
     """
     import subprocess
     import tempfile
@@ -313,6 +314,7 @@ def realtime(
         "latency_p50_ms": float(stats.get("latency_p50_ms", "nan")),
         "latency_p99_ms": float(stats.get("latency_p99_ms", "nan")),
         "watchdog_trips": int(stats.get("watchdog_trips", "0")),
+        "diverged": watch.diverged,
         "targets": {"late_steps_pct": 1.0, "latency_p99_ms": 1e3 * dt},
     }
 
@@ -330,4 +332,6 @@ def format_realtime(result: dict[str, Any]) -> str:
         f"  command latency p50 {result['latency_p50_ms']:.3f} ms, p99 {result['latency_p99_ms']:.3f} ms "
         f"(target p99 < {result['targets']['latency_p99_ms']:g} ms: {lat_ok}); "
         f"watchdog trips {result['watchdog_trips']}",
+        *(["  the arm diverged (the plant refused a step and the run stopped there): the control loop "
+           "was unstable under these latencies"] if result["diverged"] else []),
     ])

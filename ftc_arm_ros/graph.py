@@ -127,9 +127,17 @@ class Progress:
         """True once the controller has answered its last step.
 
         When collecting /diagnostics, also once a plant report sent after that has arrived: it
-        is the one that covers the whole run.
+        is the one that covers the whole run; or once the plant reports a diverged step, after
+        which sim time cannot reach the end (the arm's state is kept, the run is over).
         """
+        if self.collect_diagnostics and self.diverged:
+            return True
         return self.finished and (not self.collect_diagnostics or self._diagnostics_after_end)
+
+    @property
+    def diverged(self) -> bool:
+        """The plant reported steps it refused because the integration broke down (a runaway arm)."""
+        return int(self.diagnostics.get("arm_plant: commands", {}).get("refused_steps", "0")) > 0
 
     def on_clock(self, msg: ClockMsg) -> None:
         """Advance the sim time seen."""

@@ -103,9 +103,16 @@ def test_bench_table3_has_all_five_methods_ratios_and_fig5(tmp_path: Path, capsy
 def test_bench_realtime_reports_late_steps_and_latency(tmp_path: Path) -> None:
     from ftc_arm_ros import bench
 
-    # 500 Hz: the paper's gains need dt <= about 3 ms (Ks dt / J2 < 2 on the light joint 2)
-    res = bench.realtime(PAPER_YAML, duration=1.5, rate_hz=500.0, load=False,
+    # Gentle gains: at 500 Hz the paper's (Ks 8, Lambda 5) leave the light joint 2 little margin
+    # for the 1-3 steps a command can lag here, and a loop that goes unstable on a busy machine
+    # says nothing about the bench's figures. Measured: about 1 run in 3 diverged with them.
+    doc = yaml.safe_load(PAPER_YAML.read_text())
+    params(doc, "ftc_controller").update({"ks": [2.0, 2.0], "lambda": [2.0, 2.0]})
+    gentle = tmp_path / "gentle.yaml"
+    gentle.write_text(yaml.safe_dump(doc))
+    res = bench.realtime(gentle, duration=1.5, rate_hz=500.0, load=False,
                          domain_id=int(os.environ["ROS_DOMAIN_ID"]), progress=None)
+    assert not res["diverged"]
     assert res["steps"] > 300  # about 750; the plant's own count, from /diagnostics
     assert 0.0 <= res["late_steps_pct"] <= 100.0
     assert 0.0 < res["latency_p50_ms"] <= res["latency_p99_ms"]
