@@ -5,8 +5,10 @@ from __future__ import annotations
 import contextlib
 import copy
 import os
+import signal
+import subprocess
 import types
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +33,24 @@ root_topics: Any = types.SimpleNamespace(
 """The package's names as a node at the root namespace resolves them: what a bag recorded there
 holds. Bag tests import it as ``topics``."""
 PAPER_YAML = REPO / "config" / "paper.yaml"
+
+
+def stop_processes(procs: Mapping[str, subprocess.Popen[Any]], grace_s: float = 15.0) -> dict[str, int]:
+    """SIGINT (a node's clean shutdown) to each, then SIGKILL what lingers: no process outlives its test.
+
+    Returns the exit codes by name; a killed one shows as -9.
+    """
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    codes = {}
+    for name, p in procs.items():
+        try:
+            codes[name] = p.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            codes[name] = p.wait()
+    return codes
 
 
 def paper_document() -> dict[str, Any]:

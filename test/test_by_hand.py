@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import random
-import signal
 import subprocess
 import time
 from pathlib import Path
@@ -31,7 +30,7 @@ from ftc_arm_ros.core.simulation import result_report, simulate
 from ftc_arm_ros.graph import executable
 from ftc_arm_ros.nodes.common import STATUS_QOS, make_executor
 
-from .conftest import PAPER_YAML, params
+from .conftest import PAPER_YAML, params, stop_processes
 
 WORST = ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector", "bag_recorder")
 """The plant first and the recorder last: the order that lost steps before the gates."""
@@ -81,20 +80,6 @@ def _wait_for_end(procs: dict[str, subprocess.Popen[bytes]], logs: Path, timeout
         rclpy.try_shutdown(context=context)
 
 
-def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> dict[str, int]:
-    for p in procs.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    codes = {}
-    for name, p in procs.items():
-        try:
-            codes[name] = p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            codes[name] = p.wait()
-    return codes
-
-
 @pytest.mark.parametrize("order", ORDERS, ids=["-".join(n.split("_")[0] for n in o) for o in ORDERS])
 def test_a_graph_started_by_hand_in_any_order_records_every_step(tmp_path: Path, order: tuple[str, ...]) -> None:
     procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -108,7 +93,7 @@ def test_a_graph_started_by_hand_in_any_order_records_every_step(tmp_path: Path,
         _wait_for_end(procs, tmp_path)
         time.sleep(0.5)  # the last step's messages reach the recorder
     finally:
-        codes = _stop(procs)
+        codes = stop_processes(procs)
     assert codes == dict.fromkeys(order, 0), codes
     assert_bag_equals_sim(tmp_path / "bag", PAPER_YAML, "ftc")
 
@@ -138,14 +123,8 @@ def test_two_arms_in_their_namespaces_share_a_domain(tmp_path: Path) -> None:
             code = proc.wait(timeout=300)
             assert code == 0, (tmp_path / f"{ns.strip('/')}.log").read_text(errors="replace")[-3000:]
     finally:
-        for proc, _, log in runs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(timeout=15)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+        stop_processes({ns: proc for ns, (proc, _, _) in runs.items()})
+        for _, _, log in runs.values():
             log.close()
     for ns, (_, out, _) in runs.items():
         data = read_bag(out / "bag")  # finds the one arm this bag holds

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import threading
 import time
@@ -20,21 +19,10 @@ from ftc_arm_ros.faultcli import FaultCallError, fault_command
 from ftc_arm_ros.graph import executable, ros_args
 from ftc_arm_ros.nodes.common import LATCHED_QOS, make_executor
 
-from .conftest import PAPER_YAML
+from .conftest import PAPER_YAML, stop_processes
 
 DEADLINE_S = 20.0
 """How long a condition may take to come true: generous, so a loaded machine does not fail a test."""
-
-
-def _stop(proc: subprocess.Popen[bytes]) -> None:
-    """SIGINT (the node's clean shutdown), then SIGKILL if it lingers: no process outlives its test."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
 
 
 @contextmanager
@@ -76,7 +64,7 @@ def running_injector(namespace: str = "/") -> Iterator[list[list[float]]]:
         finally:
             rclpy.try_shutdown(context=context)
     finally:
-        _stop(proc)
+        stop_processes({"fault_injector": proc}, grace_s=10.0)
 
 
 @pytest.fixture
