@@ -121,6 +121,11 @@ class Progress:
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
     """Latest key-values of each /diagnostics status seen, by status name."""
     _diagnostics_after_end: bool = False
+    answered: int = 0
+    """States the controller answered, from its "ended" status."""
+    recorded: dict[str, int] = field(default_factory=dict)
+    """Messages the recorder has written per topic, from bag_recorder/status."""
+    _namespace: str = "/"
 
     @property
     def done(self) -> bool:
@@ -149,11 +154,29 @@ class Progress:
                 self.first_wall, self.first_sim = self.last_wall, t
 
     def on_status(self, msg: DiagnosticArray) -> None:
-        """Notice the controller's "ended" trajectory status."""
+        """Notice the controller's "ended" trajectory status, and how many states it answered."""
         for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
             if status.name.endswith(": trajectory") and values.get("state") == "ended":
+                self.answered = int(values.get("answered", "0"))
                 self.finished = True
+
+    def on_recorder_status(self, msg: DiagnosticArray) -> None:
+        """Keep the recorder's counts of messages written per topic."""
+        for status in msg.status:
+            self.recorded = {kv.key: int(kv.value) for kv in status.values}
+
+    def recorded_every_step(self) -> bool:
+        """True once the recorder has written every answered step's messages.
+
+        Per answered state the controller sends alpha_hat, a command and a reference, and the
+        plant had sent the state (plus the one past the end that ended the run); a step
+        answered twice (a restart) only adds to the counts.
+        """
+        per_answer = (topics.REFERENCE, topics.ALPHA_HAT, topics.COMMANDS)
+        want = {topics.qualify(t, self._namespace): self.answered for t in per_answer}
+        want[topics.qualify(topics.JOINT_STATES, self._namespace)] = self.answered + 1
+        return all(self.recorded.get(topic, 0) >= n for topic, n in want.items())
 
     def on_state(self, msg: JointState) -> None:
         """Keep (t, q1, q2, qdot1, qdot2) of each plant state (tests compare them with the core)."""
@@ -164,9 +187,11 @@ class Progress:
 
         Its context carries the clock remapping of the run, so ``/clock`` is the arm's clock.
         """
-        node = Node(WATCHER, namespace=topics.normalize_namespace(namespace), context=context)
+        self._namespace = topics.normalize_namespace(namespace)
+        node = Node(WATCHER, namespace=self._namespace, context=context)
         node.create_subscription(ClockMsg, topics.CLOCK, self.on_clock, CLOCK_QOS)
         node.create_subscription(DiagnosticArray, topics.TRAJECTORY_STATUS, self.on_status, STATUS_QOS)
+        node.create_subscription(DiagnosticArray, topics.RECORDER_STATUS, self.on_recorder_status, STATUS_QOS)
         if self.collect_states:
             node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
         if self.collect_diagnostics:
@@ -308,7 +333,7 @@ def run_composed(
         while not finished.done():  # a finite timeout: EventsExecutor busy-waits without one
             executor.spin_until_future_complete(finished, timeout_sec=1.0)
         cpu.update(progress)
-        _drain(executor, DRAIN_S)
+        _drain(executor, progress, record_to is not None and progress.finished)
         progress.report(final=True)
         if not progress.done:
             raise GraphError(f"composed run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
@@ -351,14 +376,24 @@ def _apply_ros_env(env: dict[str, str] | None) -> Callable[[], None]:
     return restore
 
 
-# Once the last step is seen the lockstep graph is idle; this long lets the recorder take in
-# the messages of that step still in flight before the nodes are stopped.
 DRAIN_S = 0.5
+"""Once the last step is answered, the graph runs this long more (the plant's step under the
+final zero command reaches the recorder) before the nodes are stopped."""
+CATCH_UP_S = 20.0
+"""How long the bring-up waits, at most, for a recorder that is behind to write every step."""
 
 
-def _drain(executor: Any, seconds: float) -> None:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+def _drain(executor: Any, progress: Progress, recording: bool) -> None:
+    """Let the last messages arrive: DRAIN_S, and with a recorder until it has written every step.
+
+    A recorder on a busy machine can be a good fraction of a second behind the graph; stopping
+    it on a fixed delay would cut the end off the bag.
+    """
+    start = time.monotonic()
+    while True:
+        now = time.monotonic()
+        if now - start >= DRAIN_S and (not recording or progress.recorded_every_step() or now - start > CATCH_UP_S):
+            return
         executor.spin_once(timeout_sec=0.05)
 
 
@@ -441,7 +476,7 @@ def run_processes(
             if time.monotonic() > deadline:
                 raise GraphError(f"run did not finish within {timeout_s:g} s (sim t = {progress.sim_time:g})")
         cpu.update(progress)
-        _drain(executor, DRAIN_S)  # let the last step's messages reach the recorder
+        _drain(executor, progress, record_to is not None and progress.finished)
         progress.report(final=True)
     finally:
         codes = stop_processes(procs)

@@ -17,6 +17,9 @@ ALPHA_HAT = "ftc_controller/alpha_hat"
 # diagnostic_msgs/DiagnosticArray, latched, on every change: waiting, running, ended (the end
 # of a run is this message: the controller sends a zero command and publishes "ended").
 TRAJECTORY_STATUS = "ftc_controller/trajectory_status"
+# diagnostic_msgs/DiagnosticArray, latched, whenever the counts changed (at most 10 Hz): how many
+# messages bag_recorder has written per topic, so a bring-up stops it only once it has them all.
+RECORDER_STATUS = "bag_recorder/status"
 ACTUATOR_EFFECTIVENESS = "fault_injector/actuator_effectiveness"
 # Time-tagged fault events [t_effective_s, alpha1, alpha2]: lets the plant apply a scheduled
 # fault at exactly the first step with t >= t_f whatever the delivery delay.

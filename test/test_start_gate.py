@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -116,3 +118,43 @@ def test_the_end_of_the_trajectory_is_a_zero_command_and_a_latched_status(contex
     assert len(got) == 4  # one zero command, not one per state past the end
     for n in (ctrl, plant_side, late):
         n.destroy_node()
+
+
+def _status(name: str, values: dict[str, str]) -> DiagnosticArray:
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    return DiagnosticArray(status=[DiagnosticStatus(name=name, values=[KeyValue(key=k, value=v)
+                                                                       for k, v in values.items()])])
+
+
+def test_the_bringup_stops_the_recorder_only_once_it_has_every_step() -> None:
+    """The end of a run waits for the recorder's counts, not for a fixed delay."""
+    from ftc_arm_ros.graph import Progress
+
+    progress = Progress(duration=1.0, dt=1e-3, out=None)
+    progress.on_status(_status("ftc_controller: trajectory", {"state": "ended", "answered": "3"}))
+    assert progress.finished and progress.answered == 3
+    behind = {"/joint_states": "4", "/ftc_controller/reference": "2", "/ftc_controller/alpha_hat": "3",
+              "/effort_controller/commands": "4"}
+    progress.on_recorder_status(_status("bag_recorder: recorded", behind))
+    assert not progress.recorded_every_step()  # one reference still to write
+    progress.on_recorder_status(_status("bag_recorder: recorded", {**behind, "/ftc_controller/reference": "3"}))
+    assert progress.recorded_every_step()
+
+
+def test_the_recorder_reports_what_it_has_written(context: rclpy.Context, tmp_path: Path) -> None:
+    from ftc_arm_ros.nodes.bag_recorder import BagRecorder
+
+    recorder = BagRecorder(context=context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")), Parameter("topics", value=[topics.JOINT_STATES])])
+    source = Node("source", context=context)
+    states = source.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    reported: list[dict[str, str]] = []
+    source.create_subscription(DiagnosticArray, topics.RECORDER_STATUS,
+                               lambda m: reported.extend({kv.key: kv.value for kv in s.values} for s in m.status),  # type: ignore[attr-defined]
+                               STATUS_QOS)
+    spin_until(context, [recorder, source], lambda: "/joint_states" in recorder.counts)
+    for k in range(3):
+        states.publish(state_msg(0.001 * k, [0.0, 0.0], [0.0, 0.0]))
+    spin_until(context, [recorder, source], lambda: bool(reported) and reported[-1].get("/joint_states") == "3")
+    recorder.close()

@@ -44,6 +44,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
@@ -74,6 +75,8 @@ from . import common
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FLUSH_PERIOD_S = 0.5
 """Steady seconds between flushes: a SIGKILL loses at most about this much data."""
+STATUS_PERIOD_S = 0.1
+"""Steady seconds between checks whether the counts on bag_recorder/status changed."""
 DISCOVERY_PERIOD_S = 0.2
 """Steady seconds between look-ups of topics that have no publisher yet."""
 
@@ -193,6 +196,9 @@ class BagRecorder(Node):
         self._recording = True
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self.flush, clock=steady)
+        self._status_pub = self.create_publisher(DiagnosticArray, topics.RECORDER_STATUS, common.STATUS_QOS)
+        self._reported_counts: dict[str, int] = {}
+        self._status_timer = self.create_timer(STATUS_PERIOD_S, self._report_counts, clock=steady)
         self._discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady)
         self.get_logger().info(f"recording to {self.path} ({self.storage}): {', '.join(self.wanted)}")
         self._discover()
@@ -365,6 +371,16 @@ class BagRecorder(Node):
         except Exception as exc:
             self.get_logger().error(f"flush of {self.path} failed: {exc}", throttle_duration_sec=5.0)
 
+    def _report_counts(self) -> None:
+        """Publish the counts written per topic when they changed (latched: the latest is what counts)."""
+        counts = self.counts
+        if self._closed or counts == self._reported_counts or not self.context.ok():
+            return
+        self._reported_counts = counts
+        self._status_pub.publish(DiagnosticArray(status=[common.diagnostic(
+            self, "recorded", "OK", f"{sum(counts.values())} messages written to {self.path}",
+            {topic: n for topic, n in counts.items()})]))
+
     def _on_lost(self, topic: str, info: QoSMessageLostInfo) -> None:
         self.lost[topic] += int(info.total_count_change)
         self.get_logger().error(
@@ -376,7 +392,7 @@ class BagRecorder(Node):
         if self._closed:
             return
         self._closed = True
-        for timer in (self._flush_timer, self._discovery_timer):
+        for timer in (self._flush_timer, self._discovery_timer, self._status_timer):
             timer.cancel()
         for sub in self._subs:
             self.destroy_subscription(sub)
