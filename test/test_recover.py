@@ -133,22 +133,25 @@ def test_sigkill_mid_run_recovers_everything_flushed(context: Context, tmp_path:
     assert rec.recovered == recovered_path(bag) == tmp_path / "bag.recovered"
     assert rec.storage == storage and rec.metadata == "missing" and not rec.reused
     assert sorted(rec.per_topic.values()) == on_disk
-    kept = rec.per_topic[topics.JOINT_STATES]
-    assert n <= kept <= n + more
-    assert rec.per_topic == {topics.CLOCK: kept, topics.JOINT_STATES: kept, topics.ALPHA_HAT: kept,
-                             topics.ACTUATOR_EFFECTIVENESS: 1}
-    assert rec.messages == 3 * kept + 1
+    # each topic keeps a prefix of what was sent, at least what was flushed before the kill; the
+    # three of a step are separate callbacks, so a flush between them may keep one topic a step
+    # further than another
+    kept = {t: rec.per_topic[t] for t in (topics.CLOCK, topics.JOINT_STATES, topics.ALPHA_HAT)}
+    assert all(n <= k <= n + more for k in kept.values()) and max(kept.values()) - min(kept.values()) <= 1, kept
+    assert rec.per_topic == {**kept, topics.ACTUATOR_EFFECTIVENESS: 1}
+    assert rec.messages == sum(kept.values()) + 1
 
     meta = yaml.safe_load((rec.recovered / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == storage
     assert meta["message_count"] == rec.messages
     assert needs_recovery(rec.recovered) is None
     got = read_all(rec.recovered)
-    assert [t for t, _ in got[topics.JOINT_STATES]] == [stamp_ns(k) for k in range(kept)]
-    np.testing.assert_array_equal([m.position for _, m in got[topics.JOINT_STATES]], [q_of(k) for k in range(kept)])
-    assert [m.clock.sec * 10**9 + m.clock.nanosec for _, m in got[topics.CLOCK]] == [stamp_ns(k) for k in range(kept)]
+    js, clocks, alphas = kept[topics.JOINT_STATES], kept[topics.CLOCK], kept[topics.ALPHA_HAT]
+    assert [t for t, _ in got[topics.JOINT_STATES]] == [stamp_ns(k) for k in range(js)]
+    np.testing.assert_array_equal([m.position for _, m in got[topics.JOINT_STATES]], [q_of(k) for k in range(js)])
+    assert [m.clock.sec * 10**9 + m.clock.nanosec for _, m in got[topics.CLOCK]] == [stamp_ns(k) for k in range(clocks)]
     np.testing.assert_array_equal([m.data[1] for _, m in got[topics.ALPHA_HAT]],
-                                  [1.0 - k * 1e-4 for k in range(kept)])
+                                  [1.0 - k * 1e-4 for k in range(alphas)])
     (_, eff), = got[topics.ACTUATOR_EFFECTIVENESS]  # its bag time is when DDS delivered it
     assert list(eff.data) == [0.5, 0.7]
     with AnyReader([rec.recovered], default_typestore=TYPESTORE) as reader:
@@ -160,7 +163,7 @@ def test_sigkill_mid_run_recovers_everything_flushed(context: Context, tmp_path:
     assert qos[topics.JOINT_STATES][0].reliability.name == "RELIABLE"  # depth: rmw does not report it
     # the analysis reads the recovered bag
     data = read_bag(rec.recovered, required=[topics.JOINT_STATES, topics.ALPHA_HAT])
-    np.testing.assert_array_equal(data.joint_states.t_ns, [stamp_ns(k) for k in range(kept)])
+    np.testing.assert_array_equal(data.joint_states.t_ns, [stamp_ns(k) for k in range(js)])
 
     again = recover_bag(bag)  # an up-to-date copy is reused, not rewritten
     assert again.reused and again.recovered == rec.recovered
