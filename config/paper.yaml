@@ -22,9 +22,9 @@
     clock_period: 0.01               # /clock at 100 Hz; step data carry their own stamps
     # Start gate: the first step waits until these read joint_states / the clock and the
     # fault schedule has arrived, so nodes started by hand in any order record step 0.
-    # Without a recorder: wait_for_readers: [ftc_controller], wait_for_clock_readers: [].
+    # Without a recorder: wait_for_readers: [ftc_controller], wait_for_clock_readers: [fault_injector].
     wait_for_readers: [ftc_controller, bag_recorder]
-    wait_for_clock_readers: [bag_recorder]
+    wait_for_clock_readers: [fault_injector, bag_recorder]
     wait_for_fault_injector: 1
 
 /**/trajectory_generator:

@@ -6,9 +6,11 @@ compares). No rclpy here: the description is plain data.
 
 The start gates are set here, not only in the parameter file, so a run records step 0 with
 any parameter file: the plant waits for the controller (and the recorder) to read
-``joint_states``, and for the recorder (and ``ftc_arm run``'s progress watcher) to read the
-clock; the controller waits for the recorder to read its three outputs; the plant waits for
-the fault schedule. Every node remaps ``/clock`` to the relative ``clock``: ``/clock`` at the
+``joint_states``, and for the fault injector, the recorder (and ``ftc_arm run``'s progress
+watcher) to read the clock (the injector announces the true alpha when it sees the clock
+cross the fault time, and a crossing before it reads the clock is one it never sees); the
+controller waits for the recorder to read its three outputs; the plant waits for the fault
+schedule. Every node remaps ``/clock`` to the relative ``clock``: ``/clock`` at the
 root namespace, ``/arm1/clock`` in ``/arm1``, so two arms on one domain keep their own sim time.
 """
 
@@ -98,7 +100,8 @@ def graph_nodes(controller: str | None, record: bool, bag: str, storage: str = "
         "ftc_controller": [*([("controller", controller)] if controller is not None else []),
                            ("wait_for_readers", _names(recorder))],
         "arm_plant": [("wait_for_readers", _names(state_readers)),
-                      ("wait_for_clock_readers", _names([*recorder, *([WATCHER] if watcher else [])])),
+                      ("wait_for_clock_readers",
+                       _names(["fault_injector", *recorder, *([WATCHER] if watcher else [])])),
                       ("wait_for_fault_injector", "1")],
     }
     return [NodeStart(name, tuple(params[name]), name in RESPAWNABLE)

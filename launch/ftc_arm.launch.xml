@@ -59,7 +59,7 @@
       <param from="$(var params_file)"/>
       <param name="use_sim_time" value="true"/>
       <param name="wait_for_readers" value="[ftc_controller, bag_recorder]"/>
-      <param name="wait_for_clock_readers" value="[bag_recorder]"/>
+      <param name="wait_for_clock_readers" value="[fault_injector, bag_recorder]"/>
       <param name="wait_for_fault_injector" value="1"/>
       <remap from="/clock" to="clock"/>
     </node>
@@ -67,7 +67,7 @@
       <param from="$(var params_file)"/>
       <param name="use_sim_time" value="true"/>
       <param name="wait_for_readers" value="[ftc_controller]"/>
-      <param name="wait_for_clock_readers" value="[]"/>
+      <param name="wait_for_clock_readers" value="[fault_injector]"/>
       <param name="wait_for_fault_injector" value="1"/>
       <remap from="/clock" to="clock"/>
     </node>

@@ -96,7 +96,7 @@ def graph(tmp_path: Path) -> Iterator[tuple[Path, dict[str, subprocess.Popen[byt
 
 
 NO_RECORDER = {"ftc_controller": ["wait_for_readers:=[]"],
-               "arm_plant": ["wait_for_readers:=[ftc_controller]", "wait_for_clock_readers:=[]",
+               "arm_plant": ["wait_for_readers:=[ftc_controller]", "wait_for_clock_readers:=[fault_injector]",
                              "wait_for_fault_injector:=1"]}
 """The start gates of a graph without a recorder (the parameter file names one)."""
 
