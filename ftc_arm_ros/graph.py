@@ -12,29 +12,130 @@ import resource
 import signal
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
 import rclpy
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from . import topics
+from . import domain, topics
 from .bringup import CHECKPOINTED, CLOCK_REMAP, RESPAWNABLE, WATCHER, NodeStart, graph_nodes, split_overrides
 from .core.errors import FtcArmError
-from .nodes.common import CLOCK_QOS, STATUS_QOS, STEP_QOS, from_stamp, make_executor, steady_clock
+from .nodes.common import (
+    CLOCK_QOS,
+    PARENT_PID_ENV,
+    STATUS_QOS,
+    STEP_QOS,
+    from_stamp,
+    make_executor,
+    steady_clock,
+)
 
 
 class GraphError(FtcArmError, RuntimeError):
     """A node of the graph failed or the run did not finish."""
+
+
+class DomainTakenError(GraphError):
+    """Another graph of this package runs on the domain and namespace a bring-up would use."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP reached ``ftc_arm run``; the nodes are being stopped.
+
+    A KeyboardInterrupt, so no ``except Exception`` on the way swallows it.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        self.signal_name = signal.Signals(signum).name
+        super().__init__(self.signal_name)
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """Turn the first SIGINT, SIGTERM or SIGHUP into :class:`RunInterrupted`; later ones wait.
+
+    Installed explicitly: a run started with ``&`` from a script inherits SIGINT as ignored,
+    and SIGTERM would otherwise kill this process and leave its nodes running. A second
+    signal while the nodes are being stopped must not cut that short (the bag is closing).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    stopping: list[int] = []
+
+    def handler(signum: int, _frame: object) -> None:
+        if stopping:
+            print(f"ftc_arm run: {signal.Signals(signum).name} again: still stopping the nodes", file=sys.stderr,
+                  flush=True)
+            return
+        stopping.append(signum)
+        raise RunInterrupted(signum)
+
+    old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+DISCOVERY_WAIT_S = 2.0
+"""How long a bring-up looks for another graph on a domain where this host has participants."""
+CLASH_SETTLE_S = 0.5
+"""Once one node of another graph is seen, how long to go on listing the others for the message."""
+
+
+def others_on_domain(env: dict[str, str]) -> bool:
+    """Whether a bring-up must look for another graph first (before it creates its own participant).
+
+    With discovery beyond localhost the other graph may be on another host, which no port
+    of this one shows: then always look.
+    """
+    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() not in ("LOCALHOST", "OFF"):
+        return True
+    return domain.participants_on(domain.domain_of(env)) > 0
+
+
+def refuse_shared_domain(watcher: Node, env: dict[str, str], names: Sequence[str], namespace: str) -> None:
+    """Raise :class:`DomainTakenError` if nodes of ``names`` already run in ``namespace`` on this domain.
+
+    Two graphs in one namespace of one domain take each other's commands and states; both
+    then freeze, and each bag mixes the two. Discovery takes a moment, so the graph is
+    looked at for up to :data:`DISCOVERY_WAIT_S`.
+    """
+    ns = topics.normalize_namespace(namespace)
+    deadline = time.monotonic() + DISCOVERY_WAIT_S
+    while True:
+        clash = domain.same_graph(watcher.get_node_names_and_namespaces(), names, ns, own={WATCHER: 1})
+        if clash and len(clash) < len(names):  # one seen: the rest of that graph is a moment behind
+            deadline = min(deadline, time.monotonic() + CLASH_SETTLE_S)
+        if len(clash) >= len(names) or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    if not clash:
+        return
+    d = domain.domain_of(env)
+    free = domain.free_domain(avoid={d})
+    where = f"--domain-id {free} (no participant on this host uses it)" if free is not None else "another --domain-id"
+    raise DomainTakenError(
+        f"ROS_DOMAIN_ID {d} already runs {', '.join(clash)}: a second graph in namespace {ns} would take its "
+        f"commands and mix the bags; run this one with {where}, or give it another --namespace")
 
 
 @dataclass(frozen=True)
@@ -125,6 +226,8 @@ class Progress:
     """States the controller answered, from its "ended" status."""
     recorded: dict[str, int] = field(default_factory=dict)
     """Messages the recorder has written per topic, from bag_recorder/status."""
+    recording_failed: str | None = None
+    """The recorder's ERROR status (it could not write): the run cannot go on."""
     _namespace: str = "/"
 
     @property
@@ -162,9 +265,15 @@ class Progress:
                 self.finished = True
 
     def on_recorder_status(self, msg: DiagnosticArray) -> None:
-        """Keep the recorder's counts of messages written per topic."""
+        """Keep the recorder's counts of messages written per topic; note a failed recording."""
         for status in msg.status:
-            self.recorded = {kv.key: int(kv.value) for kv in status.values}
+            if status.level == DiagnosticStatus.ERROR:
+                if self.recording_failed is None:
+                    self.recording_failed = status.message
+                    if self.out is not None:
+                        print(f"ftc_arm run: {status.message}", file=self.out, flush=True)
+                continue
+            self.recorded = {kv.key: int(kv.value) for kv in status.values if kv.value.isdigit()}
 
     def recorded_every_step(self) -> bool:
         """True once the recorder has written every answered step's messages.
@@ -302,6 +411,7 @@ def run_composed(
         "ftc_controller": FtcControllerNode, "arm_plant": ArmPlant}
     nodes = run_nodes(progress, controller, record_to, storage)
     extra = split_overrides(list(overrides))
+    look = others_on_domain(dict(os.environ) if env is None else env)
     context = rclpy.Context()
     restore = _apply_ros_env(env)
     # quiet only silences the console: /rosout keeps every record
@@ -309,12 +419,14 @@ def run_composed(
     rclpy.init(args=ros_args(config, [], namespace) + quiet_args, context=context)
     built: list[Node] = []
     try:
+        watcher = progress.watcher(context, namespace)
+        built.append(watcher)
+        if look:
+            refuse_shared_domain(watcher, dict(os.environ), [s.executable for s in nodes], namespace)
         for start in nodes:  # one process, several nodes: each gets its own overrides
             built.append(factories[start.executable](
                 context=context, parameter_overrides=parameters_of(start.ros_overrides(extra))))
         controller_node = next(n for n in built if isinstance(n, FtcControllerNode))
-        watcher = progress.watcher(context, namespace)
-        built.append(watcher)
         executor = make_executor(context)
         for node in built:
             executor.add_node(node)
@@ -326,13 +438,15 @@ def run_composed(
         def tick() -> None:
             progress.report()
             cpu.update(progress)
-            if progress.done or time.monotonic() > deadline:
+            if progress.done or progress.recording_failed is not None or time.monotonic() > deadline:
                 finished.set_result(progress.done)
 
         watcher.create_timer(0.25, tick, clock=steady_clock())
         while not finished.done():  # a finite timeout: EventsExecutor busy-waits without one
             executor.spin_until_future_complete(finished, timeout_sec=1.0)
         cpu.update(progress)
+        if progress.recording_failed is not None:
+            raise GraphError(progress.recording_failed)
         _drain(executor, progress, record_to is not None and progress.finished)
         progress.report(final=True)
         if not progress.done:
@@ -442,6 +556,8 @@ def run_processes(
     """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs: list[Proc] = []
+    env = {**env, PARENT_PID_ENV: str(os.getpid())}  # the nodes stop themselves if this process dies
+    look = others_on_domain(env)
     context = rclpy.Context()
     restore = _apply_ros_env(env)
     rclpy.init(args=["--ros-args", "-r", f"{CLOCK_REMAP[0]}:={CLOCK_REMAP[1]}"], context=context)
@@ -449,8 +565,11 @@ def run_processes(
     executor = make_executor(context)
     executor.add_node(watcher)
     extra_by_node = split_overrides(list(overrides))
+    starts = run_nodes(progress, controller, record_to, storage)
     try:
-        for start in run_nodes(progress, controller, record_to, storage):
+        if look:
+            refuse_shared_domain(watcher, env, [s.executable for s in starts], namespace)
+        for start in starts:
             name = start.executable
             extra = start.ros_overrides(extra_by_node)
             if checkpoint_dir is not None and name in CHECKPOINTED:
@@ -470,6 +589,8 @@ def run_processes(
             executor.spin_once(timeout_sec=0.05)
             cpu.update(progress)
             _supervise(procs, respawn, progress, env, pin_cpu, checkpoint_dir is not None)
+            if progress.recording_failed is not None:
+                raise GraphError(progress.recording_failed)
             if time.monotonic() - last > 0.25:
                 progress.report()
                 last = time.monotonic()

@@ -31,6 +31,12 @@ committed message (the ``metadata`` table is empty; AnyReader reads the bare .db
 Recovery is not done here. SIGINT/SIGTERM close the bag properly. Flushing hands the data to
 the OS, which keeps it through a killed process; sqlite3 runs with ``synchronous=OFF`` so the
 periodic commit does not fsync on the 1 kHz path (a power loss may lose more).
+
+Failure. A write or flush that fails (no space left, an I/O error) ends the recording at
+once: the recorder logs the cause and how far the bag is good (its last flush), publishes
+that as an ERROR on ``bag_recorder/status``, stops its subscriptions and exits with status
+3 (:data:`~ftc_arm_ros.nodes.errors.RECORDING_FAILED_EXIT`). ``ftc_arm run`` then stops the
+run. What was flushed stays in the file for the analysis to recover.
 """
 
 from __future__ import annotations
@@ -71,6 +77,7 @@ from .. import topics
 from ..core.errors import ConfigError
 from ..core.params import RECORDER_PARAMS, ParamValue
 from . import common
+from .errors import RecordingError
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FLUSH_PERIOD_S = 0.5
@@ -188,6 +195,9 @@ class BagRecorder(Node):
         self._warned: set[str] = set()
         self.unreadable_stamps = 0
         self.write_errors = 0
+        self.failure: str | None = None
+        """Why the recording stopped early (a write or flush failed); None while it works."""
+        self._good_until_ns = -1
         self.lost: Counter[str] = Counter()
         """Messages DDS reports lost per topic (the writer dropped them before we read them)."""
         self._flushed_total = 0
@@ -337,8 +347,34 @@ class BagRecorder(Node):
 
     def _write_failed(self, topic: str, exc: Exception) -> None:
         self.write_errors += 1
-        self.get_logger().error(f"could not write a message on {topic}: {exc} "
-                                f"({self.write_errors} lost so far)", throttle_duration_sec=1.0)
+        self._fail(f"could not write a message on {topic}: {_why(exc)}")
+
+    def _fail(self, reason: str) -> None:
+        """End the recording: say so at once, on the console and on bag_recorder/status, and raise.
+
+        A recorder that cannot write can record nothing more, and a run going on without its
+        bag would be lost work presented as a run. What was flushed stays in the file (the
+        analysis recovers it); the status says up to which sim time that is.
+        """
+        if self.failure is None:
+            good = (f"the bag holds every message up to sim t = {self._good_until_ns * 1e-9:.3f} s (its last flush)"
+                    if self._good_until_ns >= 0 else "nothing was flushed to it")
+            self.failure = f"recording to {self.path} failed: {reason}; {good}; nothing more is recorded"
+            self._stop_recording()
+            self.get_logger().error(self.failure)
+            if self.context.ok():
+                self._status_pub.publish(DiagnosticArray(status=[common.diagnostic(
+                    self, "recorded", "ERROR", self.failure,
+                    {"good_until_s": f"{max(self._good_until_ns, 0) * 1e-9:.9f}"}
+                    | dict(self.counts))]))
+        raise RecordingError(self.failure)
+
+    def _stop_recording(self) -> None:
+        for timer in (self._flush_timer, self._discovery_timer, self._status_timer):
+            timer.cancel()
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        self._subs.clear()
 
     # --- durability and shutdown ---------------------------------------------------------------
 
@@ -357,9 +393,12 @@ class BagRecorder(Node):
         storage = self._writer.storage
         if self._closed or storage is None:
             return
+        if self.failure is not None:
+            return
         total = sum(self._writer.counts.values())
         if total == self._flushed_total:
             return
+        latest = self._latest_ns
         try:
             if isinstance(storage, McapWriter):
                 if storage.chunk.msgs:  # rosbags would hold up to 1 MiB in memory otherwise
@@ -367,9 +406,10 @@ class BagRecorder(Node):
                 storage.bio.flush()
             elif isinstance(storage, Sqlite3Writer):
                 storage.conn.commit()
-            self._flushed_total = total
-        except Exception as exc:
-            self.get_logger().error(f"flush of {self.path} failed: {exc}", throttle_duration_sec=5.0)
+        except Exception as exc:  # disk full, I/O error: the recording cannot go on
+            self._fail(f"flush failed: {_why(exc)}")
+        self._flushed_total = total
+        self._good_until_ns = latest
 
     def _report_counts(self) -> None:
         """Publish the counts written per topic when they changed (latched: the latest is what counts)."""
@@ -392,16 +432,14 @@ class BagRecorder(Node):
         if self._closed:
             return
         self._closed = True
-        for timer in (self._flush_timer, self._discovery_timer, self._status_timer):
-            timer.cancel()
-        for sub in self._subs:
-            self.destroy_subscription(sub)
-        self._subs.clear()
+        self._stop_recording()
         counts = self.counts
         try:
             self._writer.close()
         except Exception as exc:
-            common.closing_logger(self).error(f"could not finish {self.path}: {exc}")
+            finish = f"could not finish {self.path}: {_why(exc)}"
+            self.failure = f"{self.failure}; {finish}" if self.failure else finish
+            common.closing_logger(self).error(finish)
             return
         parts = [f"{t} {n}" for t, n in counts.items()]
         parts += [f"{t} (no publisher)" for t in self._pending]
@@ -413,6 +451,13 @@ class BagRecorder(Node):
             extra += f"; LOST before recording: {dict(self.lost)}"
         common.closing_logger(self).info(
             f"wrote {sum(counts.values())} messages to {self.path}: {', '.join(parts)}{extra}")
+
+
+def _why(exc: BaseException) -> str:
+    """An OSError as its reason ("No space left on device"), anything else as type and text."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{exc.strerror} (errno {exc.errno})"
+    return f"{type(exc).__name__}: {exc}"
 
 
 def main(args: list[str] | None = None) -> int:

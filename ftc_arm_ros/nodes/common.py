@@ -29,6 +29,7 @@ from .. import topics
 from ..core import checkpoint
 from ..core.errors import CheckpointError, ConfigError
 from ..core.params import EXECUTOR_NAMES, ParamSpec, ParamValue, validate
+from .errors import RECORDING_FAILED_EXIT, RecordingError
 
 STEP_DEPTH = 10_000
 """History of per-step topics: 5 s of steps at 2 kHz. The plant never waits for a recorder,
@@ -336,10 +337,50 @@ def open_checkpoint(node: Node, values: dict[str, ParamValue], kind: str, finger
     return checkpoint.CheckpointWriter(path, kind, fingerprint)
 
 
+PARENT_PID_ENV = "FTC_ARM_PARENT_PID"
+"""Set by ``ftc_arm run`` for its node processes: the pid whose death must stop them."""
+
+
+def die_with_parent() -> None:
+    """Ask the kernel for SIGTERM when the process that started this node dies (even by SIGKILL).
+
+    Only under ``ftc_arm run`` (it names itself in :data:`PARENT_PID_ENV`); a node started by
+    ``ros2 run`` or ``ros2 launch`` lives on its own as ROS nodes do. rclpy turns the SIGTERM
+    into a clean shutdown, so the node still closes its bag or checkpoint.
+    """
+    expected = os.environ.get(PARENT_PID_ENV)
+    if not expected or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    pr_set_pdeathsig = 1
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0) != 0:
+        return
+    if str(os.getppid()) != expected:  # the parent died before the request: nobody will signal
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def interruptible() -> None:
+    """Make SIGINT stop the node even when it was started with SIGINT ignored.
+
+    A shell starts ``cmd &`` from a script with SIGINT ignored, and Python then installs no
+    handler: ``kill -INT`` would do nothing. rclpy chains to the handler found here.
+    """
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Spin one node until Ctrl-C, SIGTERM or an external shutdown; exit cleanly."""
+    die_with_parent()
+    interruptible()
     rclpy.init(args=args)
     node: Node | None = None
+    code = 0
     try:
         node = factory()
         executor = make_executor()
@@ -350,6 +391,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except (ConfigError, CheckpointError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except RecordingError as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        code = RECORDING_FAILED_EXIT
     finally:
         if node is not None:
             close = getattr(node, "close", None)
@@ -357,7 +401,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    if node is not None and getattr(node, "failure", None):  # e.g. a bag that could not be finished
+        code = code or RECORDING_FAILED_EXIT
+    return code
 
 
 def to_stamp(t: float) -> Time:

@@ -1,0 +1,87 @@
+"""Who else is on a ROS domain of this host, and which domain is free: RTPS port probing.
+
+DDS participants of one domain on one host each bind a unicast discovery port the RTPS
+standard fixes: 7400 + 250 * domain + 10 + 2 * participant (Fast DDS and Cyclone DDS both
+follow it). A port this process cannot bind is a live participant there, so a bring-up can
+tell in microseconds whether it must wait for discovery before it looks for a second graph,
+and suggest a domain nobody on this host uses. Participants on other hosts and RMWs that do
+not speak RTPS (e.g. Zenoh) are not seen; ``ftc_arm run --network`` therefore always waits
+for discovery instead.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+from collections.abc import Iterable, Mapping
+
+PORT_BASE = 7400
+DOMAIN_GAIN = 250
+UNICAST_DISCOVERY_OFFSET = 10
+PARTICIPANT_GAIN = 2
+MAX_PARTICIPANTS = 120
+"""Participant ids whose ports fall inside one domain's 250-port block."""
+SAFE_DOMAINS = range(0, 102)
+"""Domain ids whose ports stay clear of Linux's ephemeral range (ROS 2 docs, "The ROS_DOMAIN_ID")."""
+
+
+def domain_of(env: Mapping[str, str]) -> int:
+    """The domain an environment names (ROS_DOMAIN_ID; 0 when unset or empty, as rcl reads it)."""
+    text = env.get("ROS_DOMAIN_ID", "").strip()
+    return int(text) if text else 0
+
+
+def discovery_port(domain_id: int, participant: int) -> int:
+    """The RTPS unicast discovery port of one participant of a domain."""
+    return PORT_BASE + DOMAIN_GAIN * domain_id + UNICAST_DISCOVERY_OFFSET + PARTICIPANT_GAIN * participant
+
+
+def _bound(port: int) -> bool:
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.bind(("0.0.0.0", port))
+    except OSError:
+        return True
+    finally:
+        probe.close()
+    return False
+
+
+def participants_on(domain_id: int) -> int:
+    """How many DDS participants of this host are on the domain now (a participant is a ROS context)."""
+    return sum(_bound(discovery_port(domain_id, p)) for p in range(MAX_PARTICIPANTS))
+
+
+def free_domain(avoid: Iterable[int] = (), start: int | None = None) -> int | None:
+    """A domain id in :data:`SAFE_DOMAINS` no participant of this host uses, trying from ``start`` on.
+
+    None when every one is taken. The answer is a suggestion: another process may take the
+    domain before the user does.
+    """
+    skip = set(avoid)
+    first = (os.getpid() % len(SAFE_DOMAINS)) if start is None else start % len(SAFE_DOMAINS)
+    for i in range(len(SAFE_DOMAINS)):
+        d = SAFE_DOMAINS[(first + i) % len(SAFE_DOMAINS)]
+        if d not in skip and not _bound(discovery_port(d, 0)) and participants_on(d) == 0:
+            return d
+    return None
+
+
+def same_graph(seen: Iterable[tuple[str, str]], ours: Iterable[str], namespace: str,
+               own: Mapping[str, int] | None = None) -> list[str]:
+    """Fully qualified names of the nodes in ``seen`` a bring-up of ``ours`` in ``namespace`` would clash with.
+
+    ``seen`` is (name, namespace) as rclpy's graph lists it; ``own`` counts the nodes of
+    this process that the list includes (the bring-up's watcher), which are not a clash.
+    """
+    names = set(ours)
+    left = dict(own or {})
+    out = []
+    for name, ns in seen:
+        if name not in names or ns != namespace:
+            continue
+        if left.get(name, 0) > 0:
+            left[name] -= 1
+            continue
+        out.append(f"{ns.rstrip('/')}/{name}")
+    return sorted(out)
