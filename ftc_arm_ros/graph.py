@@ -41,6 +41,7 @@ from .nodes.common import (
     make_executor,
     steady_clock,
 )
+from .nodes.streams import ALARM_KEY
 
 
 class GraphError(FtcArmError, RuntimeError):
@@ -228,6 +229,8 @@ class Progress:
     """Messages the recorder has written per topic, from bag_recorder/status."""
     recording_failed: str | None = None
     """The recorder's ERROR status (it could not write): the run cannot go on."""
+    alarm: str | None = None
+    """A node's ERROR about a second publisher on its input (:mod:`~ftc_arm_ros.nodes.streams`)."""
     _namespace: str = "/"
 
     @property
@@ -303,16 +306,34 @@ class Progress:
         node.create_subscription(DiagnosticArray, topics.RECORDER_STATUS, self.on_recorder_status, STATUS_QOS)
         if self.collect_states:
             node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
-        if self.collect_diagnostics:
-            node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics, 10)
+        # always: a node's alarm (two streams on its input) must end the run; about 5 messages/s
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics, 10)
         return node
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
-        """Keep the latest values of every status."""
+        """Note an alarm of this arm's nodes; when collecting, keep the latest values of every status."""
+        for status in msg.status:
+            if status.level == DiagnosticStatus.ERROR and self.alarm is None and self._ours(status.name) \
+                    and any(kv.key == ALARM_KEY for kv in status.values):
+                self.alarm = f"{status.name}: {status.message}"
+                if self.out is not None:
+                    print(f"ftc_arm run: {self.alarm}", file=self.out, flush=True)
+        if not self.collect_diagnostics:
+            return
         for status in msg.status:
             self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
         if self.finished and any(s.name.split(": ", 1)[0].endswith("arm_plant") for s in msg.status):
             self._diagnostics_after_end = True
+
+    def _ours(self, status_name: str) -> bool:
+        """Whether a status comes from a node of this arm (its name starts with the arm's namespace)."""
+        node = status_name.split(": ", 1)[0]
+        return node.rsplit("/", 1)[0] == self._namespace.strip("/") if "/" in node else self._namespace == "/"
+
+    @property
+    def failure(self) -> str | None:
+        """Why the run cannot go on: the recorder could not write, or a node saw two streams."""
+        return self.recording_failed or self.alarm
 
     @property
     def real_time_factor(self) -> float:
@@ -404,6 +425,7 @@ def run_composed(
     from .nodes.bag_recorder import BagRecorder
     from .nodes.fault_injector import FaultInjector
     from .nodes.ftc_controller import FtcControllerNode
+    from .nodes.param_files import check_node
     from .nodes.trajectory_generator import TrajectoryGenerator
 
     factories: dict[str, Callable[..., Node]] = {
@@ -426,6 +448,7 @@ def run_composed(
         for start in nodes:  # one process, several nodes: each gets its own overrides
             built.append(factories[start.executable](
                 context=context, parameter_overrides=parameters_of(start.ros_overrides(extra))))
+            check_node(built[-1], [config])  # its keys in the file against what it declares, as run_node does
         controller_node = next(n for n in built if isinstance(n, FtcControllerNode))
         executor = make_executor(context)
         for node in built:
@@ -438,15 +461,15 @@ def run_composed(
         def tick() -> None:
             progress.report()
             cpu.update(progress)
-            if progress.done or progress.recording_failed is not None or time.monotonic() > deadline:
+            if progress.done or progress.failure is not None or time.monotonic() > deadline:
                 finished.set_result(progress.done)
 
         watcher.create_timer(0.25, tick, clock=steady_clock())
         while not finished.done():  # a finite timeout: EventsExecutor busy-waits without one
             executor.spin_until_future_complete(finished, timeout_sec=1.0)
         cpu.update(progress)
-        if progress.recording_failed is not None:
-            raise GraphError(progress.recording_failed)
+        if progress.failure is not None:
+            raise GraphError(progress.failure)
         _drain(executor, progress, record_to is not None and progress.finished)
         progress.report(final=True)
         if not progress.done:
@@ -589,8 +612,8 @@ def run_processes(
             executor.spin_once(timeout_sec=0.05)
             cpu.update(progress)
             _supervise(procs, respawn, progress, env, pin_cpu, checkpoint_dir is not None)
-            if progress.recording_failed is not None:
-                raise GraphError(progress.recording_failed)
+            if progress.failure is not None:
+                raise GraphError(progress.failure)
             if time.monotonic() - last > 0.25:
                 progress.report()
                 last = time.monotonic()

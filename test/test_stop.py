@@ -21,9 +21,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from .conftest import PAPER_YAML, params
 from ftc_arm_ros.graph import executable
 from ftc_arm_ros.nodes.common import PARENT_PID_ENV
+
+from .conftest import PAPER_YAML, params
 
 LONG_S = 600.0
 """A scenario far longer than any test waits: every stop here comes mid-run."""
@@ -71,7 +72,8 @@ def _kill_all(parent: int) -> None:
 
 
 @contextlib.contextmanager
-def _run(config: Path, out: Path, log: Path, *extra: str, ignore_sigint: bool = False) -> Iterator[subprocess.Popen[bytes]]:
+def _run(config: Path, out: Path, log: Path, *extra: str,
+         ignore_sigint: bool = False) -> Iterator[subprocess.Popen[bytes]]:
     def child_setup() -> None:
         if ignore_sigint:  # what `ftc_arm run ... &` in a script inherits
             signal.signal(signal.SIGINT, signal.SIG_IGN)

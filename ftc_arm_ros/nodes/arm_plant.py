@@ -73,6 +73,7 @@ from .common import (
     to_stamp,
 )
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
+from .streams import StreamGuard
 
 RESEND_AFTER_S = 0.25
 """Lockstep: the state is resent to a new controller only after this long without an answer, so
@@ -128,6 +129,7 @@ class ArmPlant(Node):
         self._state_pub = self.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
         self._command_sub = self.create_subscription(
             Float64MultiArray, topics.COMMANDS, self._on_command, STEP_QOS)
+        self.command_guard = StreamGuard(self, topics.COMMANDS, "the plant")
         self.create_subscription(
             Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, self._on_alpha, LATCHED_QOS)
         self._schedule_topic = self.create_subscription(
@@ -258,6 +260,8 @@ class ArmPlant(Node):
         if abs(u[0]) > self.config.max_command or abs(u[1]) > self.config.max_command:
             self.drops.drop(topics.COMMANDS, f"command {list(u)} beyond max_command {self.config.max_command:g} N m")
             return
+        if self.command_guard.hold():
+            return
         now = time.monotonic()
         if self.waiting and self.config.sync == "realtime":  # the answer to the latest state
             self.latencies.append(now - self._state_wall)
@@ -328,7 +332,7 @@ class ArmPlant(Node):
         return True
 
     def _realtime_tick(self) -> None:
-        if not self.started or self._latest_command is None or not self.context.ok():
+        if not self.started or self._latest_command is None or not self.context.ok() or self.command_guard.alarm:
             return
         now = time.monotonic()
         # late: more than half a period after the previous tick's due time (a skipped tick too)
@@ -381,8 +385,12 @@ class ArmPlant(Node):
         killed process's endpoints until its lease ends, so the check is on new endpoints, not
         on counts.
         """
+        alarmed = self.command_guard.alarm is not None
+        self.command_guard.check()
         if not self.started or self.config.sync != "lockstep":
             return
+        if alarmed and self.command_guard.alarm is None and self.waiting:  # the held answer is gone: ask again
+            self._publish_state()
         now = time.monotonic()
         pubs, subs = self._endpoints()
         for gid in pubs | subs:
@@ -442,6 +450,7 @@ class ArmPlant(Node):
             f"{new_sat} saturated steps since the last report" if new_sat else "within limits",
             {"limit_nm": list(self.config.torque_limit), "saturated_steps": self.saturated_steps}))
         statuses.append(self.drops.status())
+        statuses.append(self.command_guard.status())
         return statuses
 
     def close(self) -> None:

@@ -67,6 +67,7 @@ from .common import (
     to_stamp,
 )
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
+from .streams import StreamGuard
 
 
 def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | str:
@@ -134,6 +135,7 @@ class FtcControllerNode(Node):
         self._cmd_pub = self.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, topics.TRAJECTORY_STATUS, STATUS_QOS)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_QOS)
+        self.state_guard = StreamGuard(self, topics.JOINT_STATES, "the controller", "states going back in time")
         self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
         self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
         self.known_fault: StepFault | None = None
@@ -193,7 +195,8 @@ class FtcControllerNode(Node):
             self._checkpoint.save(seldom, hot, key=(shape, answered_before, nows))
 
     def _check_plant(self) -> None:
-        """Report a run in progress whose plant stopped sending states."""
+        """Report a run in progress whose plant stopped sending states, or a second plant."""
+        self.state_guard.check()
         if self.answered == 0 or self.finished or self.plant_silent:
             return
         silent_for = time.monotonic() - self._last_state_wall
@@ -273,6 +276,8 @@ class FtcControllerNode(Node):
 
     def _on_state(self, msg: JointState) -> None:
         self.drops.took(topics.JOINT_STATES)
+        if self.state_guard.hold():
+            return
         self._last_state_wall = time.monotonic()
         if self.plant_silent:
             self.plant_silent = False
@@ -305,6 +310,7 @@ class FtcControllerNode(Node):
                 self._answer(t, x)  # answered again, once the outputs are ready
                 return
             else:
+                self.state_guard.suspicious()  # one plant's stamps only go forward
                 self.drops.drop(topics.JOINT_STATES,
                                 f"stamp {t:.9f} s not after the last answered {self.last_t:.9f} s")
                 return
@@ -447,6 +453,7 @@ class FtcControllerNode(Node):
         else:
             statuses.append(diagnostic(self, "joint states", "OK",
                                        "arriving" if self.answered else "waiting for the first", {}))
+        statuses.append(self.state_guard.status())
         return statuses
 
     def close(self) -> None:
