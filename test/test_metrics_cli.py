@@ -20,6 +20,8 @@ from .conftest import PAPER_YAML, params
 
 DURATION = 4.5  # crosses the fault at 4 s and leaves 0.5 s after it
 FAULT = 4.0
+COVERAGE_KEYS = {"span_s", "duration_s", "gaps", "complete"}
+"""Keys a bag's report has beyond the core's: how much of the run it covers."""
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +44,10 @@ def test_bag_metrics_equal_the_core_simulation(recorded: tuple[Path, Path],
     core = json.loads(capsys.readouterr().out)
     assert main(["metrics", str(bag), "--controller", "ftc", "--config", str(config), "--json"]) == 0
     ours = json.loads(capsys.readouterr().out)
-    assert set(ours) == set(core)
+    assert set(ours) == set(core) | COVERAGE_KEYS
+    # the whole scenario was run and recorded: steps 0 .. duration, none missing
+    assert ours["span_s"] == pytest.approx([0.0, DURATION], abs=1e-9) and ours["gaps"] == []
+    assert ours["complete"] is True and ours["duration_s"] == DURATION
     for key in ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q"):
         assert ours[key] == pytest.approx(core[key], rel=1e-9), key
         assert ours[key + "_joint"] == pytest.approx(core[key + "_joint"], rel=1e-9), key
@@ -72,9 +77,16 @@ def test_controller_comes_from_run_json_or_is_asked_for(recorded: tuple[Path, Pa
     shutil.copytree(bag, copy)
     assert main(["metrics", str(copy)]) == 2
     assert "cannot tell which controller" in capsys.readouterr().err
+    # no run.json: ctc is ruled out by the bag itself, whose alpha_hat moves
+    assert main(["metrics", str(copy), "--controller", "ctc"]) == 2
+    err = capsys.readouterr().err
+    assert str(copy) in err and "--controller ctc" in err and "constant [1, 1]" in err
     (copy.parent / "run.json").write_text(json.dumps({"controller": "ftc"}))
     assert main(["metrics", str(copy), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["controller"] == "ftc"
+    assert main(["metrics", str(copy), "--controller", "pid_fc"]) == 2  # run.json says otherwise
+    (line,) = capsys.readouterr().err.splitlines()
+    assert str(copy) in line and "run.json" in line and "--controller pid_fc" in line and "used ftc" in line
 
 
 def test_a_killed_recorders_bag_is_recovered_and_says_how_many(recorded: tuple[Path, Path], tmp_path: Path,
@@ -122,9 +134,21 @@ def test_run_leaves_bag_metrics_and_figures_in_one_folder(recorded: tuple[Path, 
     assert main(["run", "--config", str(config), "--controller", "ctc", "--out", str(out), "--composed"]) == 0
     assert "No FTC (ours)" in capfd.readouterr().out
     assert (out / "bag" / "metadata.yaml").is_file()
-    assert json.loads((out / "metrics.json").read_text())["controller"] == "ctc"
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["controller"] == "ctc"
+    # judged against the config run.json names: the run covers all of it
+    assert saved["complete"] is True and saved["span_s"] == pytest.approx([0.0, DURATION], abs=1e-9)
+    assert saved["duration_s"] == DURATION
     assert json.loads((out / "run.json").read_text())["layout"] == "composed"
     assert (out / "fig3_tracking.png").is_file() and (out / "fig5_comparison.png").is_file()
     assert not (out / "fig4_alpha_hat.png").exists()  # ctc has no estimate to plot
     assert main(["metrics", str(out / "bag"), "--json"]) == 0  # the controller comes from run.json
     assert json.loads(capfd.readouterr().out)["controller"] == "ctc"
+    assert main(["metrics", str(out / "bag"), "--controller", "ftc"]) == 2  # not what run.json says
+    captured = capfd.readouterr()
+    assert "Proposed FTC" not in captured.out and "run.json says the run used ctc" in captured.err
+    alone = tmp_path / "alone" / "bag"  # without run.json the bag itself shows no estimate
+    shutil.copytree(out / "bag", alone)
+    assert main(["metrics", str(alone), "--controller", "ftc", "--config", str(config)]) == 2
+    err = capfd.readouterr().err
+    assert str(alone) in err and "alpha_hat stays [1.0, 1.0]" in err

@@ -191,35 +191,55 @@ def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> Fl
     return out
 
 
+def surplus_answer(values: FloatArray, times_ns: IntArray, answered_ns: IntArray, steps_ns: IntArray) -> int:
+    """Index of the one alpha_hat message without a reference: a controller killed between the two.
+
+    The controller publishes alpha_hat, the command, then the reference of each answer, so
+    only a kill (or the stop of the run) can leave one alpha_hat over. Where, the structure
+    says: killed after the command, the plant went on and that step has no reference (a step
+    of /joint_states inside the answered span that ``answered_ns`` lacks); killed before it,
+    the plant sent the state again and the restarted controller answered it again with the
+    same alpha_hat (two equal messages in a row); at the end, the last one. The recorder's
+    timestamps (the latest sim time it had seen, rarely a step early) only break ties: the
+    candidate whose split agrees with them best wins.
+    """
+    n = int(answered_ns.size)
+    candidates = {n}
+    inside = steps_ns[(steps_ns > answered_ns[0]) & (steps_ns < answered_ns[-1])] if n else steps_ns[:0]
+    lacking = np.setdiff1d(inside, answered_ns)
+    candidates.update(int(np.searchsorted(answered_ns, t)) for t in lacking.tolist())
+    same = np.flatnonzero(np.all(values[1:] == values[:-1], axis=1))
+    candidates.update(int(i) for i in same.tolist() if i < n)
+    if len(candidates) == 1:
+        return n
+    step = int(np.median(np.diff(steps_ns))) if steps_ns.size > 1 else 1
+    off_a = np.abs(times_ns[:n] - answered_ns) > step  # alpha_hat[j] with reference[j]
+    off_b = np.abs(times_ns[1:n + 1] - answered_ns) > step  # alpha_hat[j + 1] with reference[j]
+    before = np.concatenate([[0], np.cumsum(off_a)])
+    after = np.concatenate([np.cumsum(off_b[::-1])[::-1], [0]])
+    return min(sorted(candidates), key=lambda i: int(before[i] + after[i]))
+
+
 def _alpha_hat_per_step(data: BagData) -> FloatArray:
     """One alpha_hat row per control step.
 
     The controller publishes one alpha_hat per answer, with the reference. So alpha_hat lines
     up with the references as recorded (a step answered again after a restart twice), and each
-    step keeps the first. When even that count differs (a controller killed between the two
-    messages of a step), each step takes the first alpha_hat recorded at its time, the
-    recorder's rule (rarely off by a step: the recorder may see an answer before its state);
-    then a single surplus at the end is dropped. Raises :class:`BagError` when nothing fits.
+    step keeps the first. One message over (a controller killed between the two) is found by
+    :func:`surplus_answer` and left out. Raises :class:`BagError` when nothing fits.
     """
     from .bag import first_per_stamp  # here: this module does not need rosbags otherwise
 
     ref = data.reference
-    steps = ref.t_ns
-    answered = steps if ref.answered_ns is None else ref.answered_ns
-    values, times = data.alpha_hat.values, data.alpha_hat.t_ns
+    answered = ref.t_ns if ref.answered_ns is None else ref.answered_ns
+    values = data.alpha_hat.values
+    if values.shape[0] == answered.size + 1:
+        drop = surplus_answer(values, data.alpha_hat.t_ns, answered, data.joint_states.t_ns)
+        values = np.delete(values, drop, axis=0)
     if values.shape[0] == answered.size:
         return np.asarray(values[first_per_stamp(answered)])
-    first_at: dict[int, int] = {}
-    for i, t in enumerate(times.tolist()):
-        first_at.setdefault(int(t), i)
-    rows = [first_at.get(int(t)) for t in steps.tolist()]
-    if all(r is not None for r in rows):
-        return np.asarray(values[[r for r in rows if r is not None]])
-    if values.shape[0] == answered.size + 1:  # stopped between a step's alpha_hat and its reference
-        return np.asarray(values[first_per_stamp(answered)])
-    missing = sum(r is None for r in rows)
-    raise BagError(f"{data.path}: {values.shape[0]} alpha_hat messages for {answered.size} answered control "
-                   f"steps, {missing} steps without one at their time; the bag lost messages")
+    raise BagError(f"{data.path}: {data.alpha_hat.values.shape[0]} alpha_hat messages for {answered.size} "
+                   "answered control steps; the bag lost messages")
 
 
 def series_from_bag(

@@ -17,8 +17,37 @@ def _num(x: Any) -> str:
     return f"{x:.4g}"
 
 
+def coverage_text(report: Mapping[str, Any]) -> str | None:
+    """What part of its run an incomplete report's data covers; None if complete or not from a bag.
+
+    E.g. ``data covers 0.000-2.000 s of 4 s (1 gap: 1.499-1.550 s)``, from the keys of
+    :func:`analysis.analyse.coverage`.
+    """
+    if report.get("complete", True):
+        return None
+    first, last = report["span_s"]
+    text = f"data covers {first:.3f}-{last:.3f} s"
+    if report.get("duration_s") is not None:
+        text += f" of {report['duration_s']:g} s"
+    gaps = report.get("gaps") or []
+    if gaps:
+        shown = ", ".join(f"{a:.3f}-{b:.3f} s" for a, b in gaps[:3]) + (", ..." if len(gaps) > 3 else "")
+        text += f" ({len(gaps)} gap{'s' if len(gaps) > 1 else ''}: {shown})"
+    return text
+
+
+def _marks(reports: Iterable[Mapping[str, Any]]) -> list[str]:
+    """One line per incomplete report, under its table: its metrics are of that part only."""
+    return [f"INCOMPLETE {method_label(rep['controller'])}: {text}; metrics of this part only"
+            for rep in reports if (text := coverage_text(rep)) is not None]
+
+
 def table3(reports: Iterable[Mapping[str, Any]]) -> str:
-    """Table 3: for each report, our row then the paper's row for the same method."""
+    """Table 3: for each report, our row then the paper's row for the same method.
+
+    An incomplete run (a bag cut short or with gaps) gets a line under the table.
+    """
+    reports = list(reports)
     lines = [f"{'Table 3 (t >= t_f)':<26}" + "".join(f"{h:>12}" for h in TABLE3_HEAD)]
     for rep in reports:
         ours = [rep.get(k) for k in TABLE3_KEYS]
@@ -27,11 +56,11 @@ def table3(reports: Iterable[Mapping[str, Any]]) -> str:
         paper = TABLE3.get(rep["controller"])
         if paper is not None:
             lines.append(f"{name + ' (paper)':<26}" + "".join(f"{_num(v):>12}" for v in paper[1:]))
-    return "\n".join(lines)
+    return "\n".join(lines + _marks(reports))
 
 
 def table2(report: Mapping[str, Any]) -> str:
-    """Table 2 for one report (meaningful for the FTC, which estimates alpha)."""
+    """Table 2 for one report (meaningful for the FTC, which estimates alpha); marked as table3 is."""
     title = f"Table 2 ({method_label(report['controller'])})"
     lines = [f"{title:<26}{'settling (s)':>14}{'MAE':>10}{'rel. MAE %':>12}"]
     for j in range(2):
@@ -43,4 +72,4 @@ def table2(report: Mapping[str, Any]) -> str:
             f"{'alpha_hat_' + str(j + 1) + ' (paper)':<26}{TABLE2_SETTLING_S[j]:>14.3f}"
             f"{TABLE2_MAE[j]:>10.4f}{TABLE2_REL_MAE_PCT[j]:>12.1f}"
         )
-    return "\n".join(lines)
+    return "\n".join(lines + _marks([report]))

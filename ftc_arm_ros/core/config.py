@@ -12,8 +12,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, cast
 
-import yaml
-
+from . import rosyaml
 from .arm import ArmParams, CoriolisForm
 from .comparison import DEFAULT_FTSMC, DEFAULT_MRAC, DEFAULT_PID, FtsmcGains, MracGains, PidGains
 from .controllers import AdaptationGains, CtcGains
@@ -111,6 +110,8 @@ def node_values(node: str, raw: dict[str, Any], where: str | None = None) -> dic
                     f"{prefix}{spec.name}: missing; expected {spec.allowed()} ({spec.description})"
                 )
             values[spec.name] = spec.default
+        elif raw[spec.name] is None and spec.kind == "string_array":  # rcl reads [] as "no value"; so do the nodes
+            values[spec.name] = ()
         else:
             values[spec.name] = validate(spec, raw[spec.name], prefix)
     return values
@@ -311,14 +312,7 @@ def scenario_from_mapping(document: object, source: str = "<config>") -> Scenari
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check a parameter file; errors name the file, key, value and what is allowed."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read config file ({exc.strerror})") from exc
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({exc})") from exc
+    document = rosyaml.load(p, what="config file").document()  # typed as rcl types it for the nodes
     scenario = scenario_from_mapping(document, str(p))
     return replace(scenario, source=p)
 

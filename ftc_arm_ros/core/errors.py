@@ -14,6 +14,26 @@ class ConfigError(FtcArmError, ValueError):
     """
 
 
+class ParamFileError(ConfigError):
+    """A ROS 2 parameter file cannot be used: unreadable, not UTF-8 text, not YAML, against rcl's rules.
+
+    ``path`` names the file, ``line``/``column`` (1-based, when known) the place and ``reason``
+    what is wrong; the message is one line, ``<path>: line L, column C: <reason>``.
+    """
+
+    def __init__(self, path: str, reason: str, line: int | None = None, column: int | None = None) -> None:
+        self.path, self.reason, self.line, self.column = path, reason, line, column
+        super().__init__(f"{path}: {self.detail}")
+
+    @property
+    def detail(self) -> str:
+        """The message without the path: where in the file, then what is wrong."""
+        if self.line is None:
+            return self.reason
+        column = "" if self.column is None else f", column {self.column}"
+        return f"line {self.line}{column}: {self.reason}"
+
+
 class SimulationError(FtcArmError, ValueError):
     """A simulation cannot run as asked (e.g. its state left the finite numbers)."""
 

@@ -27,8 +27,9 @@ from rclpy.task import Future
 
 from .. import topics
 from ..core import checkpoint
-from ..core.errors import CheckpointError, ConfigError
+from ..core.errors import CheckpointError, ConfigError, ParamFileError
 from ..core.params import EXECUTOR_NAMES, ParamSpec, ParamValue, validate
+from . import param_files
 from .errors import RECORDING_FAILED_EXIT, RecordingError
 
 STEP_DEPTH = 10_000
@@ -378,18 +379,36 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Spin one node until Ctrl-C, SIGTERM or an external shutdown; exit cleanly."""
     die_with_parent()
     interruptible()
-    rclpy.init(args=args)
+    argv = sys.argv if args is None else args
+    try:  # the files before rclpy, which answers a bad one with a traceback
+        files = param_files.read_files(argv)
+        rclpy.init(args=args)
+    except ParamFileError as exc:
+        print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
+        return 2
+    except param_files.RCLError as exc:  # rcl refused the arguments (e.g. a trailing --params-file)
+        print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
+        return 2
     node: Node | None = None
     code = 0
     try:
         node = factory()
+        param_files.check_node(node, files)
         executor = make_executor()
         executor.add_node(node)
         spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ParamFileError as exc:
+        print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
+        return 2
     except (ConfigError, CheckpointError) as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except param_files.RCLError as exc:
+        if node is not None:
+            raise  # a failure while running, not at start-up
+        print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
         return 2
     except RecordingError as exc:
         print(f"error: {exc}", file=sys.stderr, flush=True)
