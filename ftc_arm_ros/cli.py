@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from . import bench, topics
 from .analysis.tables import table2, table3
@@ -44,7 +46,16 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from .analysis.analyse import RUN_INFO, analyse_bag
     from .analysis.plots import write_figures
-    from .graph import Progress, isolated_env, run_composed, run_processes
+    from .domain import domain_of
+    from .graph import (
+        DomainTakenError,
+        Progress,
+        RunInterrupted,
+        isolated_env,
+        run_composed,
+        run_processes,
+        stop_on_signals,
+    )
 
     if args.pin is not None and args.composed:
         raise FtcArmError("--pin: only for separate processes (a composed run is one process)")
@@ -74,28 +85,76 @@ def _cmd_run(args: argparse.Namespace) -> int:
         mode += f", in namespace {namespace}"
     print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
     env = isolated_env(args.domain_id, args.network)
-    if args.composed:
-        stats = run_composed(config, [], progress, bag, env=env, controller=args.controller, namespace=namespace)
-    else:
-        stats = run_processes(config, [], progress, bag, out / "logs", env, pin_cpu=args.pin,
-                              checkpoint_dir=out / "checkpoints" if args.respawn else None, respawn=args.respawn,
-                              controller=args.controller, namespace=namespace)
+    info: dict[str, object] = {
+        "controller": args.controller, "config": str(config),
+        "layout": "composed" if args.composed else "separate", "domain_id": domain_of(env),
+        "namespace": namespace, "status": "running", "started": _now(),
+    }
+    _write_run_info(out, info)  # at the start: an aborted run still says what it was
+    try:
+        with stop_on_signals():
+            if args.composed:
+                stats = run_composed(config, [], progress, bag, env=env, controller=args.controller,
+                                     namespace=namespace)
+            else:
+                stats = run_processes(config, [], progress, bag, out / "logs", env, pin_cpu=args.pin,
+                                      checkpoint_dir=out / "checkpoints" if args.respawn else None,
+                                      respawn=args.respawn, controller=args.controller, namespace=namespace)
+    except RunInterrupted as exc:
+        _write_run_info(out, info | _ended(progress, "interrupted", f"stopped by {exc.signal_name}"))
+        sim = f"at sim t = {progress.sim_time:.3f} s of {scenario.duration:g} s" if progress.sim_time >= 0 else \
+            "before the first step"
+        print(f"\nftc_arm run: stopped by {exc.signal_name} {sim}; every node is stopped and the bag closed. "
+              f"The partial run is in {out} (bag: {bag}; {RUN_INFO} says status \"interrupted\"); "
+              f"ftc_arm metrics {bag} analyses what was recorded.", file=sys.stderr)
+        return 128 + exc.signum
+    except FtcArmError as exc:
+        if not isinstance(exc, DomainTakenError):
+            _write_run_info(out, info | _ended(progress, "failed", str(exc)))
+            if bag.exists():
+                exc.args = (f"{exc}\n(what was recorded is kept in {bag}; ftc_arm metrics {bag} analyses it)",)
+        else:
+            _write_run_info(out, info | _ended(progress, "refused", str(exc)))
+        raise
     cpu = ", ".join(f"{n} {p:.0f} %" for n, p in sorted(stats.cpu_percent().items(), key=lambda kv: -kv[1]))
     print(f"real-time factor {progress.real_time_factor:.2f}; CPU while stepping: {cpu}", file=sys.stderr)
     if stats.respawns:
         print("respawned: " + ", ".join(f"{n} {c}x" for n, c in stats.respawns.items()), file=sys.stderr)
-    (out / RUN_INFO).write_text(json.dumps({
-        "controller": args.controller, "config": str(config),
-        "layout": "composed" if args.composed else "separate", "domain_id": args.domain_id,
-        "namespace": namespace, "respawns": stats.respawns,
-    }, indent=2) + "\n")
-    result = analyse_bag(bag, args.controller, scenario.fault.fault_time, namespace=namespace)
+    _write_run_info(out, info | _ended(progress, "complete" if progress.finished else "incomplete", "")
+                    | {"respawns": stats.respawns})
+    result = analyse_bag(bag, args.controller, scenario.fault.fault_time, namespace=namespace, scenario=scenario)
     (out / "metrics.json").write_text(json.dumps(result.report, indent=2) + "\n")
     figures = write_figures([result.run], out)
     _print_tables([result.report])
     print(f"\nbag: {bag}\nmetrics: {out / 'metrics.json'}\nfigures: "
           + ", ".join(str(f) for f in figures), file=sys.stderr)
     return 0
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+
+
+def _ended(progress: Any, status: str, reason: str) -> dict[str, object]:
+    """The end of a run for run.json: how it ended, and how far sim time got."""
+    out: dict[str, object] = {"status": status, "ended": _now(),
+                              "sim_time_s": round(max(progress.sim_time, 0.0), 9)}
+    if reason:
+        out["reason"] = reason
+    return out
+
+
+def _write_run_info(out: Path, info: dict[str, object]) -> None:
+    """Write run.json whole or not at all (a full disk must not leave half a file)."""
+    from .analysis.analyse import RUN_INFO
+
+    tmp = out / (RUN_INFO + ".tmp")
+    try:
+        tmp.write_text(json.dumps(info, indent=2) + "\n")
+        tmp.replace(out / RUN_INFO)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        print(f"ftc_arm run: cannot write {out / RUN_INFO}: {exc.strerror or exc}", file=sys.stderr)
 
 
 def _print_tables(reports: Sequence[dict[str, object]]) -> None:
@@ -107,17 +166,33 @@ def _print_tables(reports: Sequence[dict[str, object]]) -> None:
 
 
 def _cmd_metrics(args: argparse.Namespace) -> int:
-    from .analysis.analyse import analyse_bag, recovery_line
+    """Analyse each bag against its scenario: --config, else the config its run.json names, else paper.yaml.
+
+    An incomplete bag (cut short, gaps) still exits 0, marked under each table and on stderr;
+    a recovery is reported as soon as it is done, so also when the analysis then fails.
+    """
+    from .analysis.analyse import analyse_bag, recovery_line, scenario_of_run
+    from .analysis.tables import coverage_text
 
     controllers = args.controller or [None] * len(args.bags)
     if len(controllers) != len(args.bags):
         raise FtcArmError(f"--controller: {len(controllers)} names for {len(args.bags)} bags; give one per bag")
-    scenario = load_scenario(args.config or default_config_path())
+    given = load_scenario(args.config) if args.config is not None else None
+    default = given or load_scenario(default_config_path())
     results = []
     for bag, name in zip(args.bags, controllers, strict=True):
-        result = analyse_bag(bag, name, scenario.fault.fault_time, namespace=args.namespace)
-        if result.recovery is not None:
-            print(recovery_line(result.recovery), file=sys.stderr)
+        recorded, problem = (None, None) if given else scenario_of_run(Path(bag))
+        if problem is not None:
+            print(f"ftc_arm metrics: warning: {problem}; judged against {default.source} instead", file=sys.stderr)
+        scenario = given or recorded or default
+        result = analyse_bag(bag, name, scenario.fault.fault_time, namespace=args.namespace, scenario=scenario,
+                             on_recovery=lambda rec: print(recovery_line(rec), file=sys.stderr))
+        for warning in result.warnings:
+            print(f"ftc_arm metrics: warning: {warning}", file=sys.stderr)
+        partial = coverage_text(result.report)
+        if partial is not None:
+            print(f"ftc_arm metrics: warning: {bag}: INCOMPLETE run, {partial}; its metrics cover that part only",
+                  file=sys.stderr)
         results.append(result)
     reports = [r.report for r in results]
     if args.plots is not None:
@@ -137,10 +212,9 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
 def _cmd_fault(args: argparse.Namespace) -> int:
     from .faultcli import fault_command
 
-    if args.alpha is not None and args.action == "clear":
-        raise FtcArmError("--alpha: only with inject or status (clear restores alpha = [1, 1])")
-    # A namespace ROS would refuse is a FaultCallError (an FtcArmError) with the reason: main
-    # prints it on one line and exits 2, before any ROS node is started.
+    # fault_command checks --alpha (the schema's rule for alpha_fault, inject only), --timeout
+    # and the namespace before any ROS node exists: a refusal is a FaultCallError (an
+    # FtcArmError) with the reason, which main prints on one line with exit code 2.
     print(fault_command(args.action, args.alpha, args.timeout, namespace=args.namespace))
     return 0
 
@@ -217,11 +291,17 @@ def build_parser() -> argparse.ArgumentParser:
     p_metrics.add_argument("bags", type=Path, nargs="+", metavar="BAG",
                            help="rosbag2 folder (or .mcap / .db3 file); one killed mid-run is recovered first")
     p_metrics.add_argument("--controller", choices=CONTROLLER_NAMES, nargs="+",
-                           help="the controller of each bag, in order (default: from run.json beside each bag)")
-    _add_config(p_metrics)
+                           help="the controller of each bag, in order (default: from run.json beside each bag); "
+                                "refused if run.json or the bag's alpha_hat says otherwise")
+    p_metrics.add_argument("--config", type=Path, default=None,
+                           help="ROS parameter file of the scenario the bags ran: fault time if a bag has no "
+                                "schedule, duration and dt its data must cover (default: the config run.json "
+                                "names, else the package's config/paper.yaml)")
     p_metrics.add_argument("--namespace", default=None, metavar="NS",
                            help="the arm whose topics to read (default: the one arm the bag holds)")
-    p_metrics.add_argument("--json", action="store_true", help="print the metrics as JSON (DESIGN.md section 6 keys)")
+    p_metrics.add_argument("--json", action="store_true",
+                           help="print the metrics as JSON (DESIGN.md section 6 keys, and span_s, duration_s, gaps, "
+                                "complete: how much of the run the bag covers)")
     p_metrics.add_argument("--plots", type=Path, metavar="DIR",
                            help="write fig3_tracking.png, fig4_alpha_hat.png, fig5_comparison.png and "
                                 "metrics.json into DIR")
@@ -230,8 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_fault = sub.add_parser("fault", help="inject, clear or show the fault of a running graph")
     p_fault.add_argument("action", choices=("inject", "clear", "status"))
     p_fault.add_argument("--alpha", type=float, nargs=2, metavar=("A1", "A2"),
-                         help="set alpha_fault first (each in (0, 1])")
-    p_fault.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the graph")
+                         help="inject only: set alpha_fault first (each in (0, 1]; checked before the graph is asked)")
+    p_fault.add_argument("--timeout", type=float, default=5.0,
+                         help="seconds to wait for the graph (a finite number > 0; default 5)")
     p_fault.add_argument("--namespace", default="/", metavar="NS",
                          help="namespace of the fault_injector (its -r __ns:=NS; default: /)")
     p_fault.set_defaults(func=_cmd_fault)
@@ -285,6 +366,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except OSError as exc:  # e.g. a full disk while writing the results: one line, not a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"ftc_arm {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
     return code
 
 

@@ -7,9 +7,10 @@ latched topics, all qualified with :func:`topics.qualify`, so one domain can hol
 
 from __future__ import annotations
 
+import math
 import time
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, cast
 
 import rclpy
 from rclpy.executors import Executor, SingleThreadedExecutor
@@ -21,13 +22,16 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from . import topics
-from .core.errors import FtcArmError
+from .core.errors import ConfigError, FtcArmError
+from .core.params import FAULT_PARAMS, validate
 from .nodes.common import LATCHED_QOS
 
 INJECTOR = "fault_injector"
 """The injector's node name, relative to its namespace."""
 
+ACTIONS = ("inject", "clear", "status")
 _STATUS_PARAMS = ["alpha_fault", "fault_time", "profile"]
+_ALPHA_SPEC = next(s for s in FAULT_PARAMS if s.name == "alpha_fault")
 
 
 class FaultCallError(FtcArmError, RuntimeError):
@@ -114,12 +118,39 @@ class _Session:
         return str(res.message)
 
 
-def fault_command(action: str, alpha: list[float] | None, timeout: float = 5.0, namespace: str = "/") -> str:
+def check_request(action: str, alpha: Sequence[float] | None, timeout: float) -> list[float] | None:
+    """Refuse a bad request before any ROS node exists, so it costs no wait on the graph.
+
+    Returns alpha as the float list to set (None: leave alpha_fault alone). alpha_fault is
+    checked by the schema's own :func:`~.core.params.validate`, the rule the injector applies,
+    with the injector's words. ``status`` only reads, so it takes no alpha.
+    """
+    if action not in ACTIONS:
+        raise FaultCallError(f"action {action!r}: unknown; expected one of {', '.join(ACTIONS)}")
+    number = isinstance(timeout, int | float) and not isinstance(timeout, bool)
+    if not (number and math.isfinite(timeout) and timeout > 0.0):
+        raise FaultCallError(f"--timeout {timeout!r}: not a finite number of seconds > 0; "
+                             "give how long to wait for the graph, e.g. --timeout 5")
+    if alpha is None:
+        return None
+    if action != "inject":
+        what = "restores alpha = [1, 1]" if action == "clear" else "only reads; set alpha_fault with inject --alpha"
+        raise FaultCallError(f"--alpha: only with inject ({action} {what})")
+    try:
+        checked = validate(_ALPHA_SPEC, list(alpha), f"{INJECTOR}.")
+    except ConfigError as exc:
+        raise FaultCallError(f"alpha_fault refused: {exc}") from None
+    return list(cast(tuple[float, ...], checked))  # a double_array validates to a tuple of floats
+
+
+def fault_command(action: str, alpha: Sequence[float] | None, timeout: float = 5.0, namespace: str = "/") -> str:
     """Run ``inject`` (optionally setting alpha_fault first), ``clear`` or ``status``; returns a report.
 
-    ``namespace`` is the injector's (``-r __ns:=...``); a name ROS would refuse raises
-    :class:`FaultCallError` with the reason before anything is started.
+    ``namespace`` is the injector's (``-r __ns:=...``). A bad action, alpha, timeout or a name
+    ROS would refuse raises :class:`FaultCallError` with the reason before anything is
+    started. ``status`` is read-only: it gets parameters and reads latched topics, nothing else.
     """
+    value = check_request(action, alpha, timeout)
     try:
         ns = topics.normalize_namespace(namespace)
     except topics.NamespaceError as exc:
@@ -127,9 +158,9 @@ def fault_command(action: str, alpha: list[float] | None, timeout: float = 5.0, 
     session = _Session(ns, timeout)
     try:
         lines = []
-        if alpha is not None:
+        if action == "inject" and value is not None:
             params = session.parameters("set_parameters")
-            value = [float(a) for a in alpha]  # an int list would be an INTEGER_ARRAY, which the schema refuses
+            # value is a float list: an int list would be an INTEGER_ARRAY, which the schema refuses
             res = session.wait(params.set_parameters([Parameter("alpha_fault", value=value)]),
                                f"{session.name(INJECTOR)}/set_parameters")
             result = res.results[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -76,7 +77,9 @@ def test_alpha_hat_never_leaves_tight_bounds() -> None:
 
 def test_large_adaptation_gain_stays_bounded() -> None:
     # Forward Euler with the lagged command diverges here from gamma = 200 (README, Adaptation).
-    sc = scenario_with(ftc_controller__gamma=[400.0, 400.0])
+    sc = scenario_with()  # past the schema's bound of 100 (docs/gain_bounds.md): the core runs it as given
+    c = sc.controller
+    sc = replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=(400.0, 400.0))))
     tr = simulate(sc, "ftc").trace
     assert np.all(np.isfinite(tr.q))
     assert np.max(np.abs(tr.q - tr.q_ref)[tr.t >= 4.0]) < 0.01

@@ -11,9 +11,10 @@ from contextlib import contextmanager
 import pytest
 import rclpy
 from rclpy.node import Node
+from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
 
-from ftc_arm_ros import topics
+from ftc_arm_ros import faultcli, topics
 from ftc_arm_ros.cli import main
 from ftc_arm_ros.faultcli import FaultCallError, fault_command
 from ftc_arm_ros.graph import executable, ros_args
@@ -135,7 +136,7 @@ def test_the_root_namespace_does_not_reach_an_injector_in_arm1(injector_arm1: li
         fault_command("status", None, timeout=2.0)
 
 
-def test_a_refused_alpha_gives_the_injectors_reason_and_changes_nothing(injector_arm1: list[list[float]]) -> None:
+def test_a_refused_alpha_gives_the_schemas_reason_and_changes_nothing(injector_arm1: list[list[float]]) -> None:
     assert "alpha_fault = [0.5, 0.7]" in fault_command("status", None, timeout=15.0, namespace="/arm1")
     with pytest.raises(FaultCallError, match=r"alpha_fault refused: fault_injector\.alpha_fault: .*out of range"):
         fault_command("inject", [1.5, 0.5], timeout=15.0, namespace="/arm1")
@@ -150,3 +151,61 @@ def test_a_namespace_ros_refuses_is_a_one_line_error(capsys: pytest.CaptureFixtu
     captured = capsys.readouterr()
     assert captured.out == ""
     assert captured.err.splitlines() == ["ftc_arm fault: error: namespace 'bad//ns': empty token (a '//' in it)"]
+
+
+@pytest.fixture
+def no_ros(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail the test if the fault CLI starts a ROS session (its node) at all."""
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a ROS node was created before the request was checked")
+    monkeypatch.setattr(faultcli, "_Session", refuse)
+    monkeypatch.setattr(faultcli, "Node", refuse)
+
+
+@pytest.mark.parametrize(("alpha", "named"), [
+    (["1.5", "0.5"], "got [1.5, 0.5]"), (["nan", "0.5"], "got [nan, 0.5]"), (["0.5", "0"], "got [0.5, 0.0]"),
+])
+def test_a_bad_alpha_is_refused_before_any_ros_node(no_ros: None, capsys: pytest.CaptureFixture[str],
+                                                     alpha: list[str], named: str) -> None:
+    assert main(["fault", "inject", "--alpha", *alpha]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    [line] = captured.err.splitlines()
+    assert line.startswith("ftc_arm fault: error: alpha_fault refused: fault_injector.alpha_fault: ")
+    assert named in line and "expected a list of 2 numbers each > 0 and <= 1" in line
+
+
+@pytest.mark.parametrize("timeout", ["-1", "nan", "0", "inf"])
+def test_a_timeout_that_is_not_a_finite_positive_number_is_refused(no_ros: None, capsys: pytest.CaptureFixture[str],
+                                                                    timeout: str) -> None:
+    assert main(["fault", "status", "--timeout", timeout]) == 2
+    [line] = capsys.readouterr().err.splitlines()
+    assert line.startswith(f"ftc_arm fault: error: --timeout {float(timeout)!r}: not a finite number of seconds > 0")
+    with pytest.raises(FaultCallError, match="--timeout"):
+        fault_command("inject", None, timeout=float(timeout))
+
+
+def test_status_refuses_alpha_and_changes_nothing(injector: list[list[float]], monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    before = fault_command("status", None, timeout=15.0)
+    assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in before
+    changes: list[str] = []
+
+    def record(name: str) -> Callable[..., object]:
+        def changed(*args: object, **kwargs: object) -> object:
+            changes.append(name)
+            raise AssertionError(f"status called {name}")
+        return changed
+    # From here on nothing may set a parameter or call a Trigger service (inject, clear).
+    monkeypatch.setattr(AsyncParameterClient, "set_parameters", record("set_parameters"))
+    monkeypatch.setattr(faultcli._Session, "trigger", record("trigger"))
+    assert main(["fault", "status", "--alpha", "0.3", "0.3", "--timeout", "15"]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "ftc_arm fault: error: --alpha: only with inject (status only reads; set alpha_fault with inject --alpha)"]
+    with pytest.raises(FaultCallError, match="--alpha: only with inject"):
+        fault_command("status", [0.3, 0.3], timeout=15.0)
+    after = fault_command("status", None, timeout=15.0)
+    assert changes == []
+    assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in after
+    assert "schedule: fault alpha = [0.5, 0.7] at t = 4 s" in after
+    assert "none announced since start" in after

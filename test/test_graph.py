@@ -53,6 +53,16 @@ def test_composed_run_reproduces_the_core(tmp_path: Path, controller: str) -> No
     assert np.max(np.abs(states[:n, 1:3] - sim.q)) < 1e-9
 
 
+def test_a_composed_run_without_a_recorder_steps_to_the_end_against_the_core() -> None:
+    # the controller's wait_for_readers is overridden to [] here, which rclpy would read as a byte array
+    progress = Progress(duration=SHORT, dt=1e-3, out=None, collect_states=True)
+    run_composed(PAPER_YAML, _overrides("ftc"), progress, None)
+    sim = simulate(scenario_with(trajectory_generator__duration=SHORT), "ftc").trace
+    states = np.array(progress.states)
+    assert progress.finished and states.shape[0] >= sim.t.size
+    assert np.max(np.abs(states[:sim.t.size, 1:3] - sim.q)) < 1e-9
+
+
 def test_two_composed_runs_give_identical_bag_contents(tmp_path: Path) -> None:
     for name in ("a", "b"):
         run_composed(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, dt=1e-3, out=None), tmp_path / name)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -70,4 +71,6 @@ def test_runs_are_deterministic_including_seeded_noise() -> None:
 
 def test_divergence_is_reported_not_returned() -> None:
     with pytest.raises(SimulationError, match=r"ftc: the state diverged (at|by) t ="):
-        simulate(scenario_with(ftc_controller__gamma=[5000.0, 5000.0]), "ftc")
+        sc = scenario_with()  # a gain the schema refuses (docs/gain_bounds.md); the core runs it as given
+        c = sc.controller
+        simulate(replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=(5000.0, 5000.0)))), "ftc")

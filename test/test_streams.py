@@ -60,7 +60,7 @@ def test_two_live_command_publishers_are_reported_and_the_plant_holds(
 
 
 def test_two_plants_feeding_the_controller_are_reported_and_held_off(context: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="ctc")])
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="ctc")])  # type: ignore[no-untyped-call]
     gen = TrajectoryGenerator(context=context)
     first, second = Node("plant_a", context=context), Node("plant_b", context=context)
     got: list[list[float]] = []

@@ -97,7 +97,7 @@ class FtsmcGains:
     boundary: float
 
 
-DEFAULT_PID = PidGains((400.0, 400.0), (800.0, 800.0), (40.0, 40.0))
+DEFAULT_PID = PidGains((400.0, 400.0), (800.0, 800.0), (10.0, 10.0))  # the schema's defaults (within its bounds)
 DEFAULT_MRAC = MracGains((5.0, 5.0), (1.0, 1.0), 10.0, 20.0)
 DEFAULT_FTSMC = FtsmcGains((5.0, 5.0), (10.0, 10.0), (10.0, 10.0), 0.5, 0.01)
 

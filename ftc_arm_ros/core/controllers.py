@@ -17,7 +17,7 @@ eq. (14) over one step with s and tau_des frozen at the sample: since u = tau_de
 d(alpha_hat^2)/dt = 2 gamma s tau_des, so alpha_k = sqrt(alpha_{k-1}^2 + 2 dt gamma s_k tau_des_k).
 Using the newest sample (not the previous step's u) is what keeps the sampled adaptation
 loop stable: on the paper scenario at dt = 1 ms, forward Euler with the lagged u diverges
-from gamma = 200, this scheme stays bounded to gamma = 800 (README, "Adaptation").
+from gamma = 200, this scheme stays bounded to gamma = 900 with equal gains (docs/gain_bounds.md).
 The result is projected onto ``alpha_bounds``; a step that would drive the estimate
 through zero lands on the lower bound.
 """

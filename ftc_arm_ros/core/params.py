@@ -230,35 +230,55 @@ CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_
 EXECUTOR_NAMES: tuple[str, ...] = ("events", "single")
 """rclpy executors the nodes can run on (environment FTC_ARM_EXECUTOR; README, "Executor choice")."""
 
+GAIN_BOUNDS = "docs/gain_bounds.md"
+"""Where each gain's upper bound is argued and measured (paper arm, dt = 1 ms, margin about 2)."""
+
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("controller", "string", "ftc",
               "Control law: 'ftc' (eq. 13-14, adaptive effectiveness), 'ctc' (eq. 17, no FTC), or the "
               "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (README, 'Comparison methods')",
               choices=CONTROLLER_NAMES),
-    _pair("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s",
-          low=0.0, low_open=True),
-    _pair("ks", (1.0, 1.0), "Diagonal of Ks, the robust gain of eq. (11), N m s/rad",
-          low=0.0, low_open=True),
-    _pair("gamma", (1.0, 1.0), "Diagonal of Gamma, the adaptation gain of eq. (14)",
-          low=0.0, low_open=True),
+    _pair("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s; at most 400: "
+          f"the sampled ftc loop diverges from 827 at dt = 1 ms ({GAIN_BOUNDS})",
+          low=0.0, low_open=True, high=400.0),
+    _pair("ks", (1.0, 1.0), "Diagonal of Ks, the robust gain of eq. (11), N m s/rad; at most 10: "
+          f"dt ks (M^-1)_22 < 2 - dt lambda puts the sampled limit at 23 ({GAIN_BOUNDS})",
+          low=0.0, low_open=True, high=10.0),
+    _pair("gamma", (1.0, 1.0), "Diagonal of Gamma, the adaptation gain of eq. (14); at most 100: the "
+          f"sampled adaptation diverges from 276 on the paper scenario at dt = 1 ms ({GAIN_BOUNDS})",
+          low=0.0, low_open=True, high=100.0),
     _pair("alpha_bounds", (0.1, 1.0), "Projection interval [min, max] of alpha_hat",
           low=0.0, high=1.0, low_open=True),
     _pair("alpha_initial", (1.0, 1.0), "alpha_hat at start", low=0.0, high=1.0, low_open=True,
           required=False),
-    _pair("pid_kp", (400.0, 400.0), "PID+FC and MRAC-PID: proportional gain, N m/rad", low=0.0, required=False),
-    _pair("pid_ki", (800.0, 800.0), "PID+FC and MRAC-PID: integral gain, N m/(rad s)", low=0.0, required=False),
-    _pair("pid_kd", (40.0, 40.0), "PID+FC and MRAC-PID: derivative gain, N m s/rad", low=0.0, required=False),
-    _pair("mrac_gamma", (1.0, 1.0), "MRAC-PID: adaptation gain of theta", low=0.0, required=False),
+    _pair("pid_kp", (400.0, 400.0), "PID+FC and MRAC-PID: proportional gain, N m/rad; at most 8000: "
+          f"kp < 2 kd / dt is the sampled limit, 16400 for joint 2 ({GAIN_BOUNDS})",
+          low=0.0, high=8000.0, required=False),
+    _pair("pid_ki", (800.0, 800.0), "PID+FC and MRAC-PID: integral gain, N m/(rad s); at most 15000: "
+          f"joint 2 diverges from 38500 (joint 1's own limit is kp kd / M_11, {GAIN_BOUNDS})",
+          low=0.0, high=15000.0, required=False),
+    _pair("pid_kd", (10.0, 10.0), "PID+FC and MRAC-PID: derivative gain, N m s/rad; at most 11: "
+          f"dt kd (M^-1)_22 < 2 puts the sampled limit at 23 ({GAIN_BOUNDS})",
+          low=0.0, high=11.0, required=False),
+    _pair("mrac_gamma", (1.0, 1.0), "MRAC-PID: adaptation gain of theta; at most 300, the shipped "
+          f"value: MRAC-PID diverges from 386 ({GAIN_BOUNDS})",
+          low=0.0, high=300.0, required=False),
     ParamSpec("mrac_theta_max", "double", 10.0,
               "MRAC-PID: upper projection bound of theta (1/theta is the implied effectiveness)",
               low=1.0, required=False),
     ParamSpec("mrac_model_frequency", "double", 20.0,
-              "MRAC-PID: natural frequency of the critically damped reference model, rad/s",
-              low=0.0, low_open=True, required=False),
-    _pair("smc_lambda", (5.0, 5.0), "FTSMC-FC: slope of the sliding surface sigma = edot + Lambda e, 1/s",
-          low=0.0, low_open=True, required=False),
-    _pair("smc_k1", (10.0, 10.0), "FTSMC-FC: linear reaching gain, 1/s", low=0.0, required=False),
-    _pair("smc_k2", (10.0, 10.0), "FTSMC-FC: terminal (power) reaching gain", low=0.0, required=False),
+              "MRAC-PID: natural frequency of the critically damped reference model, rad/s; at most "
+              f"350: its semi-implicit Euler step is stable for w dt < 0.83 ({GAIN_BOUNDS})",
+              low=0.0, low_open=True, high=350.0, required=False),
+    _pair("smc_lambda", (5.0, 5.0), "FTSMC-FC: slope of the sliding surface sigma = edot + Lambda e, 1/s; "
+          f"at most 500: (smc_lambda + smc_k1) dt < 2 is the sampled limit ({GAIN_BOUNDS})",
+          low=0.0, low_open=True, high=500.0, required=False),
+    _pair("smc_k1", (10.0, 10.0), "FTSMC-FC: linear reaching gain, 1/s; at most 500: "
+          f"(smc_lambda + smc_k1) dt < 2 is the sampled limit ({GAIN_BOUNDS})",
+          low=0.0, high=500.0, required=False),
+    _pair("smc_k2", (10.0, 10.0), "FTSMC-FC: terminal (power) reaching gain; at most 500: its chattering "
+          f"passes arm_plant's max_command of 1000 N m from 1231 ({GAIN_BOUNDS})",
+          low=0.0, high=500.0, required=False),
     ParamSpec("smc_power", "double", 0.5, "FTSMC-FC: terminal power rho of |sigma|^rho",
               low=0.0, high=1.0, low_open=True, high_open=True, required=False),
     ParamSpec("smc_boundary", "double", 0.01, "FTSMC-FC: boundary layer phi of sat(sigma / phi), rad/s",

@@ -127,10 +127,15 @@ class SchemaParameters:
         node.add_post_set_parameters_callback(self._accepted)
         for spec in specs:
             default: Any = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+            ignore_override = False
             if spec.kind == "string_array" and not default:
                 default = Parameter.Type.STRING_ARRAY
+                # rclpy re-infers an override's type from its value, and [] comes out BYTE_ARRAY:
+                # an empty override is the (empty) default, declared as a string array
+                override = node._parameter_overrides.get(spec.name)
+                ignore_override = override is not None and override.value == []
             try:
-                param = node.declare_parameter(spec.name, default, descriptor(spec))
+                param = node.declare_parameter(spec.name, default, descriptor(spec), ignore_override=ignore_override)
             except ParameterException as exc:  # rclpy wraps the reason _validate gave
                 raise ConfigError(_reason(node.get_name(), exc)) from None
             self.values[spec.name] = validate(spec, ros_value(spec, param.value))
