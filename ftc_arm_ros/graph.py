@@ -98,7 +98,7 @@ def stop_on_signals() -> Iterator[None]:
 
 DISCOVERY_WAIT_S = 2.0
 """How long a bring-up looks for another graph on a domain where this host has participants."""
-CLASH_SETTLE_S = 0.5
+CLASH_SETTLE_S = 1.0
 """Once one node of another graph is seen, how long to go on listing the others for the message."""
 
 

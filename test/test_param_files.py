@@ -330,6 +330,17 @@ def test_the_config_loader_refuses_what_the_nodes_refuse(tmp_path: Path) -> None
         load_scenario(latin)
 
 
+def test_an_integer_for_a_double_is_refused_by_the_loader_and_by_the_node(tmp_path: Path, context: Any,
+                                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    from ftc_arm_ros.nodes import arm_plant
+
+    path = _paper_with(tmp_path, "dt: 0.001", "dt: 1")
+    with pytest.raises(ConfigError, match=r"arm_plant\.dt: 1 is read as an integer.*write 1\.0"):
+        load_scenario(path)
+    assert arm_plant.main(["arm_plant", "--ros-args", "--params-file", str(path)]) == 2  # the node: the same
+    assert "expecting type 'DOUBLE'" in capsys.readouterr().err
+
+
 def test_the_config_loader_keeps_empty_lists_and_strings(tmp_path: Path) -> None:
     doc = copy.deepcopy(paper_document())
     params(doc, "bag_recorder")["topics"] = []

@@ -166,9 +166,20 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
     assert estimate[0] < 0.95  # adapting: something to lose
     first.destroy_node()  # crashed after answering step 299; its plant did not get the command
 
+    recorder = Node("recorder", context=context)  # from here on: what a recorder gets of the restart
+    alphas: list[list[float]] = []
+    refs: list[JointState] = []
+    recorder.create_subscription(Float64MultiArray, topics.ALPHA_HAT,
+                                 lambda m: alphas.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
+    recorder.create_subscription(JointState, topics.REFERENCE, refs.append, STEP_QOS)
+    n = len(got)
     second = FtcControllerNode(context=context, parameter_overrides=overrides)
     assert second.law.alpha_hat == estimate and second.answered == 300
-    spin_until(context, [second, gen, probe], lambda: bool(second.trajectories) and pub.get_subscription_count() > 0)
+    spin_until(context, [second, gen, probe, recorder], lambda: bool(second.trajectories)
+               and pub.get_subscription_count() > 0 and len(refs) == 1)
+    # the restored answer's alpha_hat and reference once more (the kill may have cut them off), no command
+    assert alphas == [list(estimate)] and len(got) == n
+    assert refs[0].header.stamp == to_stamp(0.299) and list(refs[0].effort) == got[-1]
     last_x = (x[0], x[1], x[2], x[3])
     n = len(got)
     # independent truth: the core law on the same states, uninterrupted
@@ -194,7 +205,7 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
     x = last_x
     drive(second, range(300, 600))
     assert got == expected  # as if the controller had never gone
-    for node in (second, gen, probe):
+    for node in (second, gen, probe, recorder):
         node.destroy_node()
 
 

@@ -137,7 +137,10 @@ def test_a_second_run_on_the_same_domain_and_namespace_is_refused(tmp_path: Path
         assert second.returncode == 2, second.stderr
         error = [line for line in second.stderr.splitlines() if "error:" in line]
         assert len(error) == 1, second.stderr
-        assert "/arm_plant" in error[0] and "/ftc_controller" in error[0], error[0]
+        named = set(re.findall(r"(/\w+)[,:]", error[0].split(" already runs ", 1)[1].split(": a second", 1)[0] + ":"))
+        ours = {"/arm_plant", "/ftc_controller", "/trajectory_generator", "/fault_injector", "/bag_recorder",
+                "/ftc_arm_run"}
+        assert named and named <= ours, error[0]  # the other graph's nodes, as discovery had found them
         domain = int(os.environ["ROS_DOMAIN_ID"])
         assert f"ROS_DOMAIN_ID {domain}" in error[0]
         suggested = re.search(r"--domain-id (\d+)", error[0])

@@ -200,8 +200,8 @@ def surplus_answer(values: FloatArray, times_ns: IntArray, answered_ns: IntArray
     of /joint_states inside the answered span that ``answered_ns`` lacks); killed before it,
     the plant sent the state again and the restarted controller answered it again with the
     same alpha_hat (two equal messages in a row); at the end, the last one. The recorder's
-    timestamps (the latest sim time it had seen, rarely a step early) only break ties: the
-    candidate whose split agrees with them best wins.
+    timestamps (the latest sim time it had seen, now and then a step early) only break ties:
+    the candidate whose split makes the most of them equal to their reference's stamp wins.
     """
     n = int(answered_ns.size)
     candidates = {n}
@@ -212,9 +212,8 @@ def surplus_answer(values: FloatArray, times_ns: IntArray, answered_ns: IntArray
     candidates.update(int(i) for i in same.tolist() if i < n)
     if len(candidates) == 1:
         return n
-    step = int(np.median(np.diff(steps_ns))) if steps_ns.size > 1 else 1
-    off_a = np.abs(times_ns[:n] - answered_ns) > step  # alpha_hat[j] with reference[j]
-    off_b = np.abs(times_ns[1:n + 1] - answered_ns) > step  # alpha_hat[j + 1] with reference[j]
+    off_a = times_ns[:n] != answered_ns  # alpha_hat[j] with reference[j]
+    off_b = times_ns[1:n + 1] != answered_ns  # alpha_hat[j + 1] with reference[j]
     before = np.concatenate([[0], np.cumsum(off_a)])
     after = np.concatenate([np.cumsum(off_b[::-1])[::-1], [0]])
     return min(sorted(candidates), key=lambda i: int(before[i] + after[i]))

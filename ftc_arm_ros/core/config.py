@@ -88,10 +88,13 @@ class Scenario:
         return round(self.duration / self.plant.dt)
 
 
-def node_values(node: str, raw: dict[str, Any], where: str | None = None) -> dict[str, ParamValue]:
+def node_values(node: str, raw: dict[str, Any], where: str | None = None,
+                ros_typed: bool = False) -> dict[str, ParamValue]:
     """Validate one node's ``ros__parameters`` mapping against its schema.
 
     Unknown keys and missing required keys are errors; optional keys take their default.
+    ``ros_typed``: the values are typed as rcl types a file (:mod:`.rosyaml`), so an integer
+    where the schema wants a double is refused, as the node refuses it.
     """
     specs: tuple[ParamSpec, ...] = NODE_PARAMS[node]
     prefix = f"{where or node}."
@@ -113,8 +116,23 @@ def node_values(node: str, raw: dict[str, Any], where: str | None = None) -> dic
         elif raw[spec.name] is None and spec.kind == "string_array":  # rcl reads [] as "no value"; so do the nodes
             values[spec.name] = ()
         else:
+            if ros_typed:
+                _refuse_integers(spec, raw[spec.name], prefix)
             values[spec.name] = validate(spec, raw[spec.name], prefix)
     return values
+
+
+def _refuse_integers(spec: ParamSpec, value: object, prefix: str) -> None:
+    """Refuse an integer for a double: rcl reads ``5`` as one, and the node then refuses it."""
+    if spec.kind not in ("double", "double_array"):
+        return
+    items = value if isinstance(value, list) else [value]
+    ints = [v for v in items if isinstance(v, int) and not isinstance(v, bool)]
+    if ints:
+        fixed = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in items]
+        shown = fixed if isinstance(value, list) else fixed[0]
+        raise ConfigError(f"{prefix}{spec.name}: {value!r} is read as an integer{'s' if len(ints) > 1 else ''}, and "
+                          f"the node refuses that for a double parameter; write {shown!r}")
 
 
 def section_node(key: str) -> str:
@@ -278,18 +296,18 @@ def fault_from(v: dict[str, ParamValue]) -> StepFault:
     return StepFault(alpha_fault=cast(Pair, v["alpha_fault"]), fault_time=cast(float, v["fault_time"]))
 
 
-def scenario_from_mapping(document: object, source: str = "<config>") -> Scenario:
-    """Build a :class:`Scenario` from an already parsed parameter document."""
+def scenario_from_mapping(document: object, source: str = "<config>", ros_typed: bool = False) -> Scenario:
+    """Build a :class:`Scenario` from an already parsed parameter document (``ros_typed``: see :func:`node_values`)."""
     sections = _sections(document, source)
     for required in ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector"):
         if required not in sections:
             raise ConfigError(f"{source}: missing node section {required!r}")
-    plant_values = node_values("arm_plant", sections["arm_plant"])
+    plant_values = node_values("arm_plant", sections["arm_plant"], ros_typed=ros_typed)
     check_arm(plant_values, "arm_plant")
     plant = plant_from(plant_values)
-    traj = node_values("trajectory_generator", sections["trajectory_generator"])
+    traj = node_values("trajectory_generator", sections["trajectory_generator"], ros_typed=ros_typed)
     check_trajectory(traj)
-    rec = node_values("bag_recorder", sections.get("bag_recorder", {}))
+    rec = node_values("bag_recorder", sections.get("bag_recorder", {}), ros_typed=ros_typed)
     duration = cast(float, traj["duration"])
     if duration < plant.dt:
         raise ConfigError(
@@ -299,8 +317,8 @@ def scenario_from_mapping(document: object, source: str = "<config>") -> Scenari
         plant=plant,
         trajectory=trajectory_from(traj),
         duration=duration,
-        fault=fault_from(node_values("fault_injector", sections["fault_injector"])),
-        controller=controller_from(node_values("ftc_controller", sections["ftc_controller"])),
+        fault=fault_from(node_values("fault_injector", sections["fault_injector"], ros_typed=ros_typed)),
+        controller=controller_from(node_values("ftc_controller", sections["ftc_controller"], ros_typed=ros_typed)),
         recorder=RecorderConfig(
             output=cast(str, rec["output"]),
             storage=cast(str, rec["storage"]),
@@ -313,7 +331,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and check a parameter file; errors name the file, key, value and what is allowed."""
     p = Path(path)
     document = rosyaml.load(p, what="config file").document()  # typed as rcl types it for the nodes
-    scenario = scenario_from_mapping(document, str(p))
+    scenario = scenario_from_mapping(document, str(p), ros_typed=True)
     return replace(scenario, source=p)
 
 

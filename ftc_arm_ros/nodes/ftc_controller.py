@@ -151,6 +151,8 @@ class FtcControllerNode(Node):
         self._trajectory_nows: deque[float] = deque(maxlen=LATCHED_QOS.depth)
         """The "now" each received trajectory was read at (a zero stamp starts it then)."""
         self._replayed_nows: list[float] = []
+        self._resumed_answer: Answer | None = None
+        """Restored from a checkpoint: its alpha_hat and reference go out again once the recorder reads."""
         self._checkpoint = open_checkpoint(self, self.params.values, "ftc_controller",
                                            cast(str, self.params.values["controller"]), self._restore)
         self.create_timer(0.1, self._check_plant, clock=steady_clock())
@@ -168,6 +170,7 @@ class FtcControllerNode(Node):
         if snap.state["answered_before"]:
             t, q1, q2, v1, v2, a1, a2, u1, u2, *ref = rest
             self._last_answer = (t, (q1, q2, v1, v2), (a1, a2), (u1, u2), tuple(ref))
+            self._resumed_answer = self._last_answer
         self.resumed_at = self.last_t
         return f" at t = {self.last_t} s with alpha_hat {list(self.law.alpha_hat)}"
 
@@ -330,8 +333,28 @@ class FtcControllerNode(Node):
             missing += [f"{r} reading {pub.topic_name}" for r in missing_readers(self, pub, names, at_least)]
         return missing
 
+    def _record_resumed_answer(self) -> None:
+        """Send the restored last answer's alpha_hat and reference again (not its command).
+
+        The run was killed somewhere in that answer's three messages, and only the recorder
+        can have missed some: the command either reached the plant or will be asked for again.
+        Sent again as a pair, the bag holds one alpha_hat per reference as always (each step
+        keeps its first), and a step whose reference the kill cut off is not lost.
+        """
+        if self._resumed_answer is None or not self._outputs_ready():
+            return
+        t, _, alpha_hat, u, ref = self._resumed_answer
+        self._resumed_answer = None
+        self._alpha_msg.data = alpha_hat
+        self._alpha_pub.publish(self._alpha_msg)
+        r = self._ref_msg
+        r.header.stamp = to_stamp(t)
+        r.position, r.velocity, r.effort = ref[0:2], ref[2:4], u
+        self._ref_pub.publish(r)
+
     def _retry_pending(self) -> None:
-        if self._outputs_matched and self._pending is None:
+        self._record_resumed_answer()
+        if self._outputs_matched and self._pending is None and self._resumed_answer is None:
             self._retry_timer.cancel()
         elif self._pending is not None and self._outputs_ready():
             t, x = self._pending
@@ -351,6 +374,7 @@ class FtcControllerNode(Node):
         if not self._outputs_ready():
             self._pending = (t, x)  # answered by _retry_pending once the recorders have matched
             return
+        self._record_resumed_answer()  # before anything new goes out
         if self._is_last_answered(t, x):
             self._reanswer()
             return
