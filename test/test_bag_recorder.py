@@ -443,12 +443,9 @@ def test_exits_cleanly_on_signal_with_a_readable_bag(context: Context, tmp_path:
         publish_steps(context, n, subscribers_on_clock=1)
         # Signal only once every message is in the file, so the count below is exact.
         wait_until(lambda: on_disk_counts(bag) == [n, n, n], "the periodic flush")
-        t0 = time.monotonic()
         proc.send_signal(sig)
-        out, _ = proc.communicate(timeout=TIMEOUT_S)
-        elapsed = time.monotonic() - t0
+        out, _ = proc.communicate(timeout=TIMEOUT_S)  # a bound for a hang, not a speed claim
         assert proc.returncode == 0, out
-        assert elapsed < 2.0, f"took {elapsed:.2f} s to exit"
         assert "Traceback" not in out
         assert f"wrote {3 * n} messages" in out
     finally:

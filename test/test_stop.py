@@ -17,6 +17,7 @@ import subprocess
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -127,13 +128,14 @@ def test_a_stopped_run_leaves_no_node_running_and_a_closed_bag(how: str, tmp_pat
             assert info["status"] == "running"
 
 
-def test_a_second_run_on_the_same_domain_and_namespace_is_refused(tmp_path: Path) -> None:
+@pytest.mark.parametrize("layout", [[], ["--composed"]], ids=["separate", "composed"])
+def test_a_second_run_on_the_same_domain_and_namespace_is_refused(tmp_path: Path, layout: list[str]) -> None:
     config = _config(tmp_path, LONG_S)
     with _run(config, tmp_path / "first", tmp_path / "first.log") as first:
         _wait_stepping(first, tmp_path / "first", tmp_path / "first.log")
         second = subprocess.run([executable("ftc_arm"), "run", "--config", str(config), "--out",
-                                 str(tmp_path / "second")], capture_output=True, text=True, timeout=WAIT_S,
-                                start_new_session=True)
+                                 str(tmp_path / "second"), *layout], capture_output=True, text=True,
+                                timeout=WAIT_S, start_new_session=True)
         assert second.returncode == 2, second.stderr
         error = [line for line in second.stderr.splitlines() if "error:" in line]
         assert len(error) == 1, second.stderr
@@ -156,7 +158,10 @@ def small_disk(tmp_path: Path) -> Iterator[Path]:
         pytest.skip("mounting a tmpfs needs root")
     where = tmp_path / "small"
     where.mkdir()
-    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(where)], check=True)
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(where)],
+                             capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
     try:
         yield where
     finally:
@@ -186,3 +191,36 @@ def test_a_full_disk_stops_the_run_loudly_and_keeps_what_was_flushed(small_disk:
     shutil.copytree(out / "bag", copy)
     data = read_bag(recover_bag(copy).recovered, required=["joint_states"])  # the fault came later
     assert data.joint_states.t_ns[-1] * 1e-9 >= float(good.group(1)) - 1e-9
+
+
+def test_a_recorder_on_its_own_that_cannot_write_says_so_and_exits_3(small_disk: Path, context: Any) -> None:
+    """As ``ros2 run`` starts it: the failure on its console at once, and a non-zero exit."""
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from ftc_arm_ros import topics
+
+    from .test_bag_recorder import PUB_QOS, clock_msg, joint_msg, q_of, run_recorder, stamp_ns, stop
+
+    proc = run_recorder("-p", f"output:={small_disk / 'bag'}", "-p", "storage:=mcap")
+    node = Node("full_disk_publisher", context=context)
+    clock = node.create_publisher(Clock, topics.CLOCK, PUB_QOS)
+    js = node.create_publisher(JointState, topics.JOINT_STATES, PUB_QOS)
+    try:
+        deadline = time.monotonic() + WAIT_S
+        k = 0
+        while proc.poll() is None and time.monotonic() < deadline:  # until the disk is full
+            if js.get_subscription_count() and clock.get_subscription_count():
+                for _ in range(200):
+                    clock.publish(clock_msg(stamp_ns(k)))
+                    js.publish(joint_msg(stamp_ns(k), q_of(k), [0.0, 0.0], [0.0, 0.0]))
+                    k += 1
+            time.sleep(0.05)
+        out, _ = proc.communicate(timeout=WAIT_S)
+    finally:
+        stop(proc)
+    assert proc.returncode == 3, out[-3000:]
+    assert "Traceback" not in out
+    assert "No space left on device" in out and "nothing more is recorded" in out
+    assert re.search(r"the bag holds every message up to sim t = [0-9.]+ s|nothing was flushed to it", out)
