@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- Optional Fast DDS default participant profile (README, "Reliability"): a participant that
+<!-- Optional Fast DDS default participant profile (docs/reliability.md): a participant that
      stops announcing itself (a SIGKILLed node) is dropped after 2 s instead of Fast DDS's default
      20 s, so the graph notices a lost node quickly. Opt in with
      FASTRTPS_DEFAULT_PROFILES_FILE=<this file> for every process of the graph; not the default. -->

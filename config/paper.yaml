@@ -1,5 +1,5 @@
 # The paper scenario (Darajat et al. 2026): Table 1 arm, fault alpha = [0.5, 0.7] at 4 s, 10 s run.
-# Values the paper does not give are ours; README "Calibration" says why each was chosen.
+# Values the paper does not give are ours; docs/calibration.md says why each was chosen.
 # Sections are "/**/<node>": rcl applies them in any namespace (one file for every arm).
 /**/arm_plant:
   ros__parameters:
@@ -48,7 +48,7 @@
     gravity: 9.81
     coriolis: consistent
     wait_for_readers: [bag_recorder]  # the first answer waits for the recorder ([] without one)
-    # Comparison methods of Table 3 (README, "Comparison methods"; tools/tune_comparison.py):
+    # Comparison methods of Table 3 (docs/comparison_methods.md; tools/tune_comparison.py):
     # the same feedback budget as ftc (stiffness <= Ks Lambda, damping <= Ks + Lambda M_ii),
     # free parameters from a grid search for the lowest post-fault RMSE(q).
     pid_kp: [40.0, 40.0]

@@ -10,8 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from .core.config import Scenario
-from .core.simulation import SimulationResult, simulate
+from .core import Scenario, SimulationResult, simulate
 
 
 def offline(
@@ -95,9 +94,9 @@ def graph(
     """
     import tempfile
 
-    from .core.config import load_scenario
+    from .core import load_scenario
     from .graph import Progress, RunStats, isolated_env, run_composed, run_processes
-    from .nodes.common import EXECUTOR_ENV
+    from .nodes.lifecycle import EXECUTOR_ENV
 
     scenario = load_scenario(config)
     combos = [(e, lay) for e in executors for lay in layouts]
@@ -111,7 +110,7 @@ def graph(
                           f"({time.perf_counter() - started:.0f} s so far)", file=progress, flush=True)
                 run_dir = Path(tmp) / f"{i}-{n}"
                 bag = run_dir / "bag" if record else None
-                watch = Progress(duration=scenario.duration, dt=scenario.plant.dt, out=None)
+                watch = Progress(duration=scenario.duration, out=None)
                 old = os.environ.get(EXECUTOR_ENV)
                 os.environ[EXECUTOR_ENV] = executor
                 try:
@@ -197,13 +196,10 @@ def table3(
     """
     import tempfile
 
-    from .analysis.analyse import analyse_bag
+    from .analysis import analyse_bag, series_from_trace
     from .analysis.plots import fig5_comparison
-    from .analysis.runs import series_from_trace
+    from .core import CONTROLLER_NAMES, load_scenario, result_report
     from .core.comparison import total_variation_rate
-    from .core.config import load_scenario
-    from .core.params import CONTROLLER_NAMES
-    from .core.simulation import result_report
 
     scenario = load_scenario(config)
     t_f = scenario.fault.fault_time
@@ -226,7 +222,7 @@ def table3(
                 if progress is not None:
                     print(f"  table3 bench: graph run {i + 1}/{len(CONTROLLER_NAMES)} ({name})",
                           file=progress, flush=True)
-                watch = Progress(duration=scenario.duration, dt=scenario.plant.dt, out=None)
+                watch = Progress(duration=scenario.duration, out=None)
                 bag = Path(tmp) / name / "bag"
                 run_composed(config, [f"ftc_controller:controller:={name}"], watch, bag, quiet=True)
                 from_bag = analyse_bag(bag, name, t_f).report
@@ -241,8 +237,8 @@ def table3(
 
 def format_table3(result: dict[str, Any]) -> str:
     """Table 3 beside the paper's, then times, ratios, chattering and the graph check."""
+    from .analysis import table3 as table3_text
     from .analysis.paper import TABLE3
-    from .analysis.tables import table3 as table3_text
 
     methods = result["methods"]
     lines = [table3_text([m["report"] for m in methods.values()]), "",
@@ -296,7 +292,7 @@ def realtime(
             if pin_cpu is not None:
                 os.sched_setaffinity(burner.pid, {cpu})
             burners.append(burner)
-    watch = Progress(duration=duration, dt=dt, out=progress, collect_diagnostics=True)
+    watch = Progress(duration=duration, out=progress, collect_diagnostics=True)
     try:
         with tempfile.TemporaryDirectory(prefix="ftc_arm_rt_") as tmp:
             run_processes(config, overrides, watch, Path(tmp) / "bag", Path(tmp) / "logs", isolated_env(domain_id),
@@ -305,16 +301,16 @@ def realtime(
         for b in burners:
             b.kill()
             b.wait()
-    stats = watch.diagnostics.get("arm_plant: commands", {})
+    plant = watch.plant
     return {
         "duration_s": duration, "rate_hz": rate_hz, "period_ms": 1e3 * dt, "load_processes": len(burners),
         "pinned_cpu": pin_cpu,
-        "steps": int(stats.get("steps", "0")), "late_steps_pct": float(stats.get("late_steps_pct", "nan")),
-        "missing_commands": int(stats.get("missing_commands", "0")),
-        "latency_p50_ms": float(stats.get("latency_p50_ms", "nan")),
-        "latency_p99_ms": float(stats.get("latency_p99_ms", "nan")),
-        "watchdog_trips": int(stats.get("watchdog_trips", "0")),
-        "diverged": watch.diverged,
+        "steps": plant.steps, "late_steps_pct": plant.late_steps_pct,
+        "missing_commands": plant.missing_commands,
+        "latency_p50_ms": plant.latency_p50_ms,
+        "latency_p99_ms": plant.latency_p99_ms,
+        "watchdog_trips": plant.watchdog_trips,
+        "diverged": plant.diverged,
         "targets": {"late_steps_pct": 1.0, "latency_p99_ms": 1e3 * dt},
     }
 

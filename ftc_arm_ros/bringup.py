@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .core.errors import FtcArmError
+from .core import FtcArmError
 
 NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
 """Every node of a run, in the order ``ftc_arm run`` starts them (the gates make any order work)."""

@@ -11,11 +11,16 @@ from pathlib import Path
 from typing import Any
 
 from . import bench, topics
-from .analysis.tables import table2, table3
-from .core.config import default_config_path, load_scenario
-from .core.errors import FtcArmError
-from .core.params import CONTROLLER_NAMES, EXECUTOR_NAMES
-from .core.simulation import result_report, simulate
+from .analysis import table2, table3
+from .core import (
+    CONTROLLER_NAMES,
+    EXECUTOR_NAMES,
+    FtcArmError,
+    default_config_path,
+    load_scenario,
+    result_report,
+    simulate,
+)
 
 
 def _add_config(p: argparse.ArgumentParser) -> None:
@@ -74,7 +79,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if bag.exists():
         raise FtcArmError(f"--out: {bag} already exists; choose a new folder (bags are never overwritten)")
     out.mkdir(parents=True, exist_ok=True)
-    progress = Progress(duration=scenario.duration, dt=scenario.plant.dt)
+    progress = Progress(duration=scenario.duration)
     where = "network-wide discovery" if args.network else "discovery limited to localhost"
     mode = "one composed process" if args.composed else "separate processes"
     if args.pin is not None:
@@ -262,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", nargs="+", choices=CONTROLLER_NAMES, default=["ftc"],
         help="control law(s) to run (default: ftc)",
     )
-    p_sim.add_argument("--json", action="store_true", help="print the metrics as JSON (DESIGN.md section 6 keys)")
+    p_sim.add_argument("--json", action="store_true", help="print the metrics as JSON (keys: docs/analysis.md)")
     p_sim.set_defaults(func=_cmd_sim)
 
     p_run = sub.add_parser("run", help="run the node graph on the scenario, record a bag, print Tables 2 and 3")
@@ -278,12 +283,13 @@ def build_parser() -> argparse.ArgumentParser:
                             "the arm keeps its own sim clock (NS/clock), so several arms share one domain")
     p_run.add_argument("--pin", type=int, metavar="CPU", default=None,
                        help="separate processes: run arm_plant and ftc_controller (which take turns in "
-                            "lockstep) on this CPU and the other nodes on the others; faster here, see README")
+                            "lockstep) on this CPU and the other nodes on the others; faster here "
+                            "(docs/benchmarks.md)")
     p_run.add_argument("--respawn", type=int, metavar="N", default=0,
                        help="separate processes: restart arm_plant, ftc_controller, fault_injector or "
                             "trajectory_generator when it dies, up to N times each; it resumes the run from "
                             "its checkpoint in DIR/checkpoints, which the nodes then write (a cost: see "
-                            "README); default 0: a death ends the run")
+                            "docs/reliability.md); default 0: a death ends the run")
     p_run.set_defaults(func=_cmd_run)
 
     p_metrics = sub.add_parser(
@@ -300,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_metrics.add_argument("--namespace", default=None, metavar="NS",
                            help="the arm whose topics to read (default: the one arm the bag holds)")
     p_metrics.add_argument("--json", action="store_true",
-                           help="print the metrics as JSON (DESIGN.md section 6 keys, and span_s, duration_s, gaps, "
+                           help="print the metrics as JSON (keys in docs/analysis.md: span_s, duration_s, gaps, "
                                 "complete: how much of the run the bag covers)")
     p_metrics.add_argument("--plots", type=Path, metavar="DIR",
                            help="write fig3_tracking.png, fig4_alpha_hat.png, fig5_comparison.png and "

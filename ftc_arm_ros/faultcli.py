@@ -22,9 +22,9 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from . import topics
-from .core.errors import ConfigError, FtcArmError
+from .core import ConfigError, FtcArmError
 from .core.params import FAULT_PARAMS, validate
-from .nodes.common import LATCHED_QOS
+from .nodes.qos import LATCHED_QOS
 
 INJECTOR = "fault_injector"
 """The injector's node name, relative to its namespace."""

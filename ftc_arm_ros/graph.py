@@ -31,16 +31,12 @@ from sensor_msgs.msg import JointState
 
 from . import domain, topics
 from .bringup import CHECKPOINTED, CLOCK_REMAP, RESPAWNABLE, WATCHER, NodeStart, graph_nodes, split_overrides
-from .core.errors import FtcArmError
-from .nodes.common import (
-    CLOCK_QOS,
-    PARENT_PID_ENV,
-    STATUS_QOS,
-    STEP_QOS,
-    from_stamp,
-    make_executor,
-    steady_clock,
-)
+from .core import FtcArmError, from_stamp
+from .nodes import plant_status
+from .nodes.lifecycle import PARENT_PID_ENV, make_executor
+from .nodes.plant_status import PlantStatus
+from .nodes.qos import CLOCK_QOS, STATUS_QOS, STEP_QOS
+from .nodes.stamps import steady_clock
 from .nodes.streams import ALARM_KEY
 
 
@@ -207,7 +203,6 @@ class Progress:
     """
 
     duration: float
-    dt: float
     out: IO[str] | None = sys.stderr
     sim_time: float = -1.0
     finished: bool = False
@@ -246,9 +241,14 @@ class Progress:
         return self.finished and (not self.collect_diagnostics or self._diagnostics_after_end)
 
     @property
+    def plant(self) -> PlantStatus:
+        """The figures of the plant's latest "commands" status (defaults before one has come)."""
+        return plant_status.parse(self.diagnostics.get(plant_status.status_name(), {}))
+
+    @property
     def diverged(self) -> bool:
         """The plant reported steps it refused because the integration broke down (a runaway arm)."""
-        return int(self.diagnostics.get("arm_plant: commands", {}).get("refused_steps", "0")) > 0
+        return self.plant.diverged
 
     def on_clock(self, msg: ClockMsg) -> None:
         """Advance the sim time seen."""
@@ -322,7 +322,7 @@ class Progress:
             return
         for status in msg.status:
             self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
-        if self.finished and any(s.name.split(": ", 1)[0].endswith("arm_plant") for s in msg.status):
+        if self.finished and any(s.name.split(": ", 1)[0].endswith(plant_status.PLANT_NODE) for s in msg.status):
             self._diagnostics_after_end = True
 
     def _ours(self, status_name: str) -> bool:
@@ -672,7 +672,7 @@ def pin(pid: int, name: str, cpu: int) -> None:
     """CPU affinity of a just-started node: the lockstep pair on ``cpu``, the others elsewhere.
 
     In lockstep the plant and the controller take turns, so one CPU serves both, and a wake-up
-    on the same CPU is cheaper than one across CPUs (README, "Speed"). Set right after the
+    on the same CPU is cheaper than one across CPUs (docs/benchmarks.md). Set right after the
     process starts, before it creates its DDS threads, which inherit it.
     """
     allowed = os.sched_getaffinity(0)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 from .bringup import CLOCK_REMAP, NODE_EXECUTABLES, NodeStart, graph_nodes
-from .core.params import CONTROLLER_NAMES
+from .core import CONTROLLER_NAMES
 
 PACKAGE = "ftc_arm_ros"
 REGENERATE = "python -m ftc_arm_ros.launch_file > launch/ftc_arm.launch.xml"
@@ -107,7 +107,7 @@ def _node(start: NodeStart, condition: tuple[str, str] | None) -> Iterator[str]:
     # (get_attr(data_type=None), type_utils.coerce_to_type), as rcl reads `-p name:=value`.
     # value="[]" stays an empty list through ParameterValue and evaluate_parameter_dict and is
     # written to the node's parameter file as `[]` (evaluate_parameters.py), which rcl hands the
-    # node as "not set": nodes/common.py's ros_value reads that as the empty string array
+    # node as "not set": nodes/parameters.py's ros_value reads that as the empty string array
     # (test_launch.py checks this against rcl: test_launch_parameters_override_the_parameter_file_in_rcl).
     yield f"      <param{_attrs([('from', '$(var params_file)')])}/>"
     for name, value in (USE_SIM_TIME, *start.parameters):

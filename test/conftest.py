@@ -34,6 +34,32 @@ root_topics: Any = types.SimpleNamespace(
 holds. Bag tests import it as ``topics``."""
 PAPER_YAML = REPO / "config" / "paper.yaml"
 
+CATEGORIES = ("unit", "graph", "colcon", "crash")
+"""The test categories (markers registered in setup.cfg): every test carries exactly one."""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    registered = {line.split(":", 1)[0].strip() for line in config.getini("markers")}
+    missing = [c for c in CATEGORIES if c not in registered]
+    if missing:
+        raise pytest.UsageError(f"markers {missing} are not registered in setup.cfg [tool:pytest] markers")
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects: `pytest -m unit` fails on an unmarked module too
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Refuse a test without exactly one category marker, so a new module cannot slip through unmarked."""
+    wrong: dict[str, list[str]] = {}
+    for item in items:
+        found = sorted({m.name for m in item.iter_markers() if m.name in CATEGORIES})
+        if len(found) != 1:
+            wrong.setdefault(item.nodeid.split("::", 1)[0], found)
+    if wrong:
+        lines = [f"  {path}: {', '.join(found) or 'none'}" for path, found in sorted(wrong.items())]
+        raise pytest.UsageError(
+            f"every test needs exactly one of the markers {', '.join(CATEGORIES)}, usually a module-level "
+            "`pytestmark = pytest.mark.<marker>` (`pytest --markers` says which is which); these have:\n"
+            + "\n".join(lines))
+
 
 def stop_processes(procs: Mapping[str, subprocess.Popen[Any]], grace_s: float = 15.0) -> dict[str, int]:
     """SIGINT (a node's clean shutdown) to each, then SIGKILL what lingers: no process outlives its test.

@@ -12,6 +12,8 @@ import pytest
 
 from ftc_arm_ros.analysis.runs import surplus_answer
 
+pytestmark = pytest.mark.unit
+
 STEP = 1_000_000
 N = 400
 K = 237

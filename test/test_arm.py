@@ -17,6 +17,8 @@ from ftc_arm_ros.core.arm import (
     mass_matrix,
 )
 
+pytestmark = pytest.mark.unit
+
 TABLE1 = ArmModel(ArmParams())
 GRID = [np.array(q) for q in itertools.product(np.linspace(-math.pi, math.pi, 9), repeat=2)]
 RNG = np.random.default_rng(7)

@@ -33,10 +33,12 @@ from ftc_arm_ros.analysis.runs import series_from_bag, true_alpha
 from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.simulation import SimulationResult, result_report, simulate
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder
-from ftc_arm_ros.nodes.common import LATCHED_QOS
+from ftc_arm_ros.nodes.qos import LATCHED_QOS
 
 from .conftest import root_topics as topics
 from .test_bag_recorder import PUB_QOS, STORAGES, clock_msg, joint_msg, recorder, spin_until, stamp_ns
+
+pytestmark = pytest.mark.graph
 
 
 def plain(msg: Any, msgtype: str) -> Any:

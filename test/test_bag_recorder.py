@@ -36,11 +36,14 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ftc_arm_ros.analysis.bag import read_bag
-from ftc_arm_ros.core.errors import BagError, ConfigError
+from ftc_arm_ros.analysis.errors import BagError
+from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder, stamped
-from ftc_arm_ros.nodes.common import LATCHED_QOS
+from ftc_arm_ros.nodes.qos import LATCHED_QOS
 
 from .conftest import root_topics as topics
+
+pytestmark = pytest.mark.crash
 
 REPO = Path(__file__).resolve().parents[1]
 STORAGES = ("mcap", "sqlite3")

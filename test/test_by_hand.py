@@ -28,9 +28,12 @@ from ftc_arm_ros.bringup import NODE_EXECUTABLES
 from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import result_report, simulate
 from ftc_arm_ros.graph import executable
-from ftc_arm_ros.nodes.common import STATUS_QOS, make_executor
+from ftc_arm_ros.nodes.lifecycle import make_executor
+from ftc_arm_ros.nodes.qos import STATUS_QOS
 
 from .conftest import PAPER_YAML, params, stop_processes
+
+pytestmark = pytest.mark.graph
 
 WORST = ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector", "bag_recorder")
 """The plant first and the recorder last: the order that lost steps before the gates."""

@@ -18,6 +18,8 @@ from ftc_arm_ros.core.simulation import applied_torque, make_controller
 
 from .conftest import scenario_with
 
+pytestmark = pytest.mark.unit
+
 
 def test_a_record_reads_back_exactly_and_a_shorter_one_hides_the_stale_tail(tmp_path: Path) -> None:
     path = tmp_path / "node.ckpt"

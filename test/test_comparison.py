@@ -25,6 +25,8 @@ from ftc_arm_ros.core.simulation import result_report, simulate
 
 from .conftest import scenario_with
 
+pytestmark = pytest.mark.unit
+
 METHODS = ("pid_fc", "mrac_pid", "ftsmc_fc")
 
 

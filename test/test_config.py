@@ -14,6 +14,8 @@ from ftc_arm_ros.core.params import NODE_PARAMS, validate
 
 from .conftest import PAPER_YAML, paper_document, params
 
+pytestmark = pytest.mark.unit
+
 
 def _with(node: str, key: str, value: Any) -> dict[str, Any]:
     doc = copy.deepcopy(paper_document())

@@ -15,6 +15,8 @@ from ftc_arm_ros.core.simulation import make_controller, simulate
 
 from .conftest import scenario_with
 
+pytestmark = pytest.mark.unit
+
 NO_DISTURBANCE = {"arm_plant__disturbance_amplitude": [0.0, 0.0]}
 
 
@@ -76,7 +78,7 @@ def test_alpha_hat_never_leaves_tight_bounds() -> None:
 
 
 def test_large_adaptation_gain_stays_bounded() -> None:
-    # Forward Euler with the lagged command diverges here from gamma = 200 (README, Adaptation).
+    # Forward Euler with the lagged command diverges here from gamma = 200 (docs/design.md, "Integrating alpha_hat").
     sc = scenario_with()  # past the schema's bound of 100 (docs/gain_bounds.md): the core runs it as given
     c = sc.controller
     sc = replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=(400.0, 400.0))))

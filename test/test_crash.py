@@ -24,10 +24,14 @@ from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.analyse import analyse_bag
 from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import result_report, simulate
+from ftc_arm_ros.core.stamps import from_stamp
 from ftc_arm_ros.graph import GraphError, Progress, executable, isolated_env, ros_args, run_processes
-from ftc_arm_ros.nodes.common import STEP_QOS, from_stamp, make_executor
+from ftc_arm_ros.nodes.lifecycle import make_executor
+from ftc_arm_ros.nodes.qos import STEP_QOS
 
 from .conftest import PAPER_YAML, params
+
+pytestmark = pytest.mark.crash
 
 
 def _crash_env(offset: int) -> dict[str, str]:
@@ -61,7 +65,7 @@ def _pids_of(name: str, config: Path) -> list[int]:
 @pytest.mark.parametrize("victim", ["ftc_controller", "bag_recorder"])
 def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Path, victim: str) -> None:
     config = _config(tmp_path, 30.0)
-    progress = Progress(duration=30.0, dt=1e-3, out=None)
+    progress = Progress(duration=30.0, out=None)
 
     def killer() -> None:
         deadline = time.monotonic() + 60
@@ -167,7 +171,7 @@ def test_a_respawned_node_resumes_the_run_exactly(tmp_path: Path, victim: str) -
     """SIGKILL mid-run, after the fault and while alpha_hat is still moving; ``--respawn`` restarts the
     node from its checkpoint. The bag must give the offline core's run of the same scenario."""
     config = _config(tmp_path, 6.0)
-    progress = Progress(duration=6.0, dt=1e-3, out=None)
+    progress = Progress(duration=6.0, out=None)
     killed: list[int] = []
 
     def killer() -> None:

@@ -21,6 +21,8 @@ from rclpy.node import Node
 from ftc_arm_ros.bringup import NODE_EXECUTABLES
 from ftc_arm_ros.graph import executable, isolated_env, ros_args
 
+pytestmark = pytest.mark.graph
+
 REPO = Path(__file__).resolve().parents[1]
 PAPER_YAML = REPO / "config" / "paper.yaml"
 HANG_S = 30.0

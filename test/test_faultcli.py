@@ -18,9 +18,12 @@ from ftc_arm_ros import faultcli, topics
 from ftc_arm_ros.cli import main
 from ftc_arm_ros.faultcli import FaultCallError, fault_command
 from ftc_arm_ros.graph import executable, ros_args
-from ftc_arm_ros.nodes.common import LATCHED_QOS, make_executor
+from ftc_arm_ros.nodes.lifecycle import make_executor
+from ftc_arm_ros.nodes.qos import LATCHED_QOS
 
 from .conftest import PAPER_YAML, stop_processes
+
+pytestmark = pytest.mark.graph
 
 DEADLINE_S = 20.0
 """How long a condition may take to come true: generous, so a loaded machine does not fail a test."""

@@ -32,9 +32,12 @@ from ftc_arm_ros import topics
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.core.params import CONTROLLER_PARAMS, FAULT_PARAMS, PLANT_PARAMS, ParamSpec, validate
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
-from ftc_arm_ros.nodes.common import LATCHED_QOS, STEP_QOS, make_executor
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
+from ftc_arm_ros.nodes.lifecycle import make_executor
+from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
+
+pytestmark = pytest.mark.graph
 
 SEED = int(os.environ.get("FTC_ARM_FUZZ_SEED", "20261212"))
 MAX_COMMAND = 1000.0

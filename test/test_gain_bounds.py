@@ -27,6 +27,8 @@ from ftc_arm_ros.core.simulation import simulate
 
 from .conftest import PAPER_YAML, scenario_with
 
+pytestmark = pytest.mark.graph
+
 SPECS = {s.name: s for s in CONTROLLER_PARAMS}
 MAX_COMMAND = float(next(s for s in PLANT_PARAMS if s.name == "max_command").default)  # type: ignore[arg-type]
 """arm_plant drops commands above this (N m): a law that needs more is unusable in the graph."""

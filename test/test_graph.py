@@ -16,6 +16,8 @@ from ftc_arm_ros.graph import Progress, isolated_env, run_composed, run_processe
 
 from .conftest import PAPER_YAML, scenario_with
 
+pytestmark = pytest.mark.graph
+
 SHORT = 4.5  # long enough to cross the fault at 4 s
 
 
@@ -43,7 +45,7 @@ def _assert_bag_matches_core(bag: Path, controller: str) -> None:
 
 @pytest.mark.parametrize("controller", CONTROLLER_NAMES)
 def test_composed_run_reproduces_the_core(tmp_path: Path, controller: str) -> None:
-    progress = Progress(duration=SHORT, dt=1e-3, out=None, collect_states=True)
+    progress = Progress(duration=SHORT, out=None, collect_states=True)
     run_composed(PAPER_YAML, _overrides(controller), progress, tmp_path / "bag")
     _assert_bag_matches_core(tmp_path / "bag", controller)
     # the watcher's own view of /joint_states agrees too
@@ -55,7 +57,7 @@ def test_composed_run_reproduces_the_core(tmp_path: Path, controller: str) -> No
 
 def test_a_composed_run_without_a_recorder_steps_to_the_end_against_the_core() -> None:
     # the controller's wait_for_readers is overridden to [] here, which rclpy would read as a byte array
-    progress = Progress(duration=SHORT, dt=1e-3, out=None, collect_states=True)
+    progress = Progress(duration=SHORT, out=None, collect_states=True)
     run_composed(PAPER_YAML, _overrides("ftc"), progress, None)
     sim = simulate(scenario_with(trajectory_generator__duration=SHORT), "ftc").trace
     states = np.array(progress.states)
@@ -65,7 +67,7 @@ def test_a_composed_run_without_a_recorder_steps_to_the_end_against_the_core() -
 
 def test_two_composed_runs_give_identical_bag_contents(tmp_path: Path) -> None:
     for name in ("a", "b"):
-        run_composed(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, dt=1e-3, out=None), tmp_path / name)
+        run_composed(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, out=None), tmp_path / name)
     a, b = read_bag(tmp_path / "a"), read_bag(tmp_path / "b")
     np.testing.assert_array_equal(a.joint_states.q, b.joint_states.q)
     np.testing.assert_array_equal(a.reference.u, b.reference.u)
@@ -74,7 +76,7 @@ def test_two_composed_runs_give_identical_bag_contents(tmp_path: Path) -> None:
 
 def test_separate_processes_reproduce_the_core(tmp_path: Path) -> None:
     env = isolated_env(int(os.environ["ROS_DOMAIN_ID"]))
-    stats = run_processes(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, dt=1e-3, out=None),
+    stats = run_processes(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, out=None),
                           tmp_path / "bag", tmp_path / "logs", env)
     assert stats.codes == dict.fromkeys(
         ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"), 0)

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from ftc_arm_ros.analysis.bag import read_bag
@@ -20,6 +21,8 @@ from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import simulate
 
 from .conftest import PAPER_YAML, params
+
+pytestmark = pytest.mark.graph
 
 
 def test_two_graphs_on_two_domains_run_side_by_side(tmp_path: Path) -> None:

@@ -26,6 +26,8 @@ from ftc_arm_ros.core.config import default_config_path
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.launch_file import REGENERATE, render_launch_xml
 
+pytestmark = pytest.mark.graph
+
 REPO = Path(__file__).resolve().parents[1]
 LAUNCH_XML = REPO / "launch" / "ftc_arm.launch.xml"
 LAUNCH_PY = REPO / "launch" / "ftc_arm.launch.py"
@@ -461,7 +463,7 @@ def _seen_by_node(node: Started, argv: list[str]) -> tuple[str, dict[str, Any]]:
                 if isinstance(got, (array.array, tuple)):
                     got = list(got)
                 # An empty YAML list reaches the node as "not set": the nodes read that as the
-                # empty string array (nodes/common.py, ros_value).
+                # empty string array (nodes/parameters.py, ros_value).
                 seen[name] = [] if got is None and isinstance(value, list) else got
             return ros_node.get_fully_qualified_name(), seen
         finally:

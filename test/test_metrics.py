@@ -10,6 +10,8 @@ import pytest
 from ftc_arm_ros.core.errors import MetricsError
 from ftc_arm_ros.core.metrics import estimation_metrics, report, settling_times, tracking_metrics
 
+pytestmark = pytest.mark.unit
+
 # 0..5 s at 1 s steps; fault at 2 s; SS window = last 2 s -> t in {3, 4, 5}
 T = np.arange(6.0)
 Q_REF = np.zeros((6, 2))

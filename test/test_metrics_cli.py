@@ -1,4 +1,4 @@
-"""ftc_arm metrics: from bags to the tables, the JSON of DESIGN.md and the figures.
+"""ftc_arm metrics: from bags to the tables, the metrics JSON (docs/analysis.md) and the figures.
 
 One composed graph run of a short scenario gives the bag; ``ftc_arm sim`` on the same
 scenario is the independent value the bag's metrics must reproduce.
@@ -18,6 +18,8 @@ from ftc_arm_ros.graph import Progress, run_composed
 
 from .conftest import PAPER_YAML, params
 
+pytestmark = pytest.mark.graph
+
 DURATION = 4.5  # crosses the fault at 4 s and leaves 0.5 s after it
 FAULT = 4.0
 COVERAGE_KEYS = {"span_s", "duration_s", "gaps", "complete"}
@@ -32,7 +34,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     params(doc, "trajectory_generator")["duration"] = DURATION
     config = root / "short.yaml"
     config.write_text(yaml.safe_dump(doc))
-    run_composed(config, ["ftc_controller:controller:=ftc"], Progress(duration=DURATION, dt=1e-3, out=None),
+    run_composed(config, ["ftc_controller:controller:=ftc"], Progress(duration=DURATION, out=None),
                  root / "run" / "bag", quiet=True)
     return config, root / "run" / "bag"
 

@@ -21,10 +21,14 @@ from ftc_arm_ros import topics
 from ftc_arm_ros.core.arm import ArmModel, ArmParams, gravity_vector
 from ftc_arm_ros.core.faults import StepFault
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
-from ftc_arm_ros.nodes.common import LATCHED_QOS, STEP_QOS, make_executor, to_stamp
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
+from ftc_arm_ros.nodes.lifecycle import make_executor
+from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
+from ftc_arm_ros.nodes.stamps import to_stamp
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
+
+pytestmark = pytest.mark.graph
 
 
 def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], bool], timeout: float = 10.0) -> None:

@@ -13,12 +13,17 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.unit
+
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE_XML = REPO / "package.xml"
 SETUP_PY = REPO / "setup.py"
 RUNTIME_DIRS = ("ftc_arm_ros", "launch")
 TEST_DIRS = ("test", "tools")
-OWN_MODULES = frozenset({"ftc_arm_ros", "test"})
+OWN_MODULES = frozenset({"ftc_arm_ros", "test"} | {p.stem for p in (REPO / "tools").glob("*.py")})
+"""This package's modules; the tools import each other as scripts (their folder on sys.path)."""
 
 # Top-level module -> its rosdep key. ROS packages keep their name; Python libraries use the keys
 # of rosdistro's rosdep/python.yaml (``python3-<name>-pip`` for PyPI-only ones).

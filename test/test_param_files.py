@@ -23,6 +23,8 @@ from ftc_arm_ros.core.params import PLANT_PARAMS
 
 from .conftest import PAPER_YAML, paper_document, params, stop_processes
 
+pytestmark = pytest.mark.graph
+
 Reading = dict[str, tuple[str, Any]]
 
 GOOD: dict[str, str] = {

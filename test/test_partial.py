@@ -27,6 +27,8 @@ from ftc_arm_ros.core.simulation import Trace, simulate
 from .conftest import paper_document, params
 from .conftest import root_topics as topics
 
+pytestmark = pytest.mark.unit
+
 TS = get_typestore(Stores.ROS2_JAZZY)
 JS, ARRAY = "sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray"
 DT_NS = 1_000_000  # the paper's dt = 1 ms

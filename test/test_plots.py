@@ -11,13 +11,15 @@ from types import MappingProxyType
 import numpy as np
 import pytest
 
-from ftc_arm_ros.analysis.bag import BagData, JointStates, Reference, Series, read_bag
+from ftc_arm_ros.analysis.bag import BagData, JointStates, ReferenceSeries, Series, read_bag
+from ftc_arm_ros.analysis.errors import BagError, PlotError
 from ftc_arm_ros.analysis.runs import RunSeries, default_label, series_from_bag, series_from_trace, true_alpha
 from ftc_arm_ros.core.config import Scenario
-from ftc_arm_ros.core.errors import BagError, PlotError
 from ftc_arm_ros.core.simulation import Trace, simulate
 
 from .conftest import PAPER_YAML, REPO, scenario_with
+
+pytestmark = pytest.mark.graph
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -209,7 +211,7 @@ def _bag_from_trace(tr: Trace, fault_time: float, alpha_fault: tuple[float, floa
     pad = np.full((extra.size, 2), 9.0)
     js = JointStates(js_ns[order], js_ns[order] / 1e9, np.vstack([tr.q, pad])[order],
                      np.vstack([tr.qdot, pad])[order], np.vstack([tr.tau, pad])[order], ("joint1", "joint2"))
-    ref = Reference(ns, ns / 1e9, tr.q_ref, tr.qdot_ref, tr.u, ("joint1", "joint2"))
+    ref = ReferenceSeries(ns, ns / 1e9, tr.q_ref, tr.qdot_ref, tr.u, ("joint1", "joint2"))
     fault_ns = round(fault_time * 1e9)
     eff = Series(np.array([0, fault_ns]), np.array([0.0, fault_time]), np.array([[1.0, 1.0], alpha_fault]))
     empty = Series(np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 0)))
@@ -258,7 +260,7 @@ def test_series_from_a_recorded_run_agrees_with_the_core(tmp_path: Path) -> None
 
     duration = 4.5
     run_composed(PAPER_YAML, ["ftc_controller:controller:=ftc", f"trajectory_generator:duration:={duration}"],
-                 Progress(duration=duration, dt=1e-3, out=None), tmp_path / "bag")
+                 Progress(duration=duration, out=None), tmp_path / "bag")
     sc = scenario_with(trajectory_generator__duration=duration)
     tf = sc.fault.fault_time
     ours = series_from_bag(read_bag(tmp_path / "bag"), "ftc", tf)

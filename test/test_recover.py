@@ -32,10 +32,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ftc_arm_ros.analysis.bag import read_bag
+from ftc_arm_ros.analysis.errors import BagError
 from ftc_arm_ros.analysis.recover import needs_recovery, recover_bag, recovered_path, scan_mcap
-from ftc_arm_ros.core.errors import BagError
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE
-from ftc_arm_ros.nodes.common import LATCHED_QOS
+from ftc_arm_ros.nodes.qos import LATCHED_QOS
 
 from .conftest import root_topics as topics
 from .test_bag_recorder import (
@@ -52,6 +52,8 @@ from .test_bag_recorder import (
     stop,
     wait_until,
 )
+
+pytestmark = pytest.mark.crash
 
 JS = "sensor_msgs/msg/JointState"
 

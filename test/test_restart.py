@@ -29,13 +29,18 @@ from ftc_arm_ros.core.config import controller_from
 from ftc_arm_ros.core.errors import CheckpointError
 from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams
 from ftc_arm_ros.core.simulation import applied_torque, make_controller
+from ftc_arm_ros.core.stamps import from_stamp
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
-from ftc_arm_ros.nodes.common import LATCHED_QOS, STEP_QOS, from_stamp, make_executor, to_stamp
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode, parse_trajectory
+from ftc_arm_ros.nodes.lifecycle import make_executor
+from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
+from ftc_arm_ros.nodes.stamps import to_stamp
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator, trajectory_message
 
 from .test_nodes import command_probe, controller_probe, spin_until, state_msg
+
+pytestmark = pytest.mark.graph
 
 
 class Spinner:

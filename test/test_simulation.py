@@ -15,6 +15,8 @@ from ftc_arm_ros.core.simulation import result_report, simulate
 
 from .conftest import scenario_with
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def reports(paper: Scenario) -> dict[str, dict[str, Any]]:

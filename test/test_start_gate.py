@@ -17,11 +17,14 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from ftc_arm_ros import topics
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
-from ftc_arm_ros.nodes.common import CLOCK_QOS, LATCHED_QOS, STATUS_QOS, STEP_QOS, to_stamp
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
+from ftc_arm_ros.nodes.qos import CLOCK_QOS, LATCHED_QOS, STATUS_QOS, STEP_QOS
+from ftc_arm_ros.nodes.stamps import to_stamp
 
 from .test_nodes import controller_probe, spin_until, state_msg
+
+pytestmark = pytest.mark.graph
 
 
 def _reader(context: rclpy.Context, name: str, topic: str) -> Node:
@@ -131,7 +134,7 @@ def test_the_bringup_stops_the_recorder_only_once_it_has_every_step() -> None:
     """The end of a run waits for the recorder's counts, not for a fixed delay."""
     from ftc_arm_ros.graph import Progress
 
-    progress = Progress(duration=1.0, dt=1e-3, out=None)
+    progress = Progress(duration=1.0, out=None)
     progress.on_status(_status("ftc_controller: trajectory", {"state": "ended", "answered": "3"}))
     assert progress.finished and progress.answered == 3
     behind = {"/joint_states": "4", "/ftc_controller/reference": "2", "/ftc_controller/alpha_hat": "3",

@@ -23,9 +23,11 @@ import pytest
 import yaml
 
 from ftc_arm_ros.graph import executable
-from ftc_arm_ros.nodes.common import PARENT_PID_ENV
+from ftc_arm_ros.nodes.lifecycle import PARENT_PID_ENV
 
 from .conftest import PAPER_YAML, params
+
+pytestmark = pytest.mark.crash
 
 LONG_S = 600.0
 """A scenario far longer than any test waits: every stop here comes mid-run."""

@@ -14,12 +14,14 @@ from ftc_arm_ros import topics
 from ftc_arm_ros.graph import Progress
 from ftc_arm_ros.nodes import streams
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
-from ftc_arm_ros.nodes.common import STEP_QOS
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
+from ftc_arm_ros.nodes.qos import STEP_QOS
 from ftc_arm_ros.nodes.streams import ALARM_KEY
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
 
 from .test_nodes import spin_until, state_msg
+
+pytestmark = pytest.mark.graph
 
 WAIT_S = 60.0
 
@@ -103,7 +105,7 @@ def _alarm(name: str) -> DiagnosticArray:
 
 
 def test_the_bring_up_ends_a_run_on_an_alarm_of_its_own_arm_only() -> None:
-    mine = Progress(duration=1.0, dt=1e-3, out=None)
+    mine = Progress(duration=1.0, out=None)
     mine.on_diagnostics(_alarm("arm2/arm_plant: publishers of /arm2/effort_controller/commands"))
     assert mine.failure is None  # another arm's trouble
     mine.on_diagnostics(_alarm("arm_plant: publishers of /effort_controller/commands"))

@@ -23,10 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.config import Scenario, load_scenario
-from ..core.errors import BagError, FtcArmError, MetricsError
-from ..core.params import CONTROLLER_NAMES
+from ..core import CONTROLLER_NAMES, FtcArmError, MetricsError, Scenario, load_scenario
 from .bag import BagData, IntArray, read_bag
+from .errors import BagError
 from .recover import Recovery, needs_recovery, recover_bag
 from .report import bag_report
 from .runs import RunSeries, series_from_bag
@@ -37,7 +36,7 @@ RUN_INFO = "run.json"
 
 @dataclass(frozen=True)
 class BagAnalysis:
-    """The metrics (DESIGN.md section 6 keys) and the run record of one bag."""
+    """The metrics (the keys of docs/analysis.md) and the run record of one bag."""
 
     bag: Path
     read_from: Path
@@ -212,7 +211,6 @@ def analyse_bag(bag: Path, controller: str | None, default_fault_time: float,
     except MetricsError as exc:
         raise BagError(f"{bag}: {exc}; the data covers {covered['span_s'][0]:.3f}-{covered['span_s'][1]:.3f} s "
                        f"with the fault at {fault_time:g} s") from None
-    rep["exec_time_s"] = None  # a recorded run has no single loop to time
     rep.update(covered)
     return BagAnalysis(bag, read_from, name, fault_time, rep, run, recovery, tuple(warnings))
 

@@ -33,9 +33,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
-from ..core.errors import BagError
+from ..core import NS_PER_S, FloatArray, stamp_ns
+from .errors import BagError
 
-FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -83,7 +83,7 @@ class JointStates:
 
 
 @dataclass(frozen=True)
-class Reference:
+class ReferenceSeries:
     """/ftc_controller/reference: per control step the stamp, q_d, qdot_d and the command u."""
 
     t_ns: IntArray
@@ -114,7 +114,7 @@ class BagData:
     counts: Mapping[str, int]
     """Messages per topic, for every topic in the bag (also those not decoded here)."""
     joint_states: JointStates
-    reference: Reference
+    reference: ReferenceSeries
     alpha_hat: Series
     actuator_effectiveness: Series
     commands: Series
@@ -176,7 +176,7 @@ class _JointCollector:
         self.pos.append(self._field(msg.position, "position", order, optional=False))
         self.vel.append(self._field(msg.velocity, "velocity", order))
         self.eff.append(self._field(msg.effort, "effort", order))
-        self.t_ns.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
+        self.t_ns.append(stamp_ns(msg.header.stamp))
 
     def arrays(self) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, tuple[str, ...]]:
         """The columns, one row per stamp.
@@ -220,7 +220,7 @@ class _ArrayCollector:
 def _clock_ns(raw: bytes) -> int:
     """A rosgraph_msgs/Clock value from its CDR bytes (sec, nanosec after the 4-byte header)."""
     sec, nsec = (_STAMP_LE if raw[1] & 1 else _STAMP_BE)(raw, 4)
-    return int(sec) * 1_000_000_000 + int(nsec)
+    return int(sec) * NS_PER_S + int(nsec)
 
 
 def read_bag(path: str | Path, required: Collection[str] = REQUIRED, namespace: str | None = None) -> BagData:
@@ -338,7 +338,7 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
         path=bag,
         counts=MappingProxyType(counts),
         joint_states=JointStates(*js.arrays()),
-        reference=Reference(*joints[topics.REFERENCE].arrays(),
+        reference=ReferenceSeries(*joints[topics.REFERENCE].arrays(),
                             answered_ns=_frozen(np.array(joints[topics.REFERENCE].t_ns, dtype=np.int64))),
         alpha_hat=arrays[topics.ALPHA_HAT].series(derived),
         actuator_effectiveness=arrays[topics.ACTUATOR_EFFECTIVENESS].series(derived),

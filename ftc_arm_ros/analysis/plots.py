@@ -22,9 +22,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.typing import LineStyleType, RcKeyType
 
-from ..core.arm import FloatArray
-from ..core.errors import PlotError
+from ..core import FloatArray
 from ..core.metrics import estimation_metrics, settling_times, tracking_metrics
+from .errors import PlotError
 from .paper import TABLE3
 from .runs import RunSeries
 

@@ -45,7 +45,7 @@ import sqlite3
 import struct
 import tempfile
 import zlib
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from contextlib import suppress
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -58,7 +58,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.rosbag2.storage_mcap import decompress
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
-from ..core.errors import BagError
+from .errors import BagError
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 RECOVERED_SUFFIX = ".recovered"
@@ -618,10 +618,3 @@ def recover_bag(bag: str | Path) -> Recovery:
         shutil.rmtree(work, ignore_errors=True)
     return Recovery(src, dst, storage, sum(counts.values()), MappingProxyType(counts), meta_state, reason,
                     False, tuple(notes))
-
-
-def iter_messages(scan: StorageScan) -> Iterator[tuple[TopicInfo, int, bytes]]:
-    """The scan's messages with their topic, in storage order (for tests and tools)."""
-    topics = {t.id: t for t in scan.topics}
-    for tid, stamp, raw in scan.messages:
-        yield topics[tid], stamp, raw

@@ -10,7 +10,7 @@ from .runs import series_from_bag
 
 
 def bag_report(data: BagData, controller: str, fault_time: float) -> dict[str, Any]:
-    """DESIGN.md section 6 metrics of one run.
+    """The metrics of one run (the keys of docs/analysis.md).
 
     Samples are the control steps (/ftc_controller/reference stamps); the plant state with the
     same stamp is the measured q. alpha_hat is one message per step, in step order. The true

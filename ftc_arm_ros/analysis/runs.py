@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.arm import FloatArray
-from ..core.errors import BagError, PlotError
+from ..core import FloatArray, to_ns
+from .errors import BagError, PlotError
 from .paper import method_label
 
 if TYPE_CHECKING:  # only for the annotations: this module must not need rosbags at import
@@ -176,7 +176,7 @@ def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> Fl
             si += 1
         if si > start:
             row = sched[si - 1]
-            pending = None if row[0] < 0 else (round(float(row[0]) * 1e9), row[1:3])
+            pending = None if row[0] < 0 else (to_ns(float(row[0])), row[1:3])
 
     for k, t in enumerate(step_ns):
         for inclusive in (False, True):

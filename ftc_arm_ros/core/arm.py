@@ -23,11 +23,12 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
+
+from .types import FloatArray
 
 CoriolisForm = Literal["consistent", "paper"]
 State = tuple[float, float, float, float]  # q1, q2, qdot1, qdot2
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ survives the process dying, not the machine losing power.
 
 What changes every step (the arm state, the last answer) goes in the binary part as
 doubles; the rest is JSON, encoded again only when the key the node gives with it changes. JSON
-for everything cost a quarter of the separate-process speed (README, "Restart and resume").
+for everything cost a quarter of the separate-process speed (docs/reliability.md, "Restart and resume").
 Both keep floats exact; the JSON part stays readable with ``cat``.
 """
 

@@ -63,8 +63,7 @@ from .arm import ArmModel, State
 from .controllers import restore_fields, snapshot_fields
 from .faults import StepFault
 from .trajectory import Reference
-
-Pair = tuple[float, float]
+from .types import Pair
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,8 @@ from .errors import ConfigError
 from .faults import DisturbanceParams, StepFault
 from .params import NODE_PARAMS, ParamSpec, ParamValue, validate
 from .trajectory import SinusoidalTrajectory
+from .types import Pair
 
-Pair = tuple[float, float]
 WILDCARD = "/**"
 
 
@@ -40,6 +40,10 @@ class PlantConfig:
     clock_period: float = 0.01
     watchdog_action: str = "hold"
     max_command: float = 1000.0
+    lockstep_timeout: float = 1.0
+    wait_for_readers: tuple[str, ...] = ()
+    wait_for_clock_readers: tuple[str, ...] = ()
+    wait_for_fault_injector: int = 0
 
     @property
     def clock_every(self) -> int:
@@ -59,6 +63,19 @@ class ControllerConfig:
     mrac: MracGains = DEFAULT_MRAC
     ftsmc: FtsmcGains = DEFAULT_FTSMC
     torque_limit: Pair = (0.0, 0.0)
+    alpha_warn: float = 0.9
+    alpha_error: float = 0.6
+    state_timeout: float = 1.0
+    wait_for_readers: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class TrajectoryConfig:
+    """What trajectory_generator publishes: the sinusoid, a point every ``point_period`` up to ``duration``."""
+
+    source: SinusoidalTrajectory
+    duration: float
+    point_period: float
 
 
 @dataclass(frozen=True)
@@ -257,6 +274,10 @@ def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
         clock_period=cast(float, v["clock_period"]),
         watchdog_action=cast(str, v["watchdog_action"]),
         max_command=cast(float, v["max_command"]),
+        lockstep_timeout=cast(float, v["lockstep_timeout"]),
+        wait_for_readers=cast(tuple[str, ...], v["wait_for_readers"]),
+        wait_for_clock_readers=cast(tuple[str, ...], v["wait_for_clock_readers"]),
+        wait_for_fault_injector=cast(int, v["wait_for_fault_injector"]),
     )
 
 
@@ -278,6 +299,10 @@ def controller_from(v: dict[str, ParamValue]) -> ControllerConfig:
         torque_limit=cast(Pair, v["torque_limit"]),
         ftsmc=FtsmcGains(lam=cast(Pair, v["smc_lambda"]), k1=cast(Pair, v["smc_k1"]), k2=cast(Pair, v["smc_k2"]),
                          power=cast(float, v["smc_power"]), boundary=cast(float, v["smc_boundary"])),
+        alpha_warn=cast(float, v["alpha_warn"]),
+        alpha_error=cast(float, v["alpha_error"]),
+        state_timeout=cast(float, v["state_timeout"]),
+        wait_for_readers=cast(tuple[str, ...], v["wait_for_readers"]),
     )
 
 
@@ -289,6 +314,12 @@ def trajectory_from(v: dict[str, ParamValue]) -> SinusoidalTrajectory:
         phase=cast(Pair, v["phase"]),
         offset=cast(Pair, v["offset"]),
     )
+
+
+def trajectory_config_from(v: dict[str, ParamValue]) -> TrajectoryConfig:
+    """Typed trajectory_generator configuration from its validated values."""
+    return TrajectoryConfig(source=trajectory_from(v), duration=cast(float, v["duration"]),
+                            point_period=cast(float, v["point_period"]))
 
 
 def fault_from(v: dict[str, ParamValue]) -> StepFault:
@@ -305,17 +336,18 @@ def scenario_from_mapping(document: object, source: str = "<config>", ros_typed:
     plant_values = node_values("arm_plant", sections["arm_plant"], ros_typed=ros_typed)
     check_arm(plant_values, "arm_plant")
     plant = plant_from(plant_values)
-    traj = node_values("trajectory_generator", sections["trajectory_generator"], ros_typed=ros_typed)
-    check_trajectory(traj)
+    traj_values = node_values("trajectory_generator", sections["trajectory_generator"], ros_typed=ros_typed)
+    check_trajectory(traj_values)
+    traj = trajectory_config_from(traj_values)
     rec = node_values("bag_recorder", sections.get("bag_recorder", {}), ros_typed=ros_typed)
-    duration = cast(float, traj["duration"])
+    duration = traj.duration
     if duration < plant.dt:
         raise ConfigError(
             f"trajectory_generator.duration: shorter than one step (got {duration}, dt = {plant.dt})"
         )
     return Scenario(
         plant=plant,
-        trajectory=trajectory_from(traj),
+        trajectory=traj.source,
         duration=duration,
         fault=fault_from(node_values("fault_injector", sections["fault_injector"], ros_typed=ros_typed)),
         controller=controller_from(node_values("ftc_controller", sections["ftc_controller"], ros_typed=ros_typed)),

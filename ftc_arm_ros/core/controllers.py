@@ -10,7 +10,27 @@ u = diag(1/alpha_hat) tau_des into M qddot + C qdot + G = diag(alpha) u + d give
 
 so V = 1/2 s'Ms + sum (alpha_hat_i - alpha_i)^2 / (2 gamma_i) loses its cross term with
 alpha_hat_dot = +Gamma (u o s): that is eq. (14) with the sign the maths requires (the
-paper's prose says the opposite; see DESIGN.md section 7).
+paper's prose says the opposite; see docs/design.md, "Adaptation (eq. 14) and its sign").
+
+What that proves, and what it does not. Differentiating V also gives 1/2 s'Mdot s:
+
+    V_dot = s'M sdot + 1/2 s'Mdot s + sum (alpha_hat_i - alpha_i) alpha_hat_dot_i / gamma_i
+          = -s'Ks s + s'd + 1/2 s'Mdot s          (alpha constant, i.e. after t_f).
+
+Nothing cancels the last term: tau_des uses C(q, qdot) qdot, so the closed loop has no C s
+term. Skew-symmetry of Mdot - 2C (``coriolis="consistent"`` only) would cancel it for the
+Slotine-Li law M qddot_r + C qdot_r + G - Ks s (qdot_r = qdot_d - Lambda e), which is ours
+minus C s; here it only rewrites the residual as s'C s. What holds: dM/dt = (dM/dq2) qdot2
+with ||dM/dq2|| <= (1 + sqrt 2)/2 m2 l1 l2, so with d = 0
+
+    V_dot <= -(min Ks - 1/2 ||Mdot||) |s|^2 <= 0   while |qdot2| < 2 min Ks / ((1 + sqrt 2)/2 m2 l1 l2),
+
+82.8 rad/s for Table 1 and Ks = 8 (the paper run peaks at 0.52 rad/s, where the residual is
+at most 0.16 % of s'Ks s: tools/claims.py). On solutions that stay in that range, s -> 0 and
+alpha_hat stays bounded (Barbalat); with d != 0, s is ultimately bounded. This is a regional
+result, not a global one; alpha_hat -> alpha needs persistent excitation, which V does not
+give; the projection onto ``alpha_bounds`` keeps the bound (alpha lies inside); and the
+argument is continuous-time, so the sampled update below is outside it.
 
 The estimate is advanced at each sample k, before u_k is formed, by the exact solution of
 eq. (14) over one step with s and tau_des frozen at the sample: since u = tau_des / alpha_hat,

@@ -42,20 +42,6 @@ class MetricsError(FtcArmError, ValueError):
     """Arrays handed to a metric do not fit together (shape, length, time base)."""
 
 
-class BagError(FtcArmError, ValueError):
-    """A rosbag2 cannot be read for the analysis: missing, not a bag, or lacking a topic.
-
-    The message names the bag's path (and the topic, when one is missing or malformed).
-    """
-
-
-class PlotError(FtcArmError, ValueError):
-    """Run records handed to the plots do not fit: none given, mismatched lengths, no estimate.
-
-    The message names the argument (or the RunSeries field) at fault.
-    """
-
-
 class CheckpointError(FtcArmError, ValueError):
     """A checkpoint file cannot be used to resume: unreadable, corrupt, or from another run.
 

@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from .stamps import to_ns
+
 
 def reached(t: float, t_event: float) -> bool:
     """Whether t >= t_event, compared as whole nanoseconds, the resolution of ROS stamps.
@@ -19,7 +21,7 @@ def reached(t: float, t_event: float) -> bool:
     """
     if not (abs(t) < 1e9 and abs(t_event) < 1e9):  # beyond 30 years (or inf): no rounding needed
         return t >= t_event
-    return round(t * 1e9) >= round(t_event * 1e9)
+    return to_ns(t) >= to_ns(t_event)
 
 
 @dataclass(frozen=True)

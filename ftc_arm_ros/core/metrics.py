@@ -1,4 +1,4 @@
-"""Table 2 and Table 3 metrics as functions of arrays (DESIGN.md section 6).
+"""Table 2 and Table 3 metrics as functions of arrays (definitions: docs/analysis.md).
 
 Tracking metrics are taken over samples with t >= t_f (the whole run if there is no
 fault); the steady-state window is the last ``ss_window`` seconds. Table 3 scalars pool
@@ -13,8 +13,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arm import FloatArray
 from .errors import MetricsError
+from .types import FloatArray
 
 # Samples are compared with window edges with this slack, so that t = k dt computed in
 # floating point still counts as lying on an edge such as 8.0 s.

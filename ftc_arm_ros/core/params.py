@@ -228,7 +228,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
 CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc")
 
 EXECUTOR_NAMES: tuple[str, ...] = ("events", "single")
-"""rclpy executors the nodes can run on (environment FTC_ARM_EXECUTOR; README, "Executor choice")."""
+"""rclpy executors the nodes can run on (environment FTC_ARM_EXECUTOR; docs/benchmarks.md, "Node graph")."""
 
 GAIN_BOUNDS = "docs/gain_bounds.md"
 """Where each gain's upper bound is argued and measured (paper arm, dt = 1 ms, margin about 2)."""
@@ -236,7 +236,7 @@ GAIN_BOUNDS = "docs/gain_bounds.md"
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("controller", "string", "ftc",
               "Control law: 'ftc' (eq. 13-14, adaptive effectiveness), 'ctc' (eq. 17, no FTC), or the "
-              "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (README, 'Comparison methods')",
+              "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (docs/comparison_methods.md)",
               choices=CONTROLLER_NAMES),
     _pair("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s; at most 400: "
           f"the sampled ftc loop diverges from 827 at dt = 1 ms ({GAIN_BOUNDS})",

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .arm import ArmModel, FloatArray, State
+from .arm import ArmModel, State
 from .comparison import FtsmcFcController, MracPidController, PidFcController
 from .config import ControllerConfig, Scenario
 from .controllers import ControlLaw, CtcController, FtcController
@@ -23,6 +23,7 @@ from .errors import ConfigError, SimulationError
 from .faults import Disturbance
 from .metrics import report
 from .params import CONTROLLER_NAMES
+from .types import FloatArray
 
 
 @dataclass(frozen=True)
@@ -128,7 +129,7 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
 
 
 def result_report(result: SimulationResult, fault_time: float) -> dict[str, Any]:
-    """The DESIGN.md section 6 JSON object of a simulation run."""
+    """The metrics JSON object of a simulation run (keys: docs/analysis.md)."""
     tr = result.trace
     return report(
         result.controller, tr.t, tr.q, tr.q_ref, tr.qdot, tr.qdot_ref, tr.alpha_hat, tr.alpha,

@@ -40,7 +40,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, cast
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -56,23 +57,27 @@ from ..core.config import check_arm, plant_from
 from ..core.faults import Disturbance, reached
 from ..core.params import PLANT_PARAMS
 from ..core.simulation import applied_torque
-from .common import (
-    LATCHED_QOS,
-    STEP_QOS,
-    DropCounter,
-    SchemaParameters,
-    closing_logger,
-    diagnostic,
-    diagnostics_publisher,
-    effectiveness_pair,
-    finite_pair,
-    open_checkpoint,
-    run_node,
-    schedule_event,
-    steady_clock,
-    to_stamp,
+from .checkpoints import open_checkpoint
+from .diagnostics import diagnostic, diagnostics_publisher
+from .drops import DropCounter
+from .lifecycle import closing_logger, run_node
+from .parameters import SchemaParameters
+from .parsers import effectiveness_pair, finite_pair, schedule_event
+from .plant_status import (
+    COMMANDS_STATUS,
+    LATE_STEPS_PCT,
+    LATENCY_P50_MS,
+    LATENCY_P99_MS,
+    MISSING_COMMANDS,
+    PLANT_NODE,
+    REFUSED_STEPS,
+    STEPS,
+    WATCHDOG_TRIPS,
+    PlantStatus,
 )
+from .qos import LATCHED_QOS, STEP_QOS
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
+from .stamps import steady_clock, to_stamp
 from .streams import StreamGuard
 
 RESEND_AFTER_S = 0.25
@@ -84,7 +89,7 @@ class ArmPlant(Node):
     """The simulated arm."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("arm_plant", **kwargs)
+        super().__init__(PLANT_NODE, **kwargs)
         self.params = SchemaParameters(self, PLANT_PARAMS, check=lambda v: check_arm(v, "arm_plant"))
         self.params.on_change = self._reconfigure
         self.config = plant_from(self.params.values)
@@ -201,15 +206,14 @@ class ArmPlant(Node):
 
     def waiting_for(self) -> list[str]:
         """What the first step still waits for, in words (empty: ready)."""
-        values = self.params.values
         missing = []
-        if values["wait_for_fault_injector"] and not self._heard_schedule:
+        if self.config.wait_for_fault_injector and not self._heard_schedule:
             missing.append(f"the fault schedule on {self._schedule_topic} (fault_injector)")
         if self.config.sync == "lockstep" and self._command_sub.get_publisher_count() == 0:
             missing.append(f"a controller publishing {self._command_sub.topic_name}")
-        state_readers = missing_readers(self, self._state_pub, cast(tuple[str, ...], values["wait_for_readers"]))
+        state_readers = missing_readers(self, self._state_pub, self.config.wait_for_readers)
         missing += [f"{r} reading {self._state_pub.topic_name}" for r in state_readers]
-        clock_readers = missing_readers(self, self._clock_pub, cast(tuple[str, ...], values["wait_for_clock_readers"]),
+        clock_readers = missing_readers(self, self._clock_pub, self.config.wait_for_clock_readers,
                                         at_least=0)
         missing += [f"{r} reading {self._clock_pub.topic_name}" for r in clock_readers]
         return missing
@@ -403,7 +407,7 @@ class ArmPlant(Node):
         if not self.waiting:
             return
         silent_for = now - self._state_wall
-        timeout = cast(float, self.params.values["lockstep_timeout"])
+        timeout = self.config.lockstep_timeout
         if silent_for > timeout and not self.controller_silent:
             self.controller_silent = True
             self.get_logger().warning(
@@ -421,6 +425,20 @@ class ArmPlant(Node):
         self._reported[key] = count
         return new
 
+    def _timed(self) -> bool:
+        """Whether there are realtime timing figures: realtime sync, and a command has answered a state."""
+        return self.config.sync == "realtime" and bool(self.latencies)
+
+    def plant_status(self) -> PlantStatus:
+        """The figures of the "commands" status, typed; the timing ones only with :meth:`_timed`."""
+        timing = PlantStatus()
+        if self._timed():
+            p50, p99 = np.percentile(self.latencies, [50, 99])
+            timing = PlantStatus(steps=self.k, late_steps_pct=100.0 * self.late_steps / max(self.k, 1),
+                                 latency_p50_ms=float(1e3 * p50), latency_p99_ms=float(1e3 * p99))
+        return replace(timing, missing_commands=self.missing_commands, watchdog_trips=self.watchdog_trips,
+                       refused_steps=self.refused_steps)
+
     def diagnostics(self) -> list[DiagnosticStatus]:
         """Commands (watchdog), saturation and dropped inputs, for /diagnostics."""
         if self.watchdog_active:
@@ -431,19 +449,21 @@ class ArmPlant(Node):
             cmd = ("WARN", f"controller silent: no command for {time.monotonic() - self._state_wall:.1f} s")
         else:
             cmd = ("OK", "commands arriving" if self.started else "waiting to start")
+        figures = self.plant_status()
         timing: dict[str, object] = {}
-        if self.config.sync == "realtime" and self.latencies:
-            p50, p99 = np.percentile(self.latencies, [50, 99])
-            timing = {"steps": self.k, "late_steps_pct": f"{100.0 * self.late_steps / max(self.k, 1):.3f}",
-                      "latency_p50_ms": f"{1e3 * p50:.4f}", "latency_p99_ms": f"{1e3 * p99:.4f}",
+        if self._timed():
+            timing = {STEPS: figures.steps,
+                      LATE_STEPS_PCT: f"{figures.late_steps_pct:.3f}",
+                      LATENCY_P50_MS: f"{figures.latency_p50_ms:.4f}",
+                      LATENCY_P99_MS: f"{figures.latency_p99_ms:.4f}",
                       "period_ms": f"{1e3 * self._period:.4f}"}
-        statuses = [diagnostic(self, "commands", *cmd, {
+        statuses = [diagnostic(self, COMMANDS_STATUS, *cmd, {
             **timing,
-            "sim_time_s": f"{self.t:.3f}", "sync": self.config.sync, "watchdog_trips": self.watchdog_trips,
-            "watchdog_steps": self.watchdog_steps, "missing_commands": self.missing_commands,
+            "sim_time_s": f"{self.t:.3f}", "sync": self.config.sync, WATCHDOG_TRIPS: figures.watchdog_trips,
+            "watchdog_steps": self.watchdog_steps, MISSING_COMMANDS: figures.missing_commands,
             "late_steps": self.late_steps, "resent_states": self.resent_states,
             "resumed_at_s": "" if self.resumed_at is None else f"{self.resumed_at:.3f}",
-            "refused_steps": self.refused_steps})]
+            REFUSED_STEPS: figures.refused_steps})]
         new_sat = self._new_since_report("saturated", sum(self.saturated_steps))
         statuses.append(diagnostic(
             self, "torque saturation", "WARN" if new_sat else "OK",

@@ -2,7 +2,7 @@
 
 What is stored. Every topic is subscribed with ``raw=True``, so the bag holds the CDR bytes
 exactly as they came off the wire (``rclpy.serialization.serialize_message`` can append junk
-that rosbags refuses, DESIGN.md section 7). Each connection carries its type, the Jazzy
+that rosbags refuses). Each connection carries its type, the Jazzy
 typestore's message definition and the QoS its publishers offered (rosbag2 metadata version 9).
 A listed topic without a publisher yet is looked up again on a steady-clock timer, since with
 ``use_sim_time`` a ROS-time timer would not tick before /clock runs.
@@ -76,8 +76,12 @@ from rosbags.typesys import Stores, get_typestore
 from .. import topics
 from ..core.errors import ConfigError
 from ..core.params import RECORDER_PARAMS, ParamValue
-from . import common
+from ..core.stamps import split_ns
+from .diagnostics import diagnostic
 from .errors import RecordingError
+from .lifecycle import closing_logger, run_node
+from .parameters import SchemaParameters
+from .qos import LATCHED_QOS, STATUS_QOS, STEP_DEPTH
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FLUSH_PERIOD_S = 0.5
@@ -87,12 +91,12 @@ STATUS_PERIOD_S = 0.1
 DISCOVERY_PERIOD_S = 0.2
 """Steady seconds between look-ups of topics that have no publisher yet."""
 
-# Published latched (common.LATCHED_QOS): a late subscriber must still get the current value.
+# Published latched (LATCHED_QOS): a late subscriber must still get the current value.
 LATCHED_TOPICS = frozenset({topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE, topics.JOINT_TRAJECTORY})
 # Lockstep traffic at 1-2 kHz: as deep as the writers' history, so a stall never drops a sample.
 VOLATILE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST, depth=common.STEP_DEPTH,
+    history=HistoryPolicy.KEEP_LAST, depth=STEP_DEPTH,
 )
 _STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 # A Header starts with its stamp; Clock's only field is a Time: both put sec, nanosec first.
@@ -117,7 +121,7 @@ def stamped(msgtype: str) -> bool:
 
 
 def _qos_time(d: Duration) -> QosTime:
-    sec, nsec = divmod(d.nanoseconds, 1_000_000_000)
+    sec, nsec = split_ns(d.nanoseconds)
     return QosTime(sec, nsec)
 
 
@@ -159,7 +163,7 @@ def subscription_qos(latched_topic: bool, infos: Sequence[TopicEndpointInfo]) ->
         bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered))
     if any(q.durability == DurabilityPolicy.VOLATILE for q in offered):
         latched = False
-    base = common.LATCHED_QOS if latched else VOLATILE_QOS
+    base = LATCHED_QOS if latched else VOLATILE_QOS
     reliability = base.reliability
     if any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered):
         reliability = ReliabilityPolicy.BEST_EFFORT
@@ -179,7 +183,7 @@ class BagRecorder(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("bag_recorder", **kwargs)
         self._recording = False
-        self.params = common.SchemaParameters(self, RECORDER_PARAMS, check=self._check_fixed)
+        self.params = SchemaParameters(self, RECORDER_PARAMS, check=self._check_fixed)
         values = self.params.values
         self.path = Path(str(values["output"])).absolute()
         self.storage = str(values["storage"])
@@ -206,7 +210,7 @@ class BagRecorder(Node):
         self._recording = True
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self.flush, clock=steady)
-        self._status_pub = self.create_publisher(DiagnosticArray, topics.RECORDER_STATUS, common.STATUS_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, topics.RECORDER_STATUS, STATUS_QOS)
         self._reported_counts: dict[str, int] = {}
         self._status_timer = self.create_timer(STATUS_PERIOD_S, self._report_counts, clock=steady)
         self._discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady)
@@ -363,7 +367,7 @@ class BagRecorder(Node):
             self._stop_recording()
             self.get_logger().error(self.failure)
             if self.context.ok():
-                self._status_pub.publish(DiagnosticArray(status=[common.diagnostic(
+                self._status_pub.publish(DiagnosticArray(status=[diagnostic(
                     self, "recorded", "ERROR", self.failure,
                     {"good_until_s": f"{max(self._good_until_ns, 0) * 1e-9:.9f}"}
                     | dict(self.counts))]))
@@ -417,7 +421,7 @@ class BagRecorder(Node):
         if self._closed or counts == self._reported_counts or not self.context.ok():
             return
         self._reported_counts = counts
-        self._status_pub.publish(DiagnosticArray(status=[common.diagnostic(
+        self._status_pub.publish(DiagnosticArray(status=[diagnostic(
             self, "recorded", "OK", f"{sum(counts.values())} messages written to {self.path}",
             {topic: n for topic, n in counts.items()})]))
 
@@ -439,7 +443,7 @@ class BagRecorder(Node):
         except Exception as exc:
             finish = f"could not finish {self.path}: {_why(exc)}"
             self.failure = f"{self.failure}; {finish}" if self.failure else finish
-            common.closing_logger(self).error(finish)
+            closing_logger(self).error(finish)
             return
         parts = [f"{t} {n}" for t, n in counts.items()]
         parts += [f"{t} (no publisher)" for t in self._pending]
@@ -449,7 +453,7 @@ class BagRecorder(Node):
             extra = f"; {self.unreadable_stamps} unreadable stamps, {self.write_errors} write errors"
         if self.lost:
             extra += f"; LOST before recording: {dict(self.lost)}"
-        common.closing_logger(self).info(
+        closing_logger(self).info(
             f"wrote {sum(counts.values())} messages to {self.path}: {', '.join(parts)}{extra}")
 
 
@@ -462,7 +466,7 @@ def _why(exc: BaseException) -> str:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``bag_recorder`` executable."""
-    return common.run_node(BagRecorder, args)
+    return run_node(BagRecorder, args)
 
 
 if __name__ == "__main__":

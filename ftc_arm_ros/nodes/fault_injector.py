@@ -21,7 +21,7 @@ the current alpha is unknown to it until a service sets one.
 from __future__ import annotations
 
 import math
-from typing import Any, cast
+from typing import Any
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,11 +31,15 @@ from std_srvs.srv import Trigger
 
 from .. import topics
 from ..core import checkpoint
+from ..core.config import fault_from
 from ..core.errors import CheckpointError, ConfigError
 from ..core.params import FAULT_PARAMS, ParamValue
-from .common import CLOCK_QOS, LATCHED_QOS, SchemaParameters, closing_logger, from_stamp, open_checkpoint, run_node
-
-Pair = tuple[float, float]
+from ..core.stamps import from_stamp
+from ..core.types import Pair
+from .checkpoints import open_checkpoint
+from .lifecycle import closing_logger, run_node
+from .parameters import SchemaParameters
+from .qos import CLOCK_QOS, LATCHED_QOS
 
 
 class FaultInjector(Node):
@@ -74,12 +78,12 @@ class FaultInjector(Node):
     @property
     def fault_time(self) -> float:
         """Scheduled fault time (< 0: none)."""
-        return cast(float, self.params.values["fault_time"])
+        return fault_from(self.params.values).fault_time
 
     @property
     def alpha_fault(self) -> Pair:
         """Effectiveness the fault sets."""
-        return cast(Pair, self.params.values["alpha_fault"])
+        return fault_from(self.params.values).alpha_fault
 
     def _restore(self, snap: checkpoint.Snapshot) -> str:
         state = snap.state
@@ -117,8 +121,8 @@ class FaultInjector(Node):
                 "last_clock": self._last_clock}
 
     def _check(self, proposed: dict[str, ParamValue]) -> None:
-        new_time = cast(float, proposed["fault_time"])
-        current = self.params.values["fault_time"] if hasattr(self, "params") else new_time
+        new_time = fault_from(proposed).fault_time
+        current = self.fault_time if hasattr(self, "params") else new_time
         if new_time != current and 0.0 <= new_time < self.sim_time:
             raise ConfigError(
                 f"fault_injector.fault_time: {new_time:g} s is already past (sim time {self.sim_time:.3f} s); "

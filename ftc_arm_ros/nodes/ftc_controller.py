@@ -49,24 +49,17 @@ from ..core.errors import ConfigError
 from ..core.faults import StepFault
 from ..core.params import CONTROLLER_PARAMS, ParamValue
 from ..core.simulation import make_controller
+from ..core.stamps import from_stamp
 from ..core.trajectory import QuinticTrajectory
-from .common import (
-    LATCHED_QOS,
-    STATUS_QOS,
-    STEP_QOS,
-    DropCounter,
-    SchemaParameters,
-    closing_logger,
-    diagnostic,
-    diagnostics_publisher,
-    from_stamp,
-    open_checkpoint,
-    run_node,
-    schedule_event,
-    steady_clock,
-    to_stamp,
-)
+from .checkpoints import open_checkpoint
+from .diagnostics import diagnostic, diagnostics_publisher
+from .drops import DropCounter
+from .lifecycle import closing_logger, run_node
+from .parameters import SchemaParameters
+from .parsers import schedule_event
+from .qos import LATCHED_QOS, STATUS_QOS, STEP_QOS
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
+from .stamps import steady_clock, to_stamp
 from .streams import StreamGuard
 
 
@@ -115,7 +108,8 @@ class FtcControllerNode(Node):
         super().__init__("ftc_controller", **kwargs)
         self.params = SchemaParameters(self, CONTROLLER_PARAMS, check=self._check)
         self.params.on_change = self._reconfigure
-        self.law = make_controller(controller_from(self.params.values))
+        self.config = controller_from(self.params.values)
+        self.law = make_controller(self.config)
         self.trajectories: list[QuinticTrajectory] = []
         self._messages: list[JointTrajectory] = []
         """The message of each trajectory in use, to recognise one announced again."""
@@ -154,7 +148,7 @@ class FtcControllerNode(Node):
         self._resumed_answer: Answer | None = None
         """Restored from a checkpoint: its alpha_hat and reference go out again once the recorder reads."""
         self._checkpoint = open_checkpoint(self, self.params.values, "ftc_controller",
-                                           cast(str, self.params.values["controller"]), self._restore)
+                                           self.config.controller, self._restore)
         self.create_timer(0.1, self._check_plant, clock=steady_clock())
         diagnostics_publisher(self, self.diagnostics)
         self._publish_status()
@@ -203,7 +197,7 @@ class FtcControllerNode(Node):
         if self.answered == 0 or self.finished or self.plant_silent:
             return
         silent_for = time.monotonic() - self._last_state_wall
-        timeout = cast(float, self.params.values["state_timeout"])
+        timeout = self.config.state_timeout
         if silent_for > timeout:
             self.plant_silent = True
             self.get_logger().error(
@@ -240,7 +234,8 @@ class FtcControllerNode(Node):
 
     def _reconfigure(self, changed: set[str]) -> None:
         old = self.law
-        self.law = make_controller(controller_from(self.params.values))
+        self.config = controller_from(self.params.values)
+        self.law = make_controller(self.config)
         self.law.know_fault(self.known_fault)
         if "controller" not in changed:  # gains or model changed: keep the estimate and its clock
             self.law.carry_over(old)
@@ -327,7 +322,7 @@ class FtcControllerNode(Node):
 
     def waiting_for(self) -> list[str]:
         """What the first answer still waits for, in words (empty: ready)."""
-        names = cast(tuple[str, ...], self.params.values["wait_for_readers"])
+        names = self.config.wait_for_readers
         missing = []
         for pub, at_least in ((self._alpha_pub, 0), (self._ref_pub, 0), (self._cmd_pub, 1)):
             missing += [f"{r} reading {pub.topic_name}" for r in missing_readers(self, pub, names, at_least)]
@@ -451,9 +446,9 @@ class FtcControllerNode(Node):
 
     def effectiveness_level(self, alpha_hat: float) -> str:
         """OK, WARN or ERROR of one actuator from its alpha_hat and the thresholds."""
-        if alpha_hat < cast(float, self.params.values["alpha_error"]):
+        if alpha_hat < self.config.alpha_error:
             return "ERROR"
-        if alpha_hat < cast(float, self.params.values["alpha_warn"]):
+        if alpha_hat < self.config.alpha_warn:
             return "WARN"
         return "OK"
 
@@ -466,14 +461,14 @@ class FtcControllerNode(Node):
             statuses.append(diagnostic(
                 self, f"actuator {name}", level, f"{words[level]}: effectiveness estimate {a:.3f}",
                 {"alpha_hat": f"{a:.4f}", "controller": self.law.name,
-                 "alpha_warn": self.params.values["alpha_warn"], "alpha_error": self.params.values["alpha_error"]}))
+                 "alpha_warn": self.config.alpha_warn, "alpha_error": self.config.alpha_error}))
         statuses.append(self.trajectory_status())
         statuses.append(self.drops.status(
             {"answered": self.answered, "withheld": self.withheld, "answered_again": self.reanswered}))
         if self.plant_silent:
             statuses.append(diagnostic(self, "joint states", "ERROR",
                                        f"plant silent: no joint state for more than "
-                                       f"{self.params.values['state_timeout']} s mid-run", {}))
+                                       f"{self.config.state_timeout} s mid-run", {}))
         else:
             statuses.append(diagnostic(self, "joint states", "OK",
                                        "arriving" if self.answered else "waiting for the first", {}))

@@ -21,7 +21,7 @@ from collections import deque
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 
-from .common import diagnostic
+from .diagnostics import diagnostic
 
 SUSPICIOUS_EVENTS = 5
 """Events one publisher cannot produce, within :data:`WINDOW_S`, that raise the alarm."""

@@ -9,24 +9,26 @@ as joint_trajectory_controller replaces a trajectory.
 
 from __future__ import annotations
 
-from typing import Any, cast
+from typing import Any
 
 from builtin_interfaces.msg import Duration
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .. import topics
-from ..core.config import check_trajectory, trajectory_from
+from ..core.config import check_trajectory, trajectory_config_from
 from ..core.params import TRAJECTORY_PARAMS
 from ..core.trajectory import sample_points
-from .common import LATCHED_QOS, SchemaParameters, run_node, to_stamp
+from .lifecycle import run_node
+from .parameters import SchemaParameters
+from .qos import LATCHED_QOS
+from .stamps import to_stamp
 
 
 def trajectory_message(values: dict[str, Any], start: float) -> JointTrajectory:
     """Points of the configured sinusoid from ``start`` to ``duration``."""
-    source = trajectory_from(values)
-    duration = cast(float, values["duration"])
-    times, refs = sample_points(source, start, duration, cast(float, values["point_period"]))
+    config = trajectory_config_from(values)
+    times, refs = sample_points(config.source, start, config.duration, config.point_period)
     msg = JointTrajectory()
     msg.header.stamp = to_stamp(start)
     msg.joint_names = list(topics.JOINT_NAMES)
@@ -56,7 +58,7 @@ class TrajectoryGenerator(Node):
 
     def _republish(self, changed: set[str]) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
-        duration = cast(float, self.params.values["duration"])
+        duration = trajectory_config_from(self.params.values).duration
         if now >= duration:
             self.get_logger().warning(
                 f"{sorted(changed)} changed at t = {now:.3f} s, after the end ({duration:g} s): nothing to publish")

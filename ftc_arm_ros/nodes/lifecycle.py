@@ -1,0 +1,148 @@
+"""How a node process lives and ends: executor, spin, main(), parent death, signals."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+
+import rclpy
+import rclpy.logging
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.node import Node
+from rclpy.task import Future
+
+from ..core.errors import CheckpointError, ConfigError, ParamFileError
+from ..core.params import EXECUTOR_NAMES
+from . import param_files
+from .errors import RECORDING_FAILED_EXIT, RecordingError
+
+EXECUTOR_ENV = "FTC_ARM_EXECUTOR"
+"""Environment variable naming the executor: ``events`` (default) or ``single`` (for benchmarks)."""
+
+
+def make_executor(context: rclpy.Context | None = None) -> Executor:
+    """The executor every node runs on (docs/benchmarks.md, "Node graph", for the measurements)."""
+    name = os.environ.get(EXECUTOR_ENV, "events")
+    if name == "single":
+        return SingleThreadedExecutor(context=context)
+    if name != "events":
+        raise ConfigError(f"{EXECUTOR_ENV}={name!r}: expected one of {', '.join(EXECUTOR_NAMES)}")
+    return EventsExecutor(context=context)
+
+
+def spin_until_shutdown(executor: Executor) -> None:
+    """Spin until the context shuts down (SIGINT/SIGTERM through rclpy's handlers).
+
+    EventsExecutor.spin() busy-waits and misses signals in these wheels; waiting on a future
+    that never completes, in bounded slices, lets rclpy's signal handler end the loop.
+    """
+    never: Future = Future()
+    while rclpy.ok():
+        try:
+            executor.spin_until_future_complete(never, timeout_sec=0.5)
+        except Exception:
+            if rclpy.ok():
+                raise
+            return  # a callback that ran into the shutdown (its publisher's context is gone): done
+
+
+PARENT_PID_ENV = "FTC_ARM_PARENT_PID"
+"""Set by ``ftc_arm run`` for its node processes: the pid whose death must stop them."""
+
+
+def die_with_parent() -> None:
+    """Ask the kernel for SIGTERM when the process that started this node dies (even by SIGKILL).
+
+    Only under ``ftc_arm run`` (it names itself in :data:`PARENT_PID_ENV`); a node started by
+    ``ros2 run`` or ``ros2 launch`` lives on its own as ROS nodes do. rclpy turns the SIGTERM
+    into a clean shutdown, so the node still closes its bag or checkpoint.
+    """
+    expected = os.environ.get(PARENT_PID_ENV)
+    if not expected or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    pr_set_pdeathsig = 1
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0) != 0:
+        return
+    if str(os.getppid()) != expected:  # the parent died before the request: nobody will signal
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def interruptible() -> None:
+    """Make SIGINT stop the node even when it was started with SIGINT ignored.
+
+    A shell starts ``cmd &`` from a script with SIGINT ignored, and Python then installs no
+    handler: ``kill -INT`` would do nothing. rclpy chains to the handler found here.
+    """
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Spin one node until Ctrl-C, SIGTERM or an external shutdown; exit cleanly."""
+    die_with_parent()
+    interruptible()
+    argv = sys.argv if args is None else args
+    try:  # the files before rclpy, which answers a bad one with a traceback
+        files = param_files.read_files(argv)
+        rclpy.init(args=args)
+    except ParamFileError as exc:
+        print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
+        return 2
+    except param_files.RCLError as exc:  # rcl refused the arguments (e.g. a trailing --params-file)
+        print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
+        return 2
+    node: Node | None = None
+    code = 0
+    try:
+        node = factory()
+        param_files.check_node(node, files)
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until_shutdown(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParamFileError as exc:
+        print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
+        return 2
+    except (ConfigError, CheckpointError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except param_files.RCLError as exc:
+        if node is not None:
+            raise  # a failure while running, not at start-up
+        print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
+        return 2
+    except RecordingError as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        code = RECORDING_FAILED_EXIT
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if node is not None and getattr(node, "failure", None):  # e.g. a bag that could not be finished
+        code = code or RECORDING_FAILED_EXIT
+    return code
+
+
+def closing_logger(node: Node) -> RcutilsLogger:
+    """The node's logger, or a console-only one once a signal has shut the context down.
+
+    run_node closes nodes after SIGINT/SIGTERM ended the context; the node's own logger would
+    then also try /rosout and print "publisher's context is invalid".
+    """
+    if node.context.ok():
+        logger: RcutilsLogger = node.get_logger()
+        return logger
+    return rclpy.logging.get_logger(f"{node.get_name()}.shutdown")
