@@ -421,12 +421,8 @@ def run_composed(
     ``controller`` the control law (None: the parameter file's); ``namespace`` the arm's.
     ``overrides`` (``node:name:=value``) come last and win.
     """
-    from .nodes.arm_plant import ArmPlant
-    from .nodes.bag_recorder import BagRecorder
-    from .nodes.fault_injector import FaultInjector
-    from .nodes.ftc_controller import FtcControllerNode
+    from .nodes import ArmPlant, BagRecorder, FaultInjector, FtcControllerNode, TrajectoryGenerator
     from .nodes.param_files import check_node
-    from .nodes.trajectory_generator import TrajectoryGenerator
 
     factories: dict[str, Callable[..., Node]] = {
         "bag_recorder": BagRecorder, "fault_injector": FaultInjector, "trajectory_generator": TrajectoryGenerator,

@@ -34,7 +34,7 @@ root_topics: Any = types.SimpleNamespace(
 holds. Bag tests import it as ``topics``."""
 PAPER_YAML = REPO / "config" / "paper.yaml"
 
-CATEGORIES = ("unit", "graph", "colcon", "crash")
+CATEGORIES = ("unit", "bench", "graph", "colcon", "crash")
 """The test categories (markers registered in setup.cfg): every test carries exactly one."""
 
 

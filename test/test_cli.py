@@ -52,7 +52,7 @@ def test_bad_config_is_a_clear_error_and_exit_2(tmp_path: Path, capsys: pytest.C
     assert "ftc_arm sim: error:" in err and "ftc_controller.gamma: wrong length 1" in err
 
 
-@pytest.mark.unit
+@pytest.mark.bench
 def test_bench_offline_reports_medians_and_ratio(capsys: pytest.CaptureFixture[str]) -> None:
     short = ["--config", str(PAPER_YAML), "--repeat", "5", "--json"]
     assert main(["bench", "--offline", *short]) == 0
@@ -107,7 +107,7 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
     assert all(name in text for name in ("separate", "respawn", "pinned", "composed", "offline core", "checkpoints"))
 
 
-@pytest.mark.unit
+@pytest.mark.bench
 def test_bench_table3_has_all_five_methods_ratios_and_fig5(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "--table3", "--offline-only", "--repeat", "5", "--plots", str(tmp_path), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)["table3"]

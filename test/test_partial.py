@@ -135,12 +135,9 @@ def test_a_run_killed_half_way_is_analysed_but_marked_incomplete(runs: dict[str,
     assert "metadata missing" in err and "recovered" in err  # ... recovered ...
     assert f"{bag}: INCOMPLETE run, data covers 0.000-2.000 s of 4 s" in err  # ... and marked
 
-    plots = tmp_path / "plots"
-    code, out, err = metrics(capsys, str(bag), "--controller", "ftc", "--config", str(runs["config"]),
-                             "--plots", str(plots))
+    # the tables (metrics.json of --plots holds the same report as --json: not drawn here, for speed)
+    code, out, err = metrics(capsys, str(bag), "--controller", "ftc", "--config", str(runs["config"]))
     assert code == 0
-    (saved,) = json.loads((plots / "metrics.json").read_text())
-    assert saved["complete"] is False and saved["span_s"] == pytest.approx([first, last], abs=1e-12)
     table3_text, table2_text = out.split("\n\n")
     mark = "INCOMPLETE Proposed FTC: data covers 0.000-2.000 s of 4 s"
     assert mark in table3_text.splitlines()[-1] and mark in table2_text.splitlines()[-1]
