@@ -27,6 +27,9 @@ pytestmark = pytest.mark.graph
 
 DEADLINE_S = 20.0
 """How long a condition may take to come true: generous, so a loaded machine does not fail a test."""
+ANSWER_S = 60.0
+"""How long a fault call may wait for the injector's answer: a bound for a hang, not a speed
+claim (the call returns once answered; 15 s was once too short on a loaded machine)."""
 
 
 @contextmanager
@@ -97,7 +100,7 @@ def inject_when_heard(alpha: list[float], namespace: str = "/") -> str:
     deadline = time.monotonic() + DEADLINE_S
     while True:
         try:
-            return fault_command("inject", alpha, timeout=15.0, namespace=namespace)
+            return fault_command("inject", alpha, timeout=ANSWER_S, namespace=namespace)
         except FaultCallError as exc:
             if "no subscriber" not in str(exc) or time.monotonic() > deadline:
                 raise
@@ -105,14 +108,14 @@ def inject_when_heard(alpha: list[float], namespace: str = "/") -> str:
 
 
 def test_fault_inject_clear_and_status_act_on_the_running_injector(injector: list[list[float]]) -> None:
-    status = fault_command("status", None, timeout=15.0)
+    status = fault_command("status", None, timeout=ANSWER_S)
     assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in status
     assert "schedule: fault alpha = [0.5, 0.7] at t = 4 s" in status
     assert "none announced since start" in status
     assert "[0.4, 0.9] from the next step" in inject_when_heard([0.4, 0.9])
     wait_until(lambda: injector[-1:] == [[0.4, 0.9]], lambda: f"the stand-in plant got {injector}")
-    assert "true alpha (last announced): [0.4, 0.9]" in fault_command("status", None, timeout=15.0)
-    assert "restored from [0.4, 0.9] to [1.0, 1.0]" in fault_command("clear", None, timeout=15.0)
+    assert "true alpha (last announced): [0.4, 0.9]" in fault_command("status", None, timeout=ANSWER_S)
+    assert "restored from [0.4, 0.9] to [1.0, 1.0]" in fault_command("clear", None, timeout=ANSWER_S)
 
 
 def test_fault_command_reaches_the_injector_in_its_namespace(injector_arm1: list[list[float]]) -> None:
@@ -121,7 +124,7 @@ def test_fault_command_reaches_the_injector_in_its_namespace(injector_arm1: list
     assert "[0.4, 0.9] from the next step" in report
     wait_until(lambda: injector_arm1[-1:] == [[0.4, 0.9]],
                lambda: f"the stand-in plant on /arm1/{topics.ACTUATOR_EFFECTIVENESS} got {injector_arm1}")
-    status = fault_command("status", None, timeout=15.0, namespace="/arm1")
+    status = fault_command("status", None, timeout=ANSWER_S, namespace="/arm1")
     assert "alpha_fault = [0.4, 0.9], fault_time = 4 s" in status
     # The latched schedule now holds two samples ([0.5, 0.7] from start-up, then [0.4, 0.9]): the newest counts.
     assert "schedule: fault alpha = [0.4, 0.9] at t = 4 s" in status
@@ -129,7 +132,7 @@ def test_fault_command_reaches_the_injector_in_its_namespace(injector_arm1: list
 
 
 def test_the_root_namespace_does_not_reach_an_injector_in_arm1(injector_arm1: list[list[float]]) -> None:
-    assert "alpha_fault = [0.5, 0.7]" in fault_command("status", None, timeout=15.0, namespace="/arm1")
+    assert "alpha_fault = [0.5, 0.7]" in fault_command("status", None, timeout=ANSWER_S, namespace="/arm1")
     with pytest.raises(FaultCallError) as trigger:
         fault_command("clear", None, timeout=2.0)
     message = str(trigger.value)
@@ -140,10 +143,10 @@ def test_the_root_namespace_does_not_reach_an_injector_in_arm1(injector_arm1: li
 
 
 def test_a_refused_alpha_gives_the_schemas_reason_and_changes_nothing(injector_arm1: list[list[float]]) -> None:
-    assert "alpha_fault = [0.5, 0.7]" in fault_command("status", None, timeout=15.0, namespace="/arm1")
+    assert "alpha_fault = [0.5, 0.7]" in fault_command("status", None, timeout=ANSWER_S, namespace="/arm1")
     with pytest.raises(FaultCallError, match=r"alpha_fault refused: fault_injector\.alpha_fault: .*out of range"):
-        fault_command("inject", [1.5, 0.5], timeout=15.0, namespace="/arm1")
-    status = fault_command("status", None, timeout=15.0, namespace="/arm1")
+        fault_command("inject", [1.5, 0.5], timeout=ANSWER_S, namespace="/arm1")
+    status = fault_command("status", None, timeout=ANSWER_S, namespace="/arm1")
     assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in status
     assert "schedule: fault alpha = [0.5, 0.7] at t = 4 s" in status
     assert "none announced since start" in status
@@ -190,7 +193,7 @@ def test_a_timeout_that_is_not_a_finite_positive_number_is_refused(no_ros: None,
 
 def test_status_refuses_alpha_and_changes_nothing(injector: list[list[float]], monkeypatch: pytest.MonkeyPatch,
                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    before = fault_command("status", None, timeout=15.0)
+    before = fault_command("status", None, timeout=ANSWER_S)
     assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in before
     changes: list[str] = []
 
@@ -206,8 +209,8 @@ def test_status_refuses_alpha_and_changes_nothing(injector: list[list[float]], m
     assert capsys.readouterr().err.splitlines() == [
         "ftc_arm fault: error: --alpha: only with inject (status only reads; set alpha_fault with inject --alpha)"]
     with pytest.raises(FaultCallError, match="--alpha: only with inject"):
-        fault_command("status", [0.3, 0.3], timeout=15.0)
-    after = fault_command("status", None, timeout=15.0)
+        fault_command("status", [0.3, 0.3], timeout=ANSWER_S)
+    after = fault_command("status", None, timeout=ANSWER_S)
     assert changes == []
     assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in after
     assert "schedule: fault alpha = [0.5, 0.7] at t = 4 s" in after

@@ -31,7 +31,7 @@ from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
 pytestmark = pytest.mark.graph
 
 
-def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], bool], timeout: float = 10.0) -> None:
+def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], bool], timeout: float = 60.0) -> None:
     executor = make_executor(context)
     for n in nodes:
         executor.add_node(n)

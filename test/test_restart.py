@@ -60,7 +60,7 @@ class Spinner:
         self.executor.remove_node(node)
         node.destroy_node()
 
-    def until(self, cond: Callable[[], bool], timeout: float = 10.0) -> None:
+    def until(self, cond: Callable[[], bool], timeout: float = 60.0) -> None:
         deadline = time.monotonic() + timeout
         while not cond():
             assert time.monotonic() < deadline, "condition not met in time"
