@@ -6,8 +6,9 @@ tables, for the CLI) does not import rosbags; :mod:`.plots` (matplotlib) is not 
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from ..lazy import exports
 
 if TYPE_CHECKING:
     from .analyse import BagAnalysis, analyse_bag
@@ -47,9 +48,4 @@ __all__ = [
     "table3",
 ]
 
-
-def __getattr__(name: str) -> object:
-    """A public name, imported from its module on first use."""
-    if name not in _HOME:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+__getattr__ = exports(__name__, _HOME)
