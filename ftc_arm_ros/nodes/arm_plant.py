@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -374,9 +375,10 @@ class ArmPlant(Node):
             return (terms[5], terms[6])
         return self._latest_command
 
-    def _endpoints(self) -> tuple[set[bytes], set[bytes]]:
-        """GIDs of the command publishers and of the /joint_states subscribers now."""
-        pubs = self.get_publishers_info_by_topic(self._command_sub.topic_name)
+    def _endpoints(self, pubs: list[TopicEndpointInfo] | None = None) -> tuple[set[bytes], set[bytes]]:
+        """GIDs of the command publishers (``pubs``, else queried) and of the /joint_states subscribers now."""
+        if pubs is None:
+            pubs = self.get_publishers_info_by_topic(self._command_sub.topic_name)
         subs = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
         return {bytes(i.endpoint_gid) for i in pubs}, {bytes(i.endpoint_gid) for i in subs}
 
@@ -390,13 +392,14 @@ class ArmPlant(Node):
         on counts.
         """
         alarmed = self.command_guard.alarm is not None
-        self.command_guard.check()
+        command_publishers = self.get_publishers_info_by_topic(self._command_sub.topic_name)
+        self.command_guard.check(command_publishers)
         if not self.started or self.config.sync != "lockstep":
             return
         if alarmed and self.command_guard.alarm is None and self.waiting:  # the held answer is gone: ask again
             self._publish_state()
         now = time.monotonic()
-        pubs, subs = self._endpoints()
+        pubs, subs = self._endpoints(command_publishers)
         for gid in pubs | subs:
             self._first_seen.setdefault(gid, now)
         if not pubs and not self.controller_lost:

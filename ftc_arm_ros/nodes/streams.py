@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Sequence
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from .diagnostics import diagnostic
 
@@ -58,16 +60,17 @@ class StreamGuard:
         while self._events and now - self._events[0] > WINDOW_S:
             self._events.popleft()
 
-    def _publishers(self) -> list[str]:
-        infos = self._node.get_publishers_info_by_topic(self.topic)
-        return sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+    def check(self, infos: Sequence[TopicEndpointInfo] | None = None) -> None:
+        """Raise or clear the alarm (from a steady timer; a graph query, not per message).
 
-    def check(self) -> None:
-        """Raise or clear the alarm (from a steady timer; a graph query, not per message)."""
+        ``infos``: the topic's publishers, when the caller has just queried them anyway.
+        """
         now = time.monotonic()
         while self._events and now - self._events[0] > WINDOW_S:
             self._events.popleft()
-        publishers = self._publishers()
+        if infos is None:
+            infos = self._node.get_publishers_info_by_topic(self.topic)
+        publishers = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
         if len(publishers) <= 1:
             self._several_since = None
         elif self._several_since is None:
