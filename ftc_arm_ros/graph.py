@@ -35,7 +35,7 @@ from .core import FtcArmError, from_stamp
 from .nodes import plant_status
 from .nodes.lifecycle import PARENT_PID_ENV, make_executor
 from .nodes.plant_status import PlantStatus
-from .nodes.qos import CLOCK_QOS, STATUS_QOS, STEP_QOS
+from .nodes.qos import CLOCK_QOS, STATUS_QOS, STEP_READER_QOS
 from .nodes.stamps import steady_clock
 from .nodes.streams import ALARM_KEY
 
@@ -93,36 +93,60 @@ def stop_on_signals() -> Iterator[None]:
 
 
 DISCOVERY_WAIT_S = 2.0
-"""How long a bring-up looks for another graph on a domain where this host has participants."""
+"""With discovery beyond this host, how long a bring-up looks for another graph (no port shows remote ones)."""
+DISCOVERY_LIMIT_S = 20.0
+"""The longest a bring-up waits for the participants this host's ports show to name their nodes."""
 CLASH_SETTLE_S = 1.0
 """Once one node of another graph is seen, how long to go on listing the others for the message."""
 
 
-def others_on_domain(env: dict[str, str]) -> bool:
-    """Whether a bring-up must look for another graph first (before it creates its own participant).
+@dataclass(frozen=True)
+class DomainLook:
+    """What a bring-up must wait to see on its domain before it creates its own nodes.
 
-    With discovery beyond localhost the other graph may be on another host, which no port
-    of this one shows: then always look.
+    ``participants`` is how many DDS participants this host's ports showed before the
+    bring-up's own (each ROS context is one, and holds at least one node); ``beyond_host``
+    is set when discovery reaches other hosts, whose participants no port shows.
     """
-    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() not in ("LOCALHOST", "OFF"):
-        return True
-    return domain.participants_on(domain.domain_of(env)) > 0
+
+    participants: int
+    beyond_host: bool
+
+    @property
+    def needed(self) -> bool:
+        """Whether anyone could be there: with nobody on this host's ports and no network, start at once."""
+        return self.beyond_host or self.participants > 0
 
 
-def refuse_shared_domain(watcher: Node, env: dict[str, str], names: Sequence[str], namespace: str) -> None:
+def others_on_domain(env: dict[str, str]) -> DomainLook:
+    """Count who is on the domain before this process creates its own participant."""
+    beyond = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() not in ("LOCALHOST", "OFF")
+    return DomainLook(domain.participants_on(domain.domain_of(env)), beyond)
+
+
+def refuse_shared_domain(watcher: Node, env: dict[str, str], names: Sequence[str], namespace: str,
+                         look: DomainLook) -> None:
     """Raise :class:`DomainTakenError` if nodes of ``names`` already run in ``namespace`` on this domain.
 
     Two graphs in one namespace of one domain take each other's commands and states; both
-    then freeze, and each bag mixes the two. Discovery takes a moment, so the graph is
-    looked at for up to :data:`DISCOVERY_WAIT_S`.
+    then freeze, and each bag mixes the two. Discovery takes a moment, and on a busy host
+    many: the look goes on until at least one node per participant the ports showed is
+    listed (so every local participant has named its nodes), and with discovery beyond this
+    host for at least :data:`DISCOVERY_WAIT_S` more; never past :data:`DISCOVERY_LIMIT_S`.
     """
     ns = topics.normalize_namespace(namespace)
-    deadline = time.monotonic() + DISCOVERY_WAIT_S
+    start = time.monotonic()
+    limit = start + DISCOVERY_LIMIT_S
+    settled = limit
     while True:
-        clash = domain.same_graph(watcher.get_node_names_and_namespaces(), names, ns, own={WATCHER: 1})
+        seen = watcher.get_node_names_and_namespaces()
+        clash = domain.same_graph(seen, names, ns, own={WATCHER: 1})
+        now = time.monotonic()
         if clash and len(clash) < len(names):  # one seen: the rest of that graph is a moment behind
-            deadline = min(deadline, time.monotonic() + CLASH_SETTLE_S)
-        if len(clash) >= len(names) or time.monotonic() > deadline:
+            settled = min(settled, now + CLASH_SETTLE_S)
+        all_local = len(seen) - 1 >= look.participants  # every node but the watcher is another's
+        remote_done = not look.beyond_host or now - start >= DISCOVERY_WAIT_S
+        if len(clash) >= len(names) or (not clash and all_local and remote_done) or now > min(limit, settled):
             break
         time.sleep(0.1)
     if not clash:
@@ -305,7 +329,7 @@ class Progress:
         node.create_subscription(DiagnosticArray, topics.TRAJECTORY_STATUS, self.on_status, STATUS_QOS)
         node.create_subscription(DiagnosticArray, topics.RECORDER_STATUS, self.on_recorder_status, STATUS_QOS)
         if self.collect_states:
-            node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_QOS)
+            node.create_subscription(JointState, topics.JOINT_STATES, self.on_state, STEP_READER_QOS)
         # always: a node's alarm (two streams on its input) must end the run; about 5 messages/s
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics, 10)
         return node
@@ -439,8 +463,8 @@ def run_composed(
     try:
         watcher = progress.watcher(context, namespace)
         built.append(watcher)
-        if look:
-            refuse_shared_domain(watcher, dict(os.environ), [s.executable for s in nodes], namespace)
+        if look.needed:
+            refuse_shared_domain(watcher, dict(os.environ), [s.executable for s in nodes], namespace, look)
         for start in nodes:  # one process, several nodes: each gets its own overrides
             built.append(factories[start.executable](
                 context=context, parameter_overrides=parameters_of(start.ros_overrides(extra))))
@@ -586,8 +610,8 @@ def run_processes(
     extra_by_node = split_overrides(list(overrides))
     starts = run_nodes(progress, controller, record_to, storage)
     try:
-        if look:
-            refuse_shared_domain(watcher, env, [s.executable for s in starts], namespace)
+        if look.needed:
+            refuse_shared_domain(watcher, env, [s.executable for s in starts], namespace, look)
         for start in starts:
             name = start.executable
             extra = start.ros_overrides(extra_by_node)

@@ -141,6 +141,7 @@ def test_a_second_run_on_the_same_domain_and_namespace_is_refused(tmp_path: Path
         assert second.returncode == 2, second.stderr
         error = [line for line in second.stderr.splitlines() if "error:" in line]
         assert len(error) == 1, second.stderr
+        assert " already runs " in error[0], f"refused for another reason than the other graph:\n{second.stderr}"
         named = set(re.findall(r"(/\w+)[,:]", error[0].split(" already runs ", 1)[1].split(": a second", 1)[0] + ":"))
         ours = {"/arm_plant", "/ftc_controller", "/trajectory_generator", "/fault_injector", "/bag_recorder",
                 "/ftc_arm_run"}

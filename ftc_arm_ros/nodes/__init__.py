@@ -27,7 +27,7 @@ _HOME = {
     "FtcControllerNode": "ftc_controller", "TrajectoryGenerator": "trajectory_generator",
     "RecordingError": "errors", "PARENT_PID_ENV": "lifecycle", "run_node": "lifecycle",
     "PlantStatus": "plant_status",
-    "CLOCK_QOS": "qos", "LATCHED_QOS": "qos", "STATUS_QOS": "qos", "STEP_QOS": "qos",
+    "CLOCK_QOS": "qos", "LATCHED_QOS": "qos", "STATUS_QOS": "qos", "STEP_QOS": "qos", "STEP_READER_QOS": "qos",
 }
 """The module each public name lives in."""
 
@@ -37,6 +37,7 @@ __all__ = [
     "PARENT_PID_ENV",
     "STATUS_QOS",
     "STEP_QOS",
+    "STEP_READER_QOS",
     "ArmPlant",
     "BagRecorder",
     "FaultInjector",

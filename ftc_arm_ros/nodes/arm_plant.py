@@ -76,7 +76,7 @@ from .plant_status import (
     WATCHDOG_TRIPS,
     PlantStatus,
 )
-from .qos import LATCHED_QOS, STEP_QOS
+from .qos import LATCHED_QOS, STEP_QOS, STEP_READER_QOS
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
 from .stamps import steady_clock, to_stamp
 from .streams import StreamGuard
@@ -134,7 +134,7 @@ class ArmPlant(Node):
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STEP_QOS)
         self._state_pub = self.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
         self._command_sub = self.create_subscription(
-            Float64MultiArray, topics.COMMANDS, self._on_command, STEP_QOS)
+            Float64MultiArray, topics.COMMANDS, self._on_command, STEP_READER_QOS)
         self.command_guard = StreamGuard(self, topics.COMMANDS, "the plant")
         self.create_subscription(
             Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, self._on_alpha, LATCHED_QOS)

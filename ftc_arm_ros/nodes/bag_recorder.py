@@ -81,7 +81,7 @@ from .diagnostics import diagnostic
 from .errors import RecordingError
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
-from .qos import LATCHED_QOS, STATUS_QOS, STEP_DEPTH
+from .qos import STATUS_QOS, STEP_DEPTH
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FLUSH_PERIOD_S = 0.5
@@ -93,11 +93,6 @@ DISCOVERY_PERIOD_S = 0.2
 
 # Published latched (LATCHED_QOS): a late subscriber must still get the current value.
 LATCHED_TOPICS = frozenset({topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE, topics.JOINT_TRAJECTORY})
-# Lockstep traffic at 1-2 kHz: as deep as the writers' history, so a stall never drops a sample.
-VOLATILE_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST, depth=STEP_DEPTH,
-)
 _STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 # A Header starts with its stamp; Clock's only field is a Time: both put sec, nanosec first.
 _STAMP_FIRST = frozenset({"std_msgs/msg/Header", "builtin_interfaces/msg/Time"})
@@ -152,23 +147,24 @@ def offered_qos(infos: Sequence[TopicEndpointInfo]) -> list[Qos]:
 
 
 def subscription_qos(latched_topic: bool, infos: Sequence[TopicEndpointInfo]) -> QoSProfile:
-    """Reliable, depth STEP_DEPTH, volatile; transient_local for latched topics; matched to the offers.
+    """Reliable, depth STEP_DEPTH; transient_local for latched topics and where every writer offers it.
 
-    A best-effort publisher would never match a reliable subscription, nor a volatile one a
-    transient_local subscription, so those are relaxed as rosbag2 does instead of recording
-    nothing.
+    A transient_local reader fetches from the writers' history what it missed while it was
+    still matching (a respawned plant's first states). A best-effort publisher would never
+    match a reliable subscription, nor a volatile one a transient_local subscription, so those
+    are relaxed as rosbag2 does instead of recording nothing.
     """
     offered = [i.qos_profile for i in infos]
     latched = latched_topic or (
         bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered))
     if any(q.durability == DurabilityPolicy.VOLATILE for q in offered):
         latched = False
-    base = LATCHED_QOS if latched else VOLATILE_QOS
-    reliability = base.reliability
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+    reliability = ReliabilityPolicy.RELIABLE
     if any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered):
         reliability = ReliabilityPolicy.BEST_EFFORT
-    return QoSProfile(reliability=reliability, durability=base.durability, history=base.history,
-                      depth=base.depth)
+    return QoSProfile(reliability=reliability, durability=durability, history=HistoryPolicy.KEEP_LAST,
+                      depth=STEP_DEPTH)
 
 
 def message_class(msgtype: str) -> Any:

@@ -57,7 +57,7 @@ from .drops import DropCounter
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
 from .parsers import schedule_event
-from .qos import LATCHED_QOS, STATUS_QOS, STEP_QOS
+from .qos import LATCHED_QOS, STATUS_QOS, STEP_QOS, STEP_READER_QOS
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
 from .stamps import steady_clock, to_stamp
 from .streams import StreamGuard
@@ -128,7 +128,7 @@ class FtcControllerNode(Node):
         self._ref_pub = self.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
         self._cmd_pub = self.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, topics.TRAJECTORY_STATUS, STATUS_QOS)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_QOS)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_READER_QOS)
         self.state_guard = StreamGuard(self, topics.JOINT_STATES, "the controller", "states going back in time")
         self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
         self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
