@@ -14,6 +14,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
+        (f"share/{PACKAGE}/config/faults", sorted(glob("config/faults/*.yaml"))),
         # ros2 launch ftc_arm_ros ftc_arm.launch.xml (or .launch.py) finds them here.
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.xml") + glob("launch/*.launch.py"))),
     ],

@@ -15,8 +15,11 @@ from .analysis import table2, table3
 from .core import (
     CONTROLLER_NAMES,
     EXECUTOR_NAMES,
+    PROFILES,
     FtcArmError,
+    SimulationError,
     default_config_path,
+    describe,
     load_scenario,
     result_report,
     simulate,
@@ -32,20 +35,29 @@ def _add_config(p: argparse.ArgumentParser) -> None:
 
 def _cmd_sim(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.config or default_config_path())
-    reports = [result_report(simulate(scenario, c), scenario.fault.fault_time) for c in args.controller]
+    reports = []
+    failed = 0
+    for name in args.controller:  # a law that diverges is reported; the others still run
+        try:
+            reports.append(result_report(simulate(scenario, name), scenario.fault.fault_time))
+        except SimulationError as exc:
+            failed += 1
+            print(f"ftc_arm sim: error: {exc}", file=sys.stderr)
+    if not reports:
+        return 1
     if args.json:
         out: object = reports[0] if len(reports) == 1 else reports
         print(json.dumps(out, indent=2))
-        return 0
+        return 1 if failed else 0
     print(f"scenario: {scenario.source}  ({scenario.duration:g} s, dt = {scenario.plant.dt:g} s, "
-          f"fault {list(scenario.fault.alpha_fault)} at {scenario.fault.fault_time:g} s)")
+          f"{describe(scenario.fault)})")
     print()
     print(table3(reports))
     for rep in reports:
         if rep["controller"] == "ftc":
             print()
             print(table2(rep))
-    return 0
+    return 1 if failed else 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -217,10 +229,13 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
 def _cmd_fault(args: argparse.Namespace) -> int:
     from .faultcli import fault_command
 
-    # fault_command checks --alpha (the schema's rule for alpha_fault, inject only), --timeout
+    # fault_command checks the profile options (the schema's rules, inject only), --timeout
     # and the namespace before any ROS node exists: a refusal is a FaultCallError (an
     # FtcArmError) with the reason, which main prints on one line with exit code 2.
-    print(fault_command(args.action, args.alpha, args.timeout, namespace=args.namespace))
+    settings = {"profile": args.profile, "alpha_fault": args.alpha, "ramp_duration": args.ramp_duration,
+                "period": args.period, "duty": args.duty, "events": args.events, "bias": args.bias,
+                "stuck_joints": args.stuck_joints}
+    print(fault_command(args.action, settings, args.timeout, namespace=args.namespace))
     return 0
 
 
@@ -317,6 +332,16 @@ def build_parser() -> argparse.ArgumentParser:
     p_fault.add_argument("action", choices=("inject", "clear", "status"))
     p_fault.add_argument("--alpha", type=float, nargs=2, metavar=("A1", "A2"),
                          help="inject only: set alpha_fault first (each in (0, 1]; checked before the graph is asked)")
+    p_fault.add_argument("--profile", choices=PROFILES,
+                         help="inject only: the fault profile to start now (docs/faults.md); with its options below")
+    p_fault.add_argument("--ramp-duration", type=float, metavar="S", help="ramp: seconds from 1 to alpha_fault")
+    p_fault.add_argument("--period", type=float, metavar="S", help="intermittent: length of one cycle in s")
+    p_fault.add_argument("--duty", type=float, metavar="D", help="intermittent: faulted fraction of a cycle, in (0, 1)")
+    p_fault.add_argument("--events", type=float, nargs="+", metavar="V",
+                         help="sequence: t a1 a2 [t a1 a2 ...], times from now's sim time on, increasing")
+    p_fault.add_argument("--bias", type=float, nargs=2, metavar=("B1", "B2"), help="bias: torque added, N m")
+    p_fault.add_argument("--stuck-joints", type=int, nargs=2, metavar=("S1", "S2"),
+                         help="stuck: 1 = that joint's actuator keeps its torque, 0 = free")
     p_fault.add_argument("--timeout", type=float, default=5.0,
                          help="seconds to wait for the graph (a finite number > 0; default 5)")
     p_fault.add_argument("--namespace", default="/", metavar="NS",

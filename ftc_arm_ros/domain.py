@@ -23,6 +23,9 @@ MAX_PARTICIPANTS = 120
 """Participant ids whose ports fall inside one domain's 250-port block."""
 SAFE_DOMAINS = range(0, 102)
 """Domain ids whose ports stay clear of Linux's ephemeral range (ROS 2 docs, "The ROS_DOMAIN_ID")."""
+RESERVATION_OFFSET = 5
+"""A port of each domain's block that no RTPS participant binds (multicast uses +0 and +1,
+unicast +10 and up): a process holding it says it means to use the domain."""
 
 
 def domain_of(env: Mapping[str, str]) -> int:
@@ -52,17 +55,38 @@ def participants_on(domain_id: int) -> int:
     return sum(_bound(discovery_port(domain_id, p)) for p in range(MAX_PARTICIPANTS))
 
 
+def reservation_port(domain_id: int) -> int:
+    """The port whose holder has reserved ``domain_id`` on this host (see :func:`reserve`)."""
+    return PORT_BASE + DOMAIN_GAIN * domain_id + RESERVATION_OFFSET
+
+
+def reserve(domain_id: int) -> socket.socket | None:
+    """Hold ``domain_id`` for this process, so :func:`free_domain` elsewhere does not hand it out.
+
+    The reservation lasts while the returned socket is open (and ends with the process);
+    None if another process holds it. Participants do not see it: it only steers the choice
+    of a free domain (test sessions on one host each reserve theirs).
+    """
+    held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        held.bind(("0.0.0.0", reservation_port(domain_id)))
+    except OSError:
+        held.close()
+        return None
+    return held
+
+
 def free_domain(avoid: Iterable[int] = (), start: int | None = None) -> int | None:
     """A domain id in :data:`SAFE_DOMAINS` no participant of this host uses, trying from ``start`` on.
 
-    None when every one is taken. The answer is a suggestion: another process may take the
-    domain before the user does.
+    None when every one is taken. A domain someone has reserved (:func:`reserve`) is taken.
+    The answer is a suggestion: another process may take the domain before the user does.
     """
     skip = set(avoid)
     first = (os.getpid() % len(SAFE_DOMAINS)) if start is None else start % len(SAFE_DOMAINS)
     for i in range(len(SAFE_DOMAINS)):
         d = SAFE_DOMAINS[(first + i) % len(SAFE_DOMAINS)]
-        if d not in skip and not _bound(discovery_port(d, 0)) and participants_on(d) == 0:
+        if d not in skip and not _bound(reservation_port(d)) and participants_on(d) == 0:
             return d
     return None
 

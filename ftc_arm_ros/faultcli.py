@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
-from typing import Any, cast
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import rclpy
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
@@ -23,7 +23,10 @@ from std_srvs.srv import Trigger
 
 from . import topics
 from .core import ConfigError, FtcArmError
+from .core.faults import describe, timeline_from
 from .core.params import FAULT_PARAMS, validate
+from .nodes.parameters import ros_parameter
+from .nodes.parsers import profile_label, schedule_timeline
 from .nodes.qos import LATCHED_QOS
 
 INJECTOR = "fault_injector"
@@ -31,7 +34,6 @@ INJECTOR = "fault_injector"
 
 ACTIONS = ("inject", "clear", "status")
 _STATUS_PARAMS = ["alpha_fault", "fault_time", "profile"]
-_ALPHA_SPEC = next(s for s in FAULT_PARAMS if s.name == "alpha_fault")
 
 
 class FaultCallError(FtcArmError, RuntimeError):
@@ -118,12 +120,24 @@ class _Session:
         return str(res.message)
 
 
-def check_request(action: str, alpha: Sequence[float] | None, timeout: float) -> list[float] | None:
+PROFILE_SETTINGS = ("profile", "alpha_fault", "ramp_duration", "period", "duty", "events", "bias", "stuck_joints")
+"""The fault_injector parameters ``inject`` may set first (``fault_time`` is what inject itself sets)."""
+_SPECS = {s.name: s for s in FAULT_PARAMS}
+
+
+def flag(name: str) -> str:
+    """The ``ftc_arm fault`` option that sets the fault_injector parameter ``name``."""
+    return "--alpha" if name == "alpha_fault" else "--" + name.replace("_", "-")
+
+
+def check_request(action: str, settings: Mapping[str, object] | None, timeout: float) -> dict[str, Any]:
     """Refuse a bad request before any ROS node exists, so it costs no wait on the graph.
 
-    Returns alpha as the float list to set (None: leave alpha_fault alone). alpha_fault is
-    checked by the schema's own :func:`~.core.params.validate`, the rule the injector applies,
-    with the injector's words. ``status`` only reads, so it takes no alpha.
+    ``settings`` are fault_injector parameters to set before ``inject`` (None or empty: none),
+    each checked by the schema's own :func:`~.core.params.validate`, the rule the injector
+    applies, with the injector's words; when a profile is given, the combination is checked
+    as the injector checks it, with the schema's defaults for what is not given. Returns them
+    as ROS parameter values. ``clear`` and ``status`` take none.
     """
     if action not in ACTIONS:
         raise FaultCallError(f"action {action!r}: unknown; expected one of {', '.join(ACTIONS)}")
@@ -131,26 +145,43 @@ def check_request(action: str, alpha: Sequence[float] | None, timeout: float) ->
     if not (number and math.isfinite(timeout) and timeout > 0.0):
         raise FaultCallError(f"--timeout {timeout!r}: not a finite number of seconds > 0; "
                              "give how long to wait for the graph, e.g. --timeout 5")
-    if alpha is None:
-        return None
+    given = {k: v for k, v in (settings or {}).items() if v is not None}
+    if not given:
+        return {}
     if action != "inject":
-        what = "restores alpha = [1, 1]" if action == "clear" else "only reads; set alpha_fault with inject --alpha"
-        raise FaultCallError(f"--alpha: only with inject ({action} {what})")
-    try:
-        checked = validate(_ALPHA_SPEC, list(alpha), f"{INJECTOR}.")
-    except ConfigError as exc:
-        raise FaultCallError(f"alpha_fault refused: {exc}") from None
-    return list(cast(tuple[float, ...], checked))  # a double_array validates to a tuple of floats
+        what = "restores a healthy arm" if action == "clear" else "only reads"
+        raise FaultCallError(f"{flag(next(iter(given)))}: only with inject ({action} {what})")
+    checked: dict[str, Any] = {}
+    for name, value in given.items():
+        if name not in _SPECS or name not in PROFILE_SETTINGS:
+            raise FaultCallError(f"{name}: not a fault profile parameter; "
+                                 f"expected one of {', '.join(PROFILE_SETTINGS)}")
+        try:
+            v = validate(_SPECS[name], list(value) if isinstance(value, tuple | list) else value, f"{INJECTOR}.")
+        except ConfigError as exc:
+            raise FaultCallError(f"{name} refused: {exc}") from None
+        checked[name] = list(v) if isinstance(v, tuple) else v  # a double list stays floats: the schema refuses ints
+    if "profile" in checked:
+        combined = {s.name: s.default for s in FAULT_PARAMS} | checked | {"fault_time": 0.0}
+        if checked["profile"] == "sequence" and "events" in checked:
+            combined["fault_time"] = min(checked["events"][0::3])
+        try:
+            timeline_from(combined)
+        except ConfigError as exc:
+            raise FaultCallError(f"--profile {checked['profile']} refused: {exc}") from None
+    return checked
 
 
-def fault_command(action: str, alpha: Sequence[float] | None, timeout: float = 5.0, namespace: str = "/") -> str:
-    """Run ``inject`` (optionally setting alpha_fault first), ``clear`` or ``status``; returns a report.
+def fault_command(action: str, settings: Mapping[str, object] | None = None, timeout: float = 5.0,
+                  namespace: str = "/") -> str:
+    """Run ``inject`` (setting the given profile parameters first, in one atomic set), ``clear`` or ``status``.
 
-    ``namespace`` is the injector's (``-r __ns:=...``). A bad action, alpha, timeout or a name
+    ``namespace`` is the injector's (``-r __ns:=...``). A bad action, value, timeout or a name
     ROS would refuse raises :class:`FaultCallError` with the reason before anything is
-    started. ``status`` is read-only: it gets parameters and reads latched topics, nothing else.
+    started; a combination the injector refuses (with its current values) is its reason, and
+    nothing is injected. ``status`` is read-only: it gets parameters and reads latched topics.
     """
-    value = check_request(action, alpha, timeout)
+    values = check_request(action, settings, timeout)
     try:
         ns = topics.normalize_namespace(namespace)
     except topics.NamespaceError as exc:
@@ -158,25 +189,24 @@ def fault_command(action: str, alpha: Sequence[float] | None, timeout: float = 5
     session = _Session(ns, timeout)
     try:
         lines = []
-        if action == "inject" and value is not None:
-            params = session.parameters("set_parameters")
-            # value is a float list: an int list would be an INTEGER_ARRAY, which the schema refuses
-            res = session.wait(params.set_parameters([Parameter("alpha_fault", value=value)]),
-                               f"{session.name(INJECTOR)}/set_parameters")
-            result = res.results[0]
-            if not result.successful:
-                raise FaultCallError(f"alpha_fault refused: {result.reason}")
-            lines.append(f"alpha_fault set to {value}")
+        if action == "inject" and values:
+            params = session.parameters("set_parameters_atomically")
+            request = [ros_parameter(_SPECS[n], v) for n, v in values.items()]
+            res = session.wait(params.set_parameters_atomically(request),
+                               f"{session.name(INJECTOR)}/set_parameters_atomically")
+            if not res.result.successful:
+                raise FaultCallError(f"refused by {session.name(INJECTOR)}: {res.result.reason}")
+            lines.append("set " + ", ".join(f"{n} = {v}" for n, v in values.items()))
         if action in ("inject", "clear"):
             lines.append(session.trigger(topics.INJECT_SERVICE if action == "inject" else topics.CLEAR_SERVICE))
         if action == "status":
             params = session.parameters("get_parameters")
             res = session.wait(params.get_parameters(_STATUS_PARAMS), f"{session.name(INJECTOR)}/get_parameters")
-            values = [parameter_value_to_python(v) for v in res.values]
-            if len(values) != len(_STATUS_PARAMS) or None in values:
+            got = [parameter_value_to_python(v) for v in res.values]
+            if len(got) != len(_STATUS_PARAMS) or None in got:
                 raise FaultCallError(f"{session.name(INJECTOR)} lacks some of the parameters "
                                      f"{', '.join(_STATUS_PARAMS)}: is it this package's fault_injector?")
-            lines.append(f"alpha_fault = {list(values[0])}, fault_time = {values[1]:g} s, profile = {values[2]}")
+            lines.append(f"alpha_fault = {list(got[0])}, fault_time = {got[1]:g} s, profile = {got[2]}")
             lines += _announced(session, min(timeout, 2.0))
         return "\n".join(lines)
     finally:
@@ -199,9 +229,12 @@ def _announced(session: _Session, timeout: float) -> list[str]:
     alpha_topic = session.name(topics.ACTUATOR_EFFECTIVENESS)
     latest: dict[str, list[float]] = {}
 
+    labels: dict[str, str] = {}
+
     def keeper(topic: str) -> Callable[[Float64MultiArray], None]:
         def keep(msg: Float64MultiArray) -> None:
             latest[topic] = list(msg.data)
+            labels[topic] = profile_label(msg.layout.dim)
         return keep
 
     for topic in (schedule_topic, alpha_topic):
@@ -216,10 +249,9 @@ def _announced(session: _Session, timeout: float) -> list[str]:
     schedule = latest.get(schedule_topic)
     if schedule is None:
         lines.append(f"schedule: nothing on {schedule_topic} within {timeout:g} s")
-    elif len(schedule) == 3 and schedule[0] >= 0.0:
-        lines.append(f"schedule: fault alpha = {schedule[1:]} at t = {schedule[0]:g} s")
     else:
-        lines.append("schedule: no fault pending")
+        timeline = schedule_timeline(labels.get(schedule_topic, ""), schedule)
+        lines.append(f"schedule: {timeline if isinstance(timeline, str) else describe(timeline)}")
     alpha = latest.get(alpha_topic)
     lines.append(f"true alpha (last announced): {alpha}" if alpha is not None else
                  "true alpha: none announced since start ([1, 1] unless a scheduled fault has fired)")

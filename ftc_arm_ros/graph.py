@@ -249,7 +249,8 @@ class Progress:
     recording_failed: str | None = None
     """The recorder's ERROR status (it could not write): the run cannot go on."""
     alarm: str | None = None
-    """A node's ERROR about a second publisher on its input (:mod:`~ftc_arm_ros.nodes.streams`)."""
+    """A node's ERROR that ends the run: a second publisher on its input (:mod:`~ftc_arm_ros.nodes.streams`),
+    or a lockstep plant whose sim time cannot move on (``stalled``)."""
     _namespace: str = "/"
 
     @property
@@ -338,7 +339,7 @@ class Progress:
         """Note an alarm of this arm's nodes; when collecting, keep the latest values of every status."""
         for status in msg.status:
             if status.level == DiagnosticStatus.ERROR and self.alarm is None and self._ours(status.name) \
-                    and any(kv.key == ALARM_KEY for kv in status.values):
+                    and any(kv.key in (ALARM_KEY, plant_status.STALLED_KEY) for kv in status.values):
                 self.alarm = f"{status.name}: {status.message}"
                 if self.out is not None:
                     print(f"ftc_arm run: {self.alarm}", file=self.out, flush=True)

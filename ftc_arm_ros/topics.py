@@ -10,6 +10,9 @@ from __future__ import annotations
 
 CLOCK = "/clock"
 JOINT_STATES = "joint_states"
+# The true state (JointState, the same stamps as joint_states), published while sensor noise is on:
+# joint_states then carries what a sensor measures, this what the arm did.
+GROUND_TRUTH = "arm_plant/ground_truth"
 COMMANDS = "effort_controller/commands"
 JOINT_TRAJECTORY = "ftc_controller/joint_trajectory"
 REFERENCE = "ftc_controller/reference"
@@ -21,8 +24,8 @@ TRAJECTORY_STATUS = "ftc_controller/trajectory_status"
 # messages bag_recorder has written per topic, so a bring-up stops it only once it has them all.
 RECORDER_STATUS = "bag_recorder/status"
 ACTUATOR_EFFECTIVENESS = "fault_injector/actuator_effectiveness"
-# Time-tagged fault events [t_effective_s, alpha1, alpha2]: lets the plant apply a scheduled
-# fault at exactly the first step with t >= t_f whatever the delivery delay.
+# The fault timeline [t_f, alpha1, alpha2, *the profile's values], the profile in layout.dim[0].label
+# (core.faults.FaultTimeline.to_message): the plant evaluates it at each step, whatever the delivery delay.
 FAULT_SCHEDULE = "fault_injector/schedule"
 INJECT_SERVICE = "fault_injector/inject"
 CLEAR_SERVICE = "fault_injector/clear"
@@ -35,6 +38,7 @@ JOINT_NAMES = ("joint1", "joint2")
 RECORDED: dict[str, str] = {
     CLOCK: "rosgraph_msgs/msg/Clock",
     JOINT_STATES: "sensor_msgs/msg/JointState",
+    GROUND_TRUTH: "sensor_msgs/msg/JointState",
     COMMANDS: "std_msgs/msg/Float64MultiArray",
     JOINT_TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
     REFERENCE: "sensor_msgs/msg/JointState",

@@ -6,6 +6,7 @@ import contextlib
 import copy
 import os
 import signal
+import socket
 import subprocess
 import types
 from collections.abc import Iterator, Mapping
@@ -15,13 +16,38 @@ from typing import Any
 import pytest
 import yaml
 
-from ftc_arm_ros import topics
+from ftc_arm_ros import domain, topics
 from ftc_arm_ros.core.config import Scenario, scenario_from_mapping, section_node
 
-# Every test run gets its own ROS domain with discovery on this host only, so parallel runs
+DOMAINS_PER_SESSION = 12
+"""The session's own domain and those of the tests that need one more (crash, isolation)."""
+
+
+def _reserve_domains(count: int) -> list[tuple[int, socket.socket]]:
+    """Domains nobody on this host uses or has reserved, held for the whole session."""
+    held: list[tuple[int, socket.socket]] = []
+    start = 10 + os.getpid() % 90
+    while len(held) < count:
+        d = domain.free_domain(avoid={0, *(h[0] for h in held)}, start=start)
+        if d is None:
+            raise RuntimeError(f"no free ROS domain for the tests on this host ({len(held)} of {count} found)")
+        sock = domain.reserve(d)
+        if sock is not None:
+            held.append((d, sock))
+        start = d + 1
+    return held
+
+
+# Every test run gets ROS domains of its own, with discovery on this host only, so parallel runs
 # on a shared machine cannot hear each other (set before any test imports rclpy).
-os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)  # 10..99: clear of ephemeral ports
+SESSION_DOMAINS = _reserve_domains(DOMAINS_PER_SESSION)
+os.environ["ROS_DOMAIN_ID"] = str(SESSION_DOMAINS[0][0])
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def spare_domain(index: int) -> int:
+    """The session's extra domain ``index`` (1 .. DOMAINS_PER_SESSION - 1), reserved for it alone."""
+    return SESSION_DOMAINS[index][0]
 
 REPO = Path(__file__).resolve().parents[1]
 

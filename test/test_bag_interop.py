@@ -27,10 +27,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ftc_arm_ros.analysis.bag import Series, read_bag
+from ftc_arm_ros.analysis.bag import NO_SCHEDULES, Schedules, Series, read_bag
 from ftc_arm_ros.analysis.report import bag_report
 from ftc_arm_ros.analysis.runs import series_from_bag, true_alpha
 from ftc_arm_ros.core.config import Scenario
+from ftc_arm_ros.core.faults import FaultTimeline, step_fault
 from ftc_arm_ros.core.simulation import SimulationResult, result_report, simulate
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder
 from ftc_arm_ros.nodes.qos import LATCHED_QOS
@@ -232,13 +233,14 @@ def test_ros2_bag_record_style_bag_gives_the_same_metrics(tmp_path: Path, paper:
     for data in (sim, wall):
         np.testing.assert_array_equal(data.commands.t_ns, step_ns)
         np.testing.assert_array_equal(data.alpha_hat.t_ns, step_ns)
+        assert data.schedules.timelines == (paper.fault,)  # an unlabelled [t_f, a1, a2]: a step
+        np.testing.assert_array_equal(data.schedules.t_ns, [0])  # before the first step
         np.testing.assert_array_equal(data.schedule.values, [[paper.fault.fault_time, *paper.fault.alpha_fault]])
-        np.testing.assert_array_equal(data.schedule.t_ns, [0])  # before the first step
         # the true alpha is the plant's (the core's), not the late copy on actuator_effectiveness
-        np.testing.assert_array_equal(true_alpha(data.reference.t_ns, data.schedule, data.actuator_effectiveness),
+        np.testing.assert_array_equal(true_alpha(data.reference.t_ns, data.schedules, data.actuator_effectiveness),
                                       tr.alpha)
     k_fault = int(np.flatnonzero(tr.t >= paper.fault.fault_time)[0])
-    late = true_alpha(wall.reference.t_ns, Series(*_empty_schedule()), wall.actuator_effectiveness)
+    late = true_alpha(wall.reference.t_ns, NO_SCHEDULES, wall.actuator_effectiveness)
     assert not np.array_equal(late[k_fault], tr.alpha[k_fault])  # without the schedule: 3 steps late
     np.testing.assert_array_equal(late[k_fault + LATE_STEPS:], tr.alpha[k_fault + LATE_STEPS:])
 
@@ -268,8 +270,7 @@ def test_steps_sent_again_or_left_unanswered_by_a_restart_line_up(tmp_path: Path
     np.testing.assert_array_equal(run.alpha_true, tr.alpha[keep])
 
 
-def _empty_schedule() -> tuple[Any, Any, Any]:
-    return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 3))
+NO_VALUES = Series(np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 2)))
 
 
 def _series(rows: list[tuple[float, list[float]]]) -> Series:
@@ -277,17 +278,45 @@ def _series(rows: list[tuple[float, list[float]]]) -> Series:
     return Series(t_ns, t_ns / 1e9, np.array([v for _, v in rows], dtype=np.float64).reshape(len(rows), -1))
 
 
+def _schedules(rows: list[tuple[float, list[float]]]) -> Schedules:
+    """Unlabelled (step) schedule messages [t_f, a1, a2] at the given times."""
+    t_ns = np.array([round(t * 1e9) for t, _ in rows], dtype=np.int64)
+    return Schedules(t_ns, t_ns / 1e9, tuple(FaultTimeline.from_message("", v) for _, v in rows))
+
+
 def test_true_alpha_replays_schedule_and_service_events() -> None:
     steps = np.arange(0, 8_000_000_001, 500_000_000, dtype=np.int64)  # 0, 0.5, ..., 8 s
-    schedule = _series([(0.0, [4.0, 0.5, 0.7]),  # the start-up schedule ...
-                        (1.0, [2.25, 0.6, 0.8]),  # ... moved to 2.25 s by a parameter change at 1 s
-                        (2.5, [-1.0, 0.6, 0.8])])  # used up: the injector publishes "none pending"
-    eff = _series([(0.0, [1.0, 1.0]), (2.6, [0.6, 0.8]),  # the injector's own (late) copy
-                   (5.2, [1.0, 1.0]),  # clear service
-                   (7.0, [0.3, 0.9])])  # inject service with another alpha_fault
-    want = [[1.0, 1.0]] * 5 + [[0.6, 0.8]] * 6 + [[1.0, 1.0]] * 3 + [[0.3, 0.9]] * 3  # steps 0..4, 2.5..5, ...
+    schedule = _schedules([(0.0, [4.0, 0.5, 0.7]),  # the start-up timeline ...
+                           (1.0, [2.25, 0.6, 0.8]),  # ... moved to 2.25 s by a parameter change at 1 s
+                           (5.2, [-1.0, 0.6, 0.8]),  # clear: no fault from then on
+                           (7.0, [7.0, 0.3, 0.9])])  # inject, with another alpha_fault, at 7 s
+    eff = _series([(2.6, [0.6, 0.8]),  # the injector's own (late) copy of the step fault
+                   (5.2, [1.0, 1.0]),  # clear's value, after its timeline
+                   (7.0, [0.3, 0.9])])  # inject's value, after its timeline
+    t = steps / 1e9
+    want = np.where((t >= 2.25)[:, None] & (t < 5.2)[:, None], [0.6, 0.8], [1.0, 1.0])
+    want[t >= 7.0] = [0.3, 0.9]
     np.testing.assert_array_equal(true_alpha(steps, schedule, eff), want)
-    cancelled = _series([(0.0, [4.0, 0.5, 0.7]), (3.9, [-1.0, 0.5, 0.7])])  # fault_time set to -1 before t_f
-    np.testing.assert_array_equal(true_alpha(steps, cancelled, _series([(0.0, [1.0, 1.0])])), np.ones((17, 2)))
-    at_start = _series([(0.0, [0.0, 0.5, 0.7])])  # a fault from t = 0
-    np.testing.assert_array_equal(true_alpha(steps, at_start, Series(*_empty_schedule())), [[0.5, 0.7]] * 17)
+    # a timeline cancelled before its time: never a fault, whatever came on actuator_effectiveness before it
+    cancelled = _schedules([(0.0, [4.0, 0.5, 0.7]), (3.9, [-1.0, 0.5, 0.7])])
+    np.testing.assert_array_equal(true_alpha(steps, cancelled, _series([(0.0, [0.9, 0.9])])),
+                                  np.where((t >= 0.0)[:, None] & (t < 3.9)[:, None], [0.9, 0.9], [1.0, 1.0]))
+    at_start = _schedules([(0.0, [0.0, 0.5, 0.7])])  # a fault from t = 0
+    np.testing.assert_array_equal(true_alpha(steps, at_start, NO_VALUES), [[0.5, 0.7]] * 17)
+
+
+def test_a_new_timeline_ends_an_effectiveness_override_and_one_announced_again_does_not() -> None:
+    steps = np.arange(0, 10, dtype=np.int64) * 1_000_000_000  # 0..9 s
+    t = steps / 1e9
+    start = step_fault((0.5, 0.7), 6.0)
+    _, data = start.to_message()
+    sched = _schedules([(0.0, data), (5.0, data)])  # at 5 s the same timeline again (a restarted injector)
+    eff = _series([(2.0, [0.8, 0.9])])  # a value set at run time
+    got = true_alpha(steps, sched, eff)
+    want = np.where((t >= 2.0)[:, None], [0.8, 0.9], [1.0, 1.0])  # the value holds: the fault's 6 s changes nothing
+    np.testing.assert_array_equal(got, want)
+    moved = _schedules([(0.0, data), (5.0, [6.0, 0.4, 0.6])])  # a different timeline at 5 s ends the override
+    want = np.where((t >= 2.0)[:, None], [0.8, 0.9], [1.0, 1.0])
+    want[t >= 5.0] = [1.0, 1.0]
+    want[t >= 6.0] = [0.4, 0.6]
+    np.testing.assert_array_equal(true_alpha(steps, moved, eff), want)

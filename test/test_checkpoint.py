@@ -15,6 +15,7 @@ from ftc_arm_ros.core.errors import CheckpointError
 from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.simulation import applied_torque, make_controller
+from ftc_arm_ros.core.stamps import to_ns
 
 from .conftest import scenario_with
 
@@ -116,7 +117,7 @@ def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, 
         t = k * dt
         u = law.command(t, x, sc.trajectory.sample(t))
         out.append(u)
-        tau = applied_torque(sc.fault.alpha(t), u, (0.0, 0.0), (0.0, 0.0))
+        tau = applied_torque(sc.fault.alpha(to_ns(t)), u, (0.0, 0.0), (0.0, 0.0))
         x = model.rk4_step(x, tau[0], tau[1], dt)
     return out
 
@@ -134,14 +135,34 @@ def test_a_snapshot_of_one_law_does_not_restore_another() -> None:
         make_controller(sc.controller, "mrac_pid").restore(ftc.snapshot())
 
 
+def _taken(d: Disturbance, t: float) -> tuple[float, float]:
+    """The disturbance of a step the plant takes (a taken step uses its draw up)."""
+    out = d.at(t)
+    d.commit()
+    return out
+
+
 def test_the_disturbance_noise_continues_from_its_snapshot() -> None:
     params = DisturbanceParams(amplitude=(1.0, 2.0), frequency=(3.0, 1.0), noise_std=(0.5, 0.2), seed=7)
     whole = Disturbance(params)
-    expected = [whole.at(k * 1e-3) for k in range(100)]
+    expected = [_taken(whole, k * 1e-3) for k in range(100)]
     first = Disturbance(params)
-    got = [first.at(k * 1e-3) for k in range(60)]
+    got = [_taken(first, k * 1e-3) for k in range(60)]
+    first.at(60e-3)  # a step asked for and then refused: its draw is pending, and kept
     resumed = Disturbance(params)
     resumed.restore(json.loads(json.dumps(first.snapshot())))
-    got += [resumed.at(k * 1e-3) for k in range(60, 100)]
+    got += [_taken(resumed, k * 1e-3) for k in range(60, 100)]
     assert got == expected
-    assert not np.allclose(got[60:], [Disturbance(params).at(k * 1e-3) for k in range(60, 100)])
+    fresh = Disturbance(params)
+    assert not np.allclose(got[60:], [_taken(fresh, k * 1e-3) for k in range(60, 100)])
+
+
+def test_a_refused_step_retries_with_the_same_noise() -> None:
+    params = DisturbanceParams(noise_std=(0.5, 0.2), seed=3)
+    d = Disturbance(params)
+    first = d.at(0.0)
+    assert d.at(0.0) == first  # asked again before it was taken: the same draw
+    d.commit()
+    assert d.at(1e-3) != first
+
+

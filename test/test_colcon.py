@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from ftc_arm_ros.core.faults import PROFILES
+
 pytestmark = pytest.mark.colcon
 
 REPO = Path(__file__).resolve().parents[1]
@@ -47,6 +49,8 @@ def test_every_console_script_is_in_lib_package(install_prefix: Path) -> None:
         path = install_prefix / "lib" / "ftc_arm_ros" / exe
         assert path.is_file() and os.access(path, os.X_OK), f"{exe} missing at {path}"
     assert (install_prefix / "share" / "ftc_arm_ros" / "config" / "paper.yaml").is_file()
+    assert sorted(p.stem for p in (install_prefix / "share" / "ftc_arm_ros" / "config" / "faults").glob("*.yaml")) == \
+        sorted(PROFILES)
     assert (install_prefix / "share" / "ament_index" / "resource_index" / "packages" / "ftc_arm_ros").is_file()
     # ros2 launch ftc_arm_ros <file> looks in share/ftc_arm_ros/launch; every file the launch file
     # names through $(find-pkg-share ftc_arm_ros) must be in the install, not only in the checkout.

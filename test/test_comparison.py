@@ -20,7 +20,7 @@ from ftc_arm_ros.core.comparison import (
 )
 from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.controllers import ControlLaw
-from ftc_arm_ros.core.faults import StepFault
+from ftc_arm_ros.core.faults import step_fault
 from ftc_arm_ros.core.simulation import result_report, simulate
 
 from .conftest import scenario_with
@@ -61,7 +61,7 @@ def test_each_method_keeps_the_arm_bounded_through_the_fault(paper: Scenario, na
 def test_fault_compensation_uses_the_known_alpha_only_from_t_f_on(law_factory: Callable[[], ControlLaw]) -> None:
     compensated, plain = law_factory(), law_factory()
     alpha, t_f = (0.5, 0.7), 0.01
-    compensated.know_fault(StepFault(alpha_fault=alpha, fault_time=t_f))
+    compensated.know_fault(step_fault(alpha, t_f))
     plain.know_fault(None)
     for k in range(20):
         t = k * 1e-3

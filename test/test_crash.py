@@ -29,7 +29,7 @@ from ftc_arm_ros.graph import GraphError, Progress, executable, isolated_env, ro
 from ftc_arm_ros.nodes.lifecycle import make_executor
 from ftc_arm_ros.nodes.qos import STEP_QOS
 
-from .conftest import PAPER_YAML, params
+from .conftest import PAPER_YAML, params, spare_domain
 
 pytestmark = pytest.mark.crash
 
@@ -37,8 +37,7 @@ pytestmark = pytest.mark.crash
 def _crash_env(offset: int) -> dict[str, str]:
     """A domain of its own: a SIGKILLed participant stays matched until its DDS lease (20 s)
     runs out, which would stall other tests' acknowledged writes on the same domain."""
-    base = int(os.environ["ROS_DOMAIN_ID"])
-    return isolated_env((base - 10 + 45 + offset) % 90 + 10)
+    return isolated_env(spare_domain(1 + offset))
 
 
 def _config(tmp_path: Path, duration: float) -> Path:

@@ -100,7 +100,7 @@ def inject_when_heard(alpha: list[float], namespace: str = "/") -> str:
     deadline = time.monotonic() + DEADLINE_S
     while True:
         try:
-            return fault_command("inject", alpha, timeout=ANSWER_S, namespace=namespace)
+            return fault_command("inject", {"alpha_fault": alpha}, timeout=ANSWER_S, namespace=namespace)
         except FaultCallError as exc:
             if "no subscriber" not in str(exc) or time.monotonic() > deadline:
                 raise
@@ -112,7 +112,7 @@ def test_fault_inject_clear_and_status_act_on_the_running_injector(injector: lis
     assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in status
     assert "schedule: fault alpha = [0.5, 0.7] at t = 4 s" in status
     assert "none announced since start" in status
-    assert "[0.4, 0.9] from the next step" in inject_when_heard([0.4, 0.9])
+    assert "fault alpha = [0.4, 0.9] at t = 0 s from the next step" in inject_when_heard([0.4, 0.9])
     wait_until(lambda: injector[-1:] == [[0.4, 0.9]], lambda: f"the stand-in plant got {injector}")
     assert "true alpha (last announced): [0.4, 0.9]" in fault_command("status", None, timeout=ANSWER_S)
     assert "restored from [0.4, 0.9] to [1.0, 1.0]" in fault_command("clear", None, timeout=ANSWER_S)
@@ -120,14 +120,14 @@ def test_fault_inject_clear_and_status_act_on_the_running_injector(injector: lis
 
 def test_fault_command_reaches_the_injector_in_its_namespace(injector_arm1: list[list[float]]) -> None:
     report = inject_when_heard([0.4, 0.9], namespace="/arm1")
-    assert "alpha_fault set to [0.4, 0.9]" in report
-    assert "[0.4, 0.9] from the next step" in report
+    assert "set alpha_fault = [0.4, 0.9]" in report
+    assert "fault alpha = [0.4, 0.9] at t = 0 s from the next step" in report  # inject: the fault starts now
     wait_until(lambda: injector_arm1[-1:] == [[0.4, 0.9]],
                lambda: f"the stand-in plant on /arm1/{topics.ACTUATOR_EFFECTIVENESS} got {injector_arm1}")
     status = fault_command("status", None, timeout=ANSWER_S, namespace="/arm1")
-    assert "alpha_fault = [0.4, 0.9], fault_time = 4 s" in status
-    # The latched schedule now holds two samples ([0.5, 0.7] from start-up, then [0.4, 0.9]): the newest counts.
-    assert "schedule: fault alpha = [0.4, 0.9] at t = 4 s" in status
+    assert "alpha_fault = [0.4, 0.9], fault_time = 0 s" in status  # no /clock here: sim time 0
+    # The latched schedule now holds several samples (the start-up one first): the newest counts.
+    assert "schedule: fault alpha = [0.4, 0.9] at t = 0 s" in status
     assert "true alpha (last announced): [0.4, 0.9]" in status
 
 
@@ -145,7 +145,7 @@ def test_the_root_namespace_does_not_reach_an_injector_in_arm1(injector_arm1: li
 def test_a_refused_alpha_gives_the_schemas_reason_and_changes_nothing(injector_arm1: list[list[float]]) -> None:
     assert "alpha_fault = [0.5, 0.7]" in fault_command("status", None, timeout=ANSWER_S, namespace="/arm1")
     with pytest.raises(FaultCallError, match=r"alpha_fault refused: fault_injector\.alpha_fault: .*out of range"):
-        fault_command("inject", [1.5, 0.5], timeout=ANSWER_S, namespace="/arm1")
+        fault_command("inject", {"alpha_fault": [1.5, 0.5]}, timeout=ANSWER_S, namespace="/arm1")
     status = fault_command("status", None, timeout=ANSWER_S, namespace="/arm1")
     assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in status
     assert "schedule: fault alpha = [0.5, 0.7] at t = 4 s" in status
@@ -204,14 +204,39 @@ def test_status_refuses_alpha_and_changes_nothing(injector: list[list[float]], m
         return changed
     # From here on nothing may set a parameter or call a Trigger service (inject, clear).
     monkeypatch.setattr(AsyncParameterClient, "set_parameters", record("set_parameters"))
+    monkeypatch.setattr(AsyncParameterClient, "set_parameters_atomically", record("set_parameters_atomically"))
     monkeypatch.setattr(faultcli._Session, "trigger", record("trigger"))
     assert main(["fault", "status", "--alpha", "0.3", "0.3", "--timeout", "15"]) == 2
     assert capsys.readouterr().err.splitlines() == [
-        "ftc_arm fault: error: --alpha: only with inject (status only reads; set alpha_fault with inject --alpha)"]
+        "ftc_arm fault: error: --alpha: only with inject (status only reads)"]
     with pytest.raises(FaultCallError, match="--alpha: only with inject"):
-        fault_command("status", [0.3, 0.3], timeout=ANSWER_S)
+        fault_command("status", {"alpha_fault": [0.3, 0.3]}, timeout=ANSWER_S)
     after = fault_command("status", None, timeout=ANSWER_S)
     assert changes == []
     assert "alpha_fault = [0.5, 0.7], fault_time = 4 s" in after
     assert "schedule: fault alpha = [0.5, 0.7] at t = 4 s" in after
     assert "none announced since start" in after
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--profile", "ramp", "--ramp-duration", "0"], "ramp_duration refused: fault_injector.ramp_duration"),
+    (["--profile", "intermittent", "--duty", "1.5"], "duty refused: fault_injector.duty"),
+    (["--profile", "intermittent", "--period", "0.5", "--duty", "0.5", "--ramp-duration", "-1"], "ramp_duration"),
+    (["--profile", "sequence", "--events", "5", "0.5", "0.7", "4", "0.5", "0.7"], "not after event 0"),
+    (["--profile", "sequence", "--events", "5", "0.5"], "[t, alpha1, alpha2"),
+    (["--profile", "sequence", "--events", "5", "1.5", "0.7"], "(0, 1]"),
+    (["--profile", "stuck", "--stuck-joints", "2", "0"], "stuck_joints refused: fault_injector.stuck_joints"),
+    (["--profile", "stuck", "--stuck-joints", "0", "0"], "at least one joint"),
+])
+def test_a_profile_request_that_makes_no_timeline_is_refused_before_any_ros_node(
+        no_ros: None, capsys: pytest.CaptureFixture[str], argv: list[str], named: str) -> None:
+    assert main(["fault", "inject", *argv]) == 2
+    captured = capsys.readouterr()
+    [line] = captured.err.splitlines()
+    assert line.startswith("ftc_arm fault: error: ") and named in line, line
+
+
+def test_profile_options_only_go_with_inject(no_ros: None, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["fault", "clear", "--profile", "ramp"]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "ftc_arm fault: error: --profile: only with inject (clear restores a healthy arm)"]

@@ -7,7 +7,6 @@ of the other graph) would break at once.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -20,7 +19,7 @@ from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import simulate
 
-from .conftest import PAPER_YAML, params
+from .conftest import PAPER_YAML, params, spare_domain
 
 pytestmark = pytest.mark.graph
 
@@ -30,9 +29,7 @@ def test_two_graphs_on_two_domains_run_side_by_side(tmp_path: Path) -> None:
     params(doc, "trajectory_generator")["duration"] = 4.5
     config = tmp_path / "short.yaml"
     config.write_text(yaml.safe_dump(doc))
-    base = int(os.environ["ROS_DOMAIN_ID"])
-    # two other domains in 10..99, clear of this run's own and of the ephemeral-port range
-    runs = {"ftc": (base - 10 + 37) % 90 + 10, "ctc": (base - 10 + 38) % 90 + 10}
+    runs = {"ftc": spare_domain(10), "ctc": spare_domain(11)}  # two more of this session's reserved domains
     procs = {
         name: subprocess.Popen(
             [sys.executable, "-m", "ftc_arm_ros.cli", "run", "--composed", "--config", str(config),

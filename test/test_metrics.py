@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -64,6 +65,20 @@ def test_alpha_mae_and_relative_mae() -> None:
     m = estimation_metrics(t, est, truth, fault_time=4.0)
     assert m.alpha_mae == pytest.approx([0.01, 0.035])
     assert m.alpha_rel_mae_pct == pytest.approx([2.0, 5.0])
+
+
+def test_relative_mae_of_a_stuck_actuator_is_null() -> None:
+    t = np.arange(0.0, 10.5, 0.5)
+    truth = np.tile([0.5, 0.0], (t.size, 1))  # joint 2 stuck: alpha 0
+    est = truth + np.array([0.01, 0.2])
+    m = estimation_metrics(t, est, truth, fault_time=4.0)
+    assert m.alpha_mae == pytest.approx([0.01, 0.2])
+    assert m.alpha_rel_mae_pct[0] == pytest.approx(2.0) and m.alpha_rel_mae_pct[1] is None
+    truth[-1, 0] = 0.0  # stuck at the very end of the window only: still no relative error
+    assert estimation_metrics(t, est, truth, fault_time=4.0).alpha_rel_mae_pct == [None, None]
+    rep = report("ftc", t, np.zeros((t.size, 2)), np.zeros((t.size, 2)), np.zeros((t.size, 2)),
+                 np.zeros((t.size, 2)), est, np.tile([0.5, 0.0], (t.size, 1)), 4.0, None)
+    assert rep["alpha_rel_mae_pct"][1] is None and json.loads(json.dumps(rep))["alpha_rel_mae_pct"][1] is None
 
 
 def test_report_has_the_design_keys() -> None:

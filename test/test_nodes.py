@@ -19,17 +19,31 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ftc_arm_ros import topics
 from ftc_arm_ros.core.arm import ArmModel, ArmParams, gravity_vector
-from ftc_arm_ros.core.faults import StepFault
+from ftc_arm_ros.core.faults import step_fault
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
 from ftc_arm_ros.nodes.lifecycle import make_executor
+from ftc_arm_ros.nodes.plant_lockstep import LockstepDriver
+from ftc_arm_ros.nodes.plant_realtime import RealtimeDriver
 from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
 from ftc_arm_ros.nodes.stamps import to_stamp
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
 
 pytestmark = pytest.mark.graph
 
+
+
+def realtime_of(plant: ArmPlant) -> RealtimeDriver:
+    """The realtime driver of a plant started with sync: realtime."""
+    assert plant.realtime is not None, "the plant runs in lockstep"
+    return plant.realtime
+
+
+def lockstep_of(plant: ArmPlant) -> LockstepDriver:
+    """The lockstep driver of a plant started with sync: lockstep."""
+    assert plant.lockstep is not None, "the plant runs in realtime"
+    return plant.lockstep
 
 def spin_until(context: rclpy.Context, nodes: list[Node], cond: Callable[[], bool], timeout: float = 60.0) -> None:
     executor = make_executor(context)
@@ -207,7 +221,7 @@ def test_fault_injector_services_and_parameters(context: rclpy.Context) -> None:
     spin_until(context, [inj, probe], lambda: alphas[-1] == [1.0, 1.0])
     bad = inj.set_parameters([Parameter("alpha_fault", value=[1.5, 0.5])])[0]
     assert not bad.successful and "each > 0 and <= 1" in bad.reason
-    inj.sim_time = 5.0
+    inj.sim_time_ns = 5_000_000_000
     past = inj.set_parameters([Parameter("fault_time", value=3.0)])[0]
     assert not past.successful and "already past" in past.reason
     inj.destroy_node()
@@ -224,7 +238,7 @@ def test_realtime_plant_holds_the_latest_command_and_counts_missing_ones(context
     cmd.publish(Float64MultiArray(data=list(u)))  # one command, then silence: the plant holds it
     spin_until(context, [plant, probe], lambda: plant.k >= 40)
     k = plant.k
-    assert plant.missing_commands == k - 1  # only the first step had a fresh command
+    assert realtime_of(plant).missing_commands == k - 1  # only the first step had a fresh command
     # independent truth: k RK4 steps of the held torque from the initial state (no fault, d = 0)
     model = ArmModel(ArmParams())
     x = (0.2, -0.3, 0.0, 0.0)
@@ -246,7 +260,7 @@ def test_realtime_plant_counts_late_steps_when_the_period_is_too_short(context: 
     spin_until(context, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
     cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
     spin_until(context, [plant, probe], lambda: plant.k >= 50)
-    assert plant.late_steps > 0
+    assert realtime_of(plant).late_steps > 0
     assert plant.drops.total == 0
     plant.destroy_node()
     probe.destroy_node()
@@ -304,14 +318,14 @@ def test_controller_takes_the_known_fault_of_the_fc_laws_from_the_schedule(conte
     assert ctrl.known_fault is not None and ctrl.known_fault.fault_time == 2.5
     assert ctrl.law.known_fault == ctrl.known_fault  # type: ignore[attr-defined]
     pub.publish(Float64MultiArray(data=[1.0, 1.5, 0.7]))  # alpha outside (0, 1]: dropped
-    pub.publish(Float64MultiArray(data=[-1.0, 0.5, 0.7]))  # cancels the fault still to come
-    spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is None)
+    pub.publish(Float64MultiArray(data=[-1.0, 0.5, 0.7]))  # no fault any more (what clear sends)
+    spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None and ctrl.known_fault.fault_time_ns < 0)
     assert ctrl.drops.counts[topics.FAULT_SCHEDULE] == 1
     # a gain change rebuilds the law; it keeps what is known about the fault
     pub.publish(Float64MultiArray(data=[3.0, 0.6, 0.6]))
-    spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None)
+    spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None and ctrl.known_fault.fault_time == 3.0)
     assert ctrl.set_parameters([Parameter("pid_kp", value=[30.0, 30.0])])[0].successful
-    assert ctrl.law.known_fault == StepFault(alpha_fault=(0.6, 0.6), fault_time=3.0)  # type: ignore[attr-defined]
+    assert ctrl.law.known_fault == step_fault((0.6, 0.6), 3.0)  # type: ignore[attr-defined]
     ctrl.destroy_node()
     probe.destroy_node()
 
@@ -331,7 +345,7 @@ def test_realtime_watchdog_applies_its_safe_action_and_releases(context: rclpy.C
     plant, probe, states, cmd = _realtime_plant(context, action)
     u = (2.0, -1.0)
     cmd.publish(Float64MultiArray(data=list(u)))
-    spin_until(context, [plant, probe], lambda: plant.watchdog_active)  # silence > command_timeout
+    spin_until(context, [plant, probe], lambda: realtime_of(plant).watchdog_active)  # silence > command_timeout
     first = len(states)
     spin_until(context, [plant, probe], lambda: len(states) >= first + 20)
     model = ArmModel(ArmParams())
@@ -343,10 +357,10 @@ def test_realtime_watchdog_applies_its_safe_action_and_releases(context: rclpy.C
         else:
             want = u
         assert list(msg.effort) == pytest.approx(list(want), abs=1e-12)
-    assert plant.watchdog_trips == 1
+    assert realtime_of(plant).watchdog_trips == 1
     cmd.publish(Float64MultiArray(data=[0.5, 0.5]))  # commands resume: the watchdog lets go
-    spin_until(context, [plant, probe], lambda: not plant.watchdog_active)
-    assert plant.watchdog_steps > 0
+    spin_until(context, [plant, probe], lambda: not realtime_of(plant).watchdog_active)
+    assert realtime_of(plant).watchdog_steps > 0
     plant.destroy_node()
     probe.destroy_node()
 
@@ -358,11 +372,11 @@ def test_lockstep_run_continues_after_the_controller_is_restarted(context: rclpy
     ctrl = FtcControllerNode(context=context)
     spin_until(context, [plant, gen, ctrl], lambda: plant.k >= 200)
     ctrl.destroy_node()  # the controller dies mid-run
-    spin_until(context, [plant, gen], lambda: plant.controller_lost)
+    spin_until(context, [plant, gen], lambda: lockstep_of(plant).controller_lost)
     k_lost = plant.k
     ctrl = FtcControllerNode(context=context)  # and is restarted
     spin_until(context, [plant, gen, ctrl], lambda: plant.k >= k_lost + 200)
-    assert plant.resent_states == 1 and not plant.controller_lost
+    assert lockstep_of(plant).resent_states == 1 and not lockstep_of(plant).controller_lost
     assert ctrl.drops.total == 0  # the resent state was new to it, not a duplicate
     for n in (plant, gen, ctrl):
         n.destroy_node()
@@ -389,7 +403,7 @@ def test_diagnostics_show_a_failing_actuator_and_the_watchdog(context: rclpy.Con
 
     plant, probe2, _states, cmd = _realtime_plant(context, "zero")
     cmd.publish(Float64MultiArray(data=[1.0, 1.0]))
-    spin_until(context, [plant, probe2], lambda: plant.watchdog_active)
+    spin_until(context, [plant, probe2], lambda: realtime_of(plant).watchdog_active)
     levels = {s.name: s.level for s in plant.diagnostics()}
     assert levels["arm_plant: commands"] == DiagnosticStatus.ERROR
     assert levels["arm_plant: inputs"] == DiagnosticStatus.OK

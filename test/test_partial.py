@@ -184,7 +184,8 @@ def test_a_recovery_is_reported_even_when_the_analysis_then_fails(runs: dict[str
     errors = [i for i, line in enumerate(lines) if line.startswith("ftc_arm metrics: error:")]
     assert recovered and errors and recovered[0] < errors[0], err  # salvaged first, then why it failed
     assert str(tmp_path / "bag.recovered") in lines[recovered[0]]
-    assert "/fault_injector/actuator_effectiveness" in lines[errors[0]]  # no fault reached the bag
+    # the schedule says the fault is at 1 s, and the data ends before it: nothing to measure
+    assert f"no samples in the post-fault window (t >= {FAULT:g} s" in lines[errors[0]]
 
 
 # --- item 5: --controller must fit the run ----------------------------------------------------

@@ -11,7 +11,7 @@ from types import MappingProxyType
 import numpy as np
 import pytest
 
-from ftc_arm_ros.analysis.bag import BagData, JointStates, ReferenceSeries, Series, read_bag
+from ftc_arm_ros.analysis.bag import NO_SCHEDULES, BagData, JointStates, ReferenceSeries, Series, read_bag
 from ftc_arm_ros.analysis.errors import BagError, PlotError
 from ftc_arm_ros.analysis.runs import RunSeries, default_label, series_from_bag, series_from_trace, true_alpha
 from ftc_arm_ros.core.config import Scenario
@@ -216,7 +216,7 @@ def _bag_from_trace(tr: Trace, fault_time: float, alpha_fault: tuple[float, floa
     eff = Series(np.array([0, fault_ns]), np.array([0.0, fault_time]), np.array([[1.0, 1.0], alpha_fault]))
     empty = Series(np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 0)))
     return BagData(Path("/nowhere/bag"), MappingProxyType({}), js, ref, Series(ns, ns / 1e9, tr.alpha_hat), eff,
-                   empty, schedule=empty, derived_times=False)
+                   empty, schedules=NO_SCHEDULES, derived_times=False)
 
 
 def test_series_from_bag_agrees_with_the_trace(paper: Scenario, traces: dict[str, Trace]) -> None:
@@ -226,7 +226,7 @@ def test_series_from_bag_agrees_with_the_trace(paper: Scenario, traces: dict[str
     from_trace = series_from_trace(tr, "ftc", tf)
     assert (from_bag.label, from_bag.controller, from_bag.fault_time) == (
         from_trace.label, from_trace.controller, from_trace.fault_time)
-    for name in ("t", "q", "qdot", "q_d", "qdot_d", "u", "alpha_hat", "alpha_true"):
+    for name in ("t", "q", "qdot", "q_d", "qdot_d", "u", "alpha_hat", "alpha_true", "q_measured", "qdot_measured"):
         np.testing.assert_allclose(getattr(from_bag, name), getattr(from_trace, name), rtol=0, atol=1e-12,
                                    err_msg=name)
 
@@ -251,8 +251,8 @@ def test_true_alpha_without_a_schedule_is_the_last_value_at_or_before_each_step(
     eff = Series(np.array([10, 30]), np.array([1e-8, 3e-8]), np.array([[0.9, 0.8], [0.5, 0.7]]))
     none = Series(np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 0)))
     np.testing.assert_array_equal(
-        true_alpha(steps, none, eff), [[1, 1], [0.9, 0.8], [0.9, 0.8], [0.5, 0.7], [0.5, 0.7]])
-    np.testing.assert_array_equal(true_alpha(steps, none, none), np.ones((5, 2)))
+        true_alpha(steps, NO_SCHEDULES, eff), [[1, 1], [0.9, 0.8], [0.9, 0.8], [0.5, 0.7], [0.5, 0.7]])
+    np.testing.assert_array_equal(true_alpha(steps, NO_SCHEDULES, none), np.ones((5, 2)))
 
 
 def test_series_from_a_recorded_run_agrees_with_the_core(tmp_path: Path) -> None:
@@ -272,9 +272,8 @@ def test_series_from_a_recorded_run_agrees_with_the_core(tmp_path: Path) -> None
     assert ours.alpha_hat is not None and core.alpha_hat is not None
     np.testing.assert_allclose(ours.alpha_hat, core.alpha_hat, rtol=0, atol=1e-9)
     assert ours.alpha_true is not None and core.alpha_true is not None
-    differ = np.flatnonzero(np.any(ours.alpha_true != core.alpha_true, axis=1))
-    # the true alpha from the bag may lag the plant's by a step or two around t_f, no more
-    assert differ.size <= 2 and all(abs(core.t[i] - tf) < 0.005 for i in differ)
+    # the timeline was sent ahead of its fault: the bag's replay is the plant's, step for step
+    np.testing.assert_array_equal(ours.alpha_true, core.alpha_true)
 
 
 # --- matplotlib stays out of the rest of the package -----------------------------------

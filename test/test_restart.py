@@ -27,7 +27,7 @@ from ftc_arm_ros.core import checkpoint
 from ftc_arm_ros.core.arm import ArmModel, ArmParams, State
 from ftc_arm_ros.core.config import controller_from
 from ftc_arm_ros.core.errors import CheckpointError
-from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams
+from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams, step_fault
 from ftc_arm_ros.core.simulation import applied_torque, make_controller
 from ftc_arm_ros.core.stamps import from_stamp
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
@@ -38,7 +38,7 @@ from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
 from ftc_arm_ros.nodes.stamps import to_stamp
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator, trajectory_message
 
-from .test_nodes import command_probe, controller_probe, spin_until, state_msg
+from .test_nodes import command_probe, controller_probe, lockstep_of, spin_until, state_msg
 
 pytestmark = pytest.mark.graph
 
@@ -285,7 +285,8 @@ def test_a_restarted_injector_announces_the_active_fault_not_a_healthy_arm(
 def test_an_open_checkpoint_that_is_not_the_nodes_state_is_refused_naming_the_file(
         context: rclpy.Context, tmp_path: Path) -> None:
     path = tmp_path / "injector.ckpt"
-    checkpoint.CheckpointWriter(path, "fault_injector", "").save(lambda: {"alpha": None})  # fields missing
+    fingerprint = checkpoint.fingerprint(step_fault((0.5, 0.7), 4.0))  # the default configuration's
+    checkpoint.CheckpointWriter(path, "fault_injector", fingerprint).save(lambda: {"alpha": None})  # fields missing
     with pytest.raises(CheckpointError, match=f"{path}: not a fault_injector state .*resume:=0"):
         FaultInjector(context=context, parameter_overrides=[Parameter("checkpoint", value=str(path))])
     fresh = FaultInjector(context=context, parameter_overrides=[Parameter("checkpoint", value=str(path)),
@@ -293,6 +294,38 @@ def test_an_open_checkpoint_that_is_not_the_nodes_state_is_refused_naming_the_fi
     assert not fresh.resumed  # resume:=0 starts afresh over it
     fresh.close()
     fresh.destroy_node()
+
+
+def _crash(node: ArmPlant | FtcControllerNode | FaultInjector) -> None:
+    """Leave the node's checkpoint open, as a killed process does: saved once, never closed."""
+    if isinstance(node, ArmPlant):
+        assert node._checkpoint is not None
+        node._checkpoint.save(node._seldom, node._hot())
+    elif isinstance(node, FtcControllerNode):
+        node._write_checkpoint()
+    node.destroy_node()  # without close(): the checkpoint stays open
+
+
+@pytest.mark.parametrize(("factory", "changed"), [
+    (ArmPlant, Parameter("link_masses", value=[1.2, 0.8])),
+    (ArmPlant, Parameter("position_noise_std", value=[1e-3, 1e-3])),
+    (FtcControllerNode, Parameter("gamma", value=[10.0, 10.0])),
+    (FtcControllerNode, Parameter("link_lengths", value=[0.55, 0.4])),
+    (FaultInjector, Parameter("profile", value="ramp")),
+    (FaultInjector, Parameter("fault_time", value=6.0)),
+], ids=["plant masses", "plant sensor noise", "controller gamma", "controller model", "injector profile",
+        "injector schedule"])
+def test_a_crashed_run_is_not_resumed_under_another_configuration(
+        context: rclpy.Context, tmp_path: Path,
+        factory: Callable[..., ArmPlant | FtcControllerNode | FaultInjector], changed: Parameter) -> None:
+    path = tmp_path / "node.ckpt"
+    ckpt = [Parameter("checkpoint", value=str(path))]
+    _crash(factory(context=context, parameter_overrides=ckpt))
+    with pytest.raises(CheckpointError, match="restart with the configuration of the crashed"):
+        factory(context=context, parameter_overrides=[*ckpt, changed])
+    same = factory(context=context, parameter_overrides=ckpt)  # the same configuration resumes
+    assert same.resumed_at is not None if isinstance(same, ArmPlant) else same.resumed
+    same.destroy_node()
 
 
 class SchedulePublishing(FaultInjector):
@@ -369,15 +402,15 @@ def test_the_plant_reports_a_silent_controller_and_resends_to_a_new_one(context:
     spin_until(context, [plant, old], lambda: len(states) == 1)
     cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
     spin_until(context, [plant, old], lambda: len(states) == 2)
-    spin_until(context, [plant, old], lambda: plant.controller_silent)  # no answer to step 1
+    spin_until(context, [plant, old], lambda: lockstep_of(plant).controller_silent)  # no answer to step 1
     level = {s.name.split(": ")[-1]: s.level for s in plant.diagnostics()}
     assert level["commands"] == b"\x01"  # WARN: silent (gone shows as ERROR once no publisher is left)
     new, again, new_cmd = controller_probe(context, "new_controller")  # a restarted controller missed step 1
     spin_until(context, [plant, old, new], lambda: len(again) == 1)
-    assert plant.resent_states == 1 and again[0].header.stamp == states[1].header.stamp
+    assert lockstep_of(plant).resent_states == 1 and again[0].header.stamp == states[1].header.stamp
     new_cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
     spin_until(context, [plant, old, new], lambda: plant.k == 2)
-    assert not plant.controller_silent
+    assert not lockstep_of(plant).controller_silent
     for node in (plant, old, new):
         node.destroy_node()
 

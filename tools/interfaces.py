@@ -29,7 +29,7 @@ from ftc_arm_ros.core import params
 REGENERATE = "python -m tools.interfaces > docs/interfaces.md"
 """The command that rewrites the document (run from the repository root)."""
 
-STEP = "reliable, volatile, keep last 10000"
+STEP = "reliable, transient local (written; the nodes that answer steps read volatile), keep last 10000"
 LATCHED = "reliable, transient local, keep last 10"
 STATUS = "reliable, transient local, keep last 1"
 
@@ -54,8 +54,12 @@ TOPIC_NOTES: dict[str, TopicNote] = {
         "Every node remaps `/clock` to the relative `clock`, so each namespace has its own clock."),
     topics.JOINT_STATES: TopicNote(
         "`arm_plant`", "`ftc_controller`", STEP,
-        "The state of step k, stamped t_k = k dt: position, velocity, and as effort the torque "
-        "applied over the step that ended at the stamp."),
+        "The state of step k, stamped t_k = k dt: position, velocity (as measured: with the sensor "
+        "noise, if any), and as effort the torque applied over the step that ended at the stamp."),
+    topics.GROUND_TRUTH: TopicNote(
+        "`arm_plant`", "", STEP,
+        "While sensor noise is on (`position_noise_std`, `velocity_noise_std` > 0): the true state "
+        "of each step, with the same stamp as joint_states. The metrics use it when a bag has it."),
     topics.COMMANDS: TopicNote(
         "`ftc_controller`", "`arm_plant`", STEP,
         "u_k, one per answered state, unstamped. One zero command after the trajectory ends."),
@@ -73,12 +77,14 @@ TOPIC_NOTES: dict[str, TopicNote] = {
         "`mrac_pid` publishes 1/theta."),
     topics.ACTUATOR_EFFECTIVENESS: TopicNote(
         "`fault_injector`", "`arm_plant`", LATCHED,
-        "The true alpha, on every change and never at start-up (the plant starts healthy). "
-        "The plant applies it from the next step it starts after receiving it."),
+        "The alpha of a step fault when it begins and whatever `inject` and `clear` set; never at "
+        "start-up (the plant starts healthy). The plant applies it from the next step it starts "
+        "after receiving it, until the next timeline; a profile whose alpha varies is on the schedule only."),
     topics.FAULT_SCHEDULE: TopicNote(
         "`fault_injector`", "`arm_plant`, `ftc_controller`", LATCHED,
-        "Time-tagged fault events `[t_f, alpha1, alpha2]`, sent ahead of time. The plant applies "
-        "one at the first step with t >= t_f; the FC laws read the known fault from it."),
+        "The fault timeline `[t_f, alpha1, alpha2, *profile values]`, the profile in "
+        "`layout.dim[0].label` (docs/faults.md), sent ahead of time and on every parameter change. "
+        "The plant evaluates it at each step (in whole ns); the FC laws read the known fault from it."),
     topics.TRAJECTORY_STATUS: TopicNote(
         "`ftc_controller`", "`ftc_arm_run`", STATUS,
         "On every change: `state` (waiting, running, ended), `end_time_s`, `answered`. "
@@ -108,17 +114,19 @@ class ServiceNote:
 SERVICE_NOTES: dict[str, ServiceNote] = {
     topics.INJECT_SERVICE: ServiceNote(
         "`fault_injector`", "std_srvs/srv/Trigger",
-        "Announce `alpha_fault` as the true alpha now (`ftc_arm fault inject`)."),
+        "Start the configured fault profile now: `fault_time` becomes the injector's sim time "
+        "(`ftc_arm fault inject`)."),
     topics.CLEAR_SERVICE: ServiceNote(
         "`fault_injector`", "std_srvs/srv/Trigger",
-        "Announce alpha = [1, 1] (`ftc_arm fault clear`)."),
+        "End the fault: `fault_time` = -1, healthy (alpha = [1, 1], no bias, nothing stuck) from "
+        "the next step (`ftc_arm fault clear`)."),
 }
 
 NODE_ROLES: dict[str, str] = {
     "arm_plant": "the 2-DoF arm: integrates the dynamics with RK4, applies faults and disturbance",
     "trajectory_generator": "the reference q_d(t) as one latched JointTrajectory",
     "ftc_controller": "the control law (`ftc`, `ctc` or a comparison method) and the alpha_hat estimate",
-    "fault_injector": "owns the fault: the schedule, the true alpha, the inject and clear services",
+    "fault_injector": "owns the fault: the timeline of the chosen profile, the inject and clear services",
     "bag_recorder": "writes the topics to a rosbag2 folder (mcap or sqlite3), as received (raw bytes)",
 }
 

@@ -70,10 +70,10 @@ def controller_of(bag: Path) -> str | None:
 
 
 def fault_time_of(data: BagData, default: float) -> float:
-    """The first scheduled fault time in the bag (t_f >= 0), else ``default``."""
-    for row in data.schedule.values:
-        if row.size and row[0] >= 0:
-            return float(row[0])
+    """The fault time of the first timeline in the bag with a fault (t_f >= 0), else ``default``."""
+    for timeline in data.schedules.timelines:
+        if timeline.fault_time_ns >= 0:
+            return timeline.fault_time
     return default
 
 

@@ -4,17 +4,24 @@ Any rosbag2 that ``rosbags.highlevel.AnyReader`` opens will do: a folder from ``
 or ``ros2 bag record``, or a single ``.mcap`` / ``.db3`` file. Messages are decoded with the
 bag's own definitions, falling back to the ROS 2 Jazzy typestore.
 
-Times: /joint_states and /ftc_controller/reference use their header stamps (the step's sim
-time, whatever recorded the bag). The Float64MultiArray topics (alpha_hat, commands,
-actuator_effectiveness, schedule) have no stamp. ``bag_recorder`` sets their bag timestamp to
-the latest sim time it had seen, and then the bag timestamp is used. ``ros2 bag record``
-stores wall-clock receive times instead (unless run with --use-sim-time), so the time of such
-a message is derived with the recorder's own rule, offline: the largest /clock value or
-/joint_states or /ftc_controller/reference header stamp among the messages before it in bag
-order (0 before the first). Which rule applies is decided from /joint_states: if every one
-of its messages has a bag timestamp equal to its header stamp, the bag timestamps are sim
-time; otherwise they are not and the times are derived (``BagData.derived_times``). Every
-series keeps the exact integer nanoseconds (``t_ns``) besides float seconds (``t``).
+Times: /joint_states, /arm_plant/ground_truth and /ftc_controller/reference use their header
+stamps (the step's sim time, whatever recorded the bag). The Float64MultiArray topics
+(alpha_hat, commands, actuator_effectiveness, schedule) have no stamp. ``bag_recorder`` sets
+their bag timestamp to the latest sim time it had seen, and then the bag timestamp is used.
+``ros2 bag record`` stores wall-clock receive times instead (unless run with --use-sim-time),
+so the time of such a message is derived with the recorder's own rule, offline: the largest
+/clock value or JointState header stamp (/joint_states, /arm_plant/ground_truth,
+/ftc_controller/reference) among the messages before it in bag order (0 before the first).
+Which rule applies is decided from /joint_states: if every one of its messages has a bag
+timestamp equal to its header stamp, the bag timestamps are sim time; otherwise they are not
+and the times are derived (``BagData.derived_times``). Every series keeps the exact integer
+nanoseconds (``t_ns``) besides float seconds (``t``).
+
+Each /fault_injector/schedule message is read as the
+:class:`~ftc_arm_ros.core.faults.FaultTimeline` it carries (the profile in
+``layout.dim[0].label``, empty or absent: step; as many values as the profile has). The fault
+topics keep each message's position in bag order (``seq``), so that
+:func:`ftc_arm_ros.analysis.runs.true_alpha` replays them in the order recorded.
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
 from ..core import NS_PER_S, FloatArray, stamp_ns
+from ..core.errors import ConfigError
+from ..core.faults import FaultTimeline
 from .errors import BagError
 
 IntArray = NDArray[np.int64]
@@ -43,20 +52,25 @@ FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
 CLOCK = "rosgraph_msgs/msg/Clock"
 
 REQUIRED: tuple[str, ...] = (
-    topics.JOINT_STATES, topics.REFERENCE, topics.ALPHA_HAT, topics.ACTUATOR_EFFECTIVENESS,
-    topics.COMMANDS,
+    topics.JOINT_STATES, topics.REFERENCE, topics.ALPHA_HAT, topics.COMMANDS, topics.FAULT_SCHEDULE,
 )
-"""Topics :func:`read_bag` insists on by default; the others may be missing (empty series)."""
+"""Topics :func:`read_bag` insists on by default; the others may be missing (empty series).
+
+The schedule is the fault truth (the injector always publishes its timeline, latched);
+actuator_effectiveness is not required: nothing goes out on it for a run without a step
+fault or a service call."""
 
 _EXPECTED_TYPE = {
     topics.JOINT_STATES: JOINT_STATE,
+    topics.GROUND_TRUTH: JOINT_STATE,
     topics.REFERENCE: JOINT_STATE,
     topics.ALPHA_HAT: FLOAT_ARRAY,
     topics.ACTUATOR_EFFECTIVENESS: FLOAT_ARRAY,
     topics.COMMANDS: FLOAT_ARRAY,
     topics.FAULT_SCHEDULE: FLOAT_ARRAY,
 }
-_UNSTAMPED = (topics.ALPHA_HAT, topics.ACTUATOR_EFFECTIVENESS, topics.COMMANDS, topics.FAULT_SCHEDULE)
+_JOINT_TOPICS = (topics.JOINT_STATES, topics.GROUND_TRUTH, topics.REFERENCE)
+_UNSTAMPED = (topics.ALPHA_HAT, topics.ACTUATOR_EFFECTIVENESS, topics.COMMANDS)
 _STAMP_LE = struct.Struct("<iI").unpack_from
 _STAMP_BE = struct.Struct(">iI").unpack_from
 
@@ -68,7 +82,7 @@ def _frozen(a: NDArray[Any]) -> NDArray[Any]:
 
 @dataclass(frozen=True)
 class JointStates:
-    """/joint_states: per sample the header stamp, q, qdot and the applied torque tau.
+    """/joint_states (or /arm_plant/ground_truth): per sample the header stamp, q, qdot and the applied torque tau.
 
     Columns follow ``names`` (the first message's joint order; later messages are reordered
     to it). A message without velocities or efforts gives a row of NaN there.
@@ -104,6 +118,31 @@ class Series:
     t_ns: IntArray
     t: FloatArray
     values: FloatArray
+    seq: IntArray | None = None
+    """Each message's position in the order the bag was read (over all topics read); None:
+    unknown (a series built by hand)."""
+
+
+@dataclass(frozen=True)
+class Schedules:
+    """/fault_injector/schedule: per message its time, the timeline it carries and its position in bag order."""
+
+    t_ns: IntArray
+    t: FloatArray
+    timelines: tuple[FaultTimeline, ...]
+    seq: IntArray | None = None
+    """As :attr:`Series.seq`."""
+
+    def __len__(self) -> int:
+        return len(self.timelines)
+
+    def items(self) -> list[tuple[int, FaultTimeline]]:
+        """(time in ns, timeline) per message, in bag order."""
+        return [(int(t), tl) for t, tl in zip(self.t_ns.tolist(), self.timelines, strict=True)]
+
+
+NO_SCHEDULES = Schedules(np.zeros(0, dtype=np.int64), np.zeros(0), ())
+"""A bag without /fault_injector/schedule messages."""
 
 
 @dataclass(frozen=True)
@@ -118,11 +157,19 @@ class BagData:
     alpha_hat: Series
     actuator_effectiveness: Series
     commands: Series
-    schedule: Series
-    """/fault_injector/schedule events ``[t_f, alpha1, alpha2]`` (t_f < 0: no fault pending);
-    an empty series (0 columns) if the bag has none."""
+    schedules: Schedules
+    """/fault_injector/schedule: the whole timeline of each message (t_f < 0: no fault from then on)."""
     derived_times: bool
     """The bag timestamps are not sim time, so the unstamped topics' times were derived."""
+    ground_truth: JointStates | None = None
+    """/arm_plant/ground_truth, the true state while sensor noise was on (then /joint_states is
+    what was measured); None if the bag has no message on it."""
+
+    @property
+    def schedule(self) -> Series:
+        """The head ``[t_f, alpha1, alpha2]`` of each schedule message (the whole timelines: :attr:`schedules`)."""
+        heads = [tl.to_message()[1][:3] for tl in self.schedules.timelines]
+        return Series(self.schedules.t_ns, self.schedules.t, _rows(heads, 3), self.schedules.seq)
 
 
 def first_per_stamp(t_ns: ArrayLike) -> IntArray:
@@ -201,9 +248,10 @@ class _ArrayCollector:
         self.where = where
         self.t_ns: list[int] = []
         self.derived_ns: list[int] = []
+        self.seq: list[int] = []
         self.rows: list[Any] = []
 
-    def add(self, msg: Any, t_ns: int, derived_ns: int) -> None:
+    def add(self, msg: Any, t_ns: int, derived_ns: int, seq: int) -> None:
         data = msg.data
         if self.rows and len(data) != len(self.rows[0]):
             raise BagError(f"{self.where}: message {len(self.rows)} has {len(data)} values, "
@@ -211,10 +259,43 @@ class _ArrayCollector:
         self.rows.append(data)
         self.t_ns.append(t_ns)
         self.derived_ns.append(derived_ns)
+        self.seq.append(seq)
 
     def series(self, derived: bool) -> Series:
         t_ns, t = _times(self.derived_ns if derived else self.t_ns)
-        return Series(t_ns, t, _rows(self.rows, len(self.rows[0]) if self.rows else 0))
+        return Series(t_ns, t, _rows(self.rows, len(self.rows[0]) if self.rows else 0),
+                      _frozen(np.array(self.seq, dtype=np.int64)))
+
+
+class _ScheduleCollector:
+    """Accumulates /fault_injector/schedule messages: the label and all values of each, any length."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        self.t_ns: list[int] = []
+        self.derived_ns: list[int] = []
+        self.seq: list[int] = []
+        self.raw: list[tuple[str, list[float]]] = []
+
+    def add(self, msg: Any, t_ns: int, derived_ns: int, seq: int) -> None:
+        dims = msg.layout.dim
+        label = str(dims[0].label) if len(dims) else ""
+        self.raw.append((label, [float(v) for v in msg.data]))
+        self.t_ns.append(t_ns)
+        self.derived_ns.append(derived_ns)
+        self.seq.append(seq)
+
+    def schedules(self, derived: bool) -> Schedules:
+        """The timelines; :class:`BagError` naming the message (index and time) that is not one."""
+        t_ns, t = _times(self.derived_ns if derived else self.t_ns)
+        timelines = []
+        for i, (label, data) in enumerate(self.raw):
+            try:
+                timelines.append(FaultTimeline.from_message(label, data))
+            except (ConfigError, ValueError, TypeError) as exc:
+                raise BagError(f"{self.where}: message {i} at t = {int(t_ns[i]) * 1e-9:.3f} s (label {label!r}, "
+                               f"data {data}) is not a fault timeline: {exc}") from None
+        return Schedules(t_ns, t, tuple(timelines), _frozen(np.array(self.seq, dtype=np.int64)))
 
 
 def _clock_ns(raw: bytes) -> int:
@@ -306,14 +387,14 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
         if topic not in present:
             raise BagError(f"{bag}: topic {topic} is not in the bag (needed for the analysis); "
                            f"the bag has {sorted(counts) or 'no topics'}")
-    joints = {t: _JointCollector(f"{bag}: topic {topics.qualify(t, ns)}")
-              for t in (topics.JOINT_STATES, topics.REFERENCE)}
+    joints = {t: _JointCollector(f"{bag}: topic {topics.qualify(t, ns)}") for t in _JOINT_TOPICS}
     arrays = {t: _ArrayCollector(f"{bag}: topic {topics.qualify(t, ns)}") for t in _UNSTAMPED}
+    schedules = _ScheduleCollector(f"{bag}: topic {topics.qualify(topics.FAULT_SCHEDULE, ns)}")
     deserialize = reader.deserialize
     latest = 0  # the recorder's rule: the largest sim time seen so far in bag order
     bag_is_sim_time = True
     js = joints[topics.JOINT_STATES]
-    for conn, t_ns, raw in reader.messages(connections=wanted):
+    for seq, (conn, t_ns, raw) in enumerate(reader.messages(connections=wanted)):
         topic = names[conn.id]
         if topic == topics.CLOCK:
             with suppress(struct.error, IndexError):  # a malformed /clock only loses one time hint
@@ -326,14 +407,17 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
             latest = max(latest, col.t_ns[-1])
             if col is js and t_ns != col.t_ns[-1]:
                 bag_is_sim_time = False
+        elif topic == topics.FAULT_SCHEDULE:
+            schedules.add(msg, t_ns, latest, seq)
         else:
-            arrays[topic].add(msg, t_ns, latest)
+            arrays[topic].add(msg, t_ns, latest, seq)
     for topic in needed:
         name = relative.get(topic, "")
-        found = joints.get(name) or arrays.get(name)
+        found = joints.get(name) or arrays.get(name) or (schedules if name == topics.FAULT_SCHEDULE else None)
         if found is not None and not found.t_ns:
             raise BagError(f"{bag}: topic {topic} has no messages (needed for the analysis)")
     derived = bool(js.t_ns) and not bag_is_sim_time
+    truth = joints[topics.GROUND_TRUTH]
     return BagData(
         path=bag,
         counts=MappingProxyType(counts),
@@ -343,6 +427,7 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
         alpha_hat=arrays[topics.ALPHA_HAT].series(derived),
         actuator_effectiveness=arrays[topics.ACTUATOR_EFFECTIVENESS].series(derived),
         commands=arrays[topics.COMMANDS].series(derived),
-        schedule=arrays[topics.FAULT_SCHEDULE].series(derived),
+        schedules=schedules.schedules(derived),
         derived_times=derived,
+        ground_truth=JointStates(*truth.arrays()) if truth.t_ns else None,
     )

@@ -238,7 +238,7 @@ def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
     fault = run.has_fault
     settle: list[float | None] = [None, None]
     mae: list[float] | None = None
-    rel: list[float] | None = None
+    rel: list[float | None] | None = None
     if truth is not None and fault:
         settle = settling_times(t, alpha_hat, truth, run.fault_time, band)
         em = estimation_metrics(t, alpha_hat, truth, run.fault_time, band=band)
@@ -279,7 +279,8 @@ def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
                 lines.append(f"settling: {s:.3f} s after $t_f$" if s is not None
                              else f"settling: not within $\\pm${band:g} by the end")
                 if mae is not None and rel is not None:
-                    lines.append(f"MAE (last 2 s): {mae[c]:.4f} ({rel[c]:.1f} %)")
+                    r = rel[c]  # None: the true alpha is 0 (stuck), no relative error
+                    lines.append(f"MAE (last 2 s): {mae[c]:.4f}" + (f" ({r:.1f} %)" if r is not None else ""))
             elif not fault:
                 lines.append("no fault in this run")
             else:

@@ -3,9 +3,10 @@
 No matplotlib here (and no rclpy): :mod:`ftc_arm_ros.analysis.plots` draws these records, and
 anything else (tables, notebooks) may use them without loading a plotting library.
 
-A :class:`RunSeries` holds one run sampled at its control steps: time, measured state,
-reference, commanded torque and, optionally, the effectiveness estimate and the true
-effectiveness. Its arrays are read-only float64 copies.
+A :class:`RunSeries` holds one run sampled at its control steps: time, the true state (what
+the metrics use), reference, commanded torque and, optionally, the state the controller
+measured, the effectiveness estimate and the true effectiveness. Its arrays are read-only
+float64 copies.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core import FloatArray, to_ns
+from ..core import FloatArray
+from ..core.faults import NO_FAULT, FaultChange, replay
 from .errors import BagError, PlotError
 from .paper import method_label
 
 if TYPE_CHECKING:  # only for the annotations: this module must not need rosbags at import
     from ..core.simulation import Trace
-    from .bag import BagData, IntArray, Series
+    from .bag import BagData, IntArray, JointStates, Schedules, Series
 
 ESTIMATING_CONTROLLERS: frozenset[str] = frozenset({"ftc"})
 """Controllers whose alpha_hat is an estimate; the others publish a constant [1, 1]."""
@@ -49,8 +51,10 @@ def _column_pair(name: str, value: ArrayLike, n: int | None) -> FloatArray:
 class RunSeries:
     """One run at its control steps; arrays have shape (N,) (``t``) or (N, 2), read-only.
 
-    ``u`` is the commanded torque (before the actuators' effectiveness). ``alpha_hat`` is
-    None for a controller that does not estimate; ``alpha_true`` is None when unknown.
+    ``q``, ``qdot`` are the true state (what the arm did); ``q_measured``, ``qdot_measured``
+    what the controller saw (with sensor noise, if any; None when unknown). ``u`` is the
+    commanded torque (before the actuators' effectiveness). ``alpha_hat`` is None for a
+    controller that does not estimate; ``alpha_true`` is None when unknown.
     ``fault_time`` is in s; a negative value means the run has no fault.
     Raises :class:`PlotError` naming the field when the arrays do not fit together.
     """
@@ -66,6 +70,8 @@ class RunSeries:
     alpha_hat: FloatArray | None = None
     alpha_true: FloatArray | None = None
     fault_time: float = -1.0
+    q_measured: FloatArray | None = None
+    qdot_measured: FloatArray | None = None
 
     def __post_init__(self) -> None:
         t = np.array(self.t, dtype=np.float64)
@@ -78,7 +84,7 @@ class RunSeries:
         n = t.size
         for name in ("q", "qdot", "q_d", "qdot_d", "u"):
             object.__setattr__(self, name, _column_pair(name, getattr(self, name), n))
-        for name in ("alpha_hat", "alpha_true"):
+        for name in ("alpha_hat", "alpha_true", "q_measured", "qdot_measured"):
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, _column_pair(name, value, n))
@@ -139,56 +145,42 @@ def series_from_trace(
         alpha_hat=trace.alpha_hat if _estimates(controller, estimates) else None,
         alpha_true=trace.alpha,
         fault_time=fault_time,
+        q_measured=trace.q_measured,
+        qdot_measured=trace.qdot_measured,
     )
 
 
-def true_alpha(step_ns: IntArray, schedule: Series, effectiveness: Series) -> FloatArray:
-    """The effectiveness the plant applied at each control step (rows follow ``step_ns``).
+def true_alpha(step_ns: IntArray, schedules: Schedules, effectiveness: Series) -> FloatArray:
+    """The effectiveness the plant applied at each control step (rows follow ``step_ns``; 0: stuck).
 
-    This replays arm_plant's rule rather than trusting one topic, because the fault
-    injector's own copy on /fault_injector/actuator_effectiveness is published when its /clock
-    passes t_f and can reach the bag a few steps late. At each step t, in order:
+    This is the plant's own rule, :class:`ftc_arm_ros.core.faults.FaultState`, replayed by
+    :func:`ftc_arm_ros.core.faults.replay` from [1, 1] (no fault) over the bag's fault inputs:
+    the timelines on /fault_injector/schedule and the values on
+    /fault_injector/actuator_effectiveness, merged into one list of changes in bag order
+    (by time; at equal times as the bag was read, or, for series built by hand without read
+    positions, the schedule first, as the injector publishes them). A change whose time (bag
+    time, or derived: see :mod:`ftc_arm_ros.analysis.bag`) is at or before a step is in force
+    at that step. A new timeline ends a run-time value; a timeline equal to the latest is an
+    announcement again; an effectiveness value the plant would refuse (not two values in
+    (0, 1]) is left out, as the plant drops it.
 
-    1. schedule events recorded before t replace the pending one (t_f < 0: none);
-    2. the pending event takes effect, and is used up, if its t_f (rounded to the ns, as
-       stamps are) is <= t;
-    3. schedule events recorded at t itself replace the pending one, which takes effect at
-       once if its t_f <= t;
-    4. the latest actuator_effectiveness value recorded at or before t (not applied yet)
-       overrides alpha, as the plant lets it override the schedule.
-
-    Steps 2 before 3: a schedule message recorded in the very step its predecessor fires
-    (the injector's "none pending" after a service call) reached the plant after that step
-    had begun. A message's time is its sim time (bag time, or derived: see analysis.bag);
-    alpha is [1, 1] until something sets it.
+    How exact: a timeline sent ahead of its fault (the start-up schedule) is evaluated at
+    every step, so the truth is exact whatever the delivery delay; the injector's own copy
+    of a step fault on actuator_effectiveness, which can reach the bag a few steps after
+    t_f, then only confirms it. A change made at run time (inject, clear, a parameter set
+    mid-run) is in force from its recorded time, which is when the recorder got it, not the
+    step at which the plant took it: right to within a few steps.
     """
-    out = np.ones((step_ns.size, 2))
-    sched_t, sched = schedule.t_ns, schedule.values
-    eff_t, eff = effectiveness.t_ns, effectiveness.values
-    si = ei = 0
-    alpha: FloatArray = np.ones(2)
-    pending: tuple[int, FloatArray] | None = None
-
-    def take(upto: int, inclusive: bool) -> None:
-        nonlocal si, pending
-        start = si
-        while si < sched_t.size and (sched_t[si] <= upto if inclusive else sched_t[si] < upto):
-            si += 1
-        if si > start:
-            row = sched[si - 1]
-            pending = None if row[0] < 0 else (to_ns(float(row[0])), row[1:3])
-
-    for k, t in enumerate(step_ns):
-        for inclusive in (False, True):
-            take(int(t), inclusive)
-            if pending is not None and t >= pending[0]:
-                alpha, pending = pending[1], None
-        if ei < eff_t.size and eff_t[ei] <= t:
-            while ei < eff_t.size and eff_t[ei] <= t:
-                ei += 1
-            alpha = eff[ei - 1]
-        out[k] = alpha
-    return out
+    changes: list[tuple[int, int, FaultChange]] = [
+        (t, -1 if schedules.seq is None else int(schedules.seq[i]), tl)
+        for i, (t, tl) in enumerate(schedules.items())]
+    eff_seq = effectiveness.seq
+    for i, (t, row) in enumerate(zip(effectiveness.t_ns.tolist(), effectiveness.values, strict=True)):
+        if row.size == 2 and bool(np.all(np.isfinite(row))) and bool(np.all((row > 0.0) & (row <= 1.0))):
+            changes.append((int(t), -1 if eff_seq is None else int(eff_seq[i]), (float(row[0]), float(row[1]))))
+    ordered = schedules.seq is not None and eff_seq is not None
+    changes.sort(key=(lambda c: (c[0], c[1])) if ordered else (lambda c: c[0]))  # stable: schedule first
+    return replay(step_ns, NO_FAULT, [(t, change) for t, _, change in changes])
 
 
 def surplus_answer(values: FloatArray, times_ns: IntArray, answered_ns: IntArray, steps_ns: IntArray) -> int:
@@ -241,6 +233,16 @@ def _alpha_hat_per_step(data: BagData) -> FloatArray:
                    "answered control steps; the bag lost messages")
 
 
+def _rows_at(states: JointStates, steps_ns: IntArray, data: BagData, topic: str) -> IntArray:
+    """The sample of ``states`` with each step's stamp; :class:`BagError` if a step has none."""
+    index = {int(t): i for i, t in enumerate(states.t_ns)}
+    missing = [int(t) for t in steps_ns if int(t) not in index]
+    if missing:
+        raise BagError(f"{data.path}: {len(missing)} control steps have no {topic} with the same stamp "
+                       f"(first at {missing[0] * 1e-9:.3f} s)")
+    return np.array([index[int(t)] for t in steps_ns], dtype=np.int64)
+
+
 def series_from_bag(
     data: BagData,
     controller: str,
@@ -252,24 +254,26 @@ def series_from_bag(
     """The run record of a recorded run, aligned as :func:`analysis.report.bag_report` does.
 
     Samples are the control steps (/ftc_controller/reference stamps, with q_d, qdot_d and the
-    commanded u); the measured state is the /joint_states sample with the same stamp;
-    alpha_hat is one message per step; the true alpha comes from :func:`true_alpha`.
-    Raises :class:`BagError` naming the bag when the topics do not line up.
+    commanded u). The state is the sample with the same stamp: q and qdot from
+    /arm_plant/ground_truth when the bag has it (a run with sensor noise), else from
+    /joint_states; ``q_measured``, ``qdot_measured`` are always /joint_states (what the
+    controller saw). alpha_hat is one message per step; the true alpha comes from
+    :func:`true_alpha`. Raises :class:`BagError` naming the bag when the topics do not line up.
     """
     ref, js = data.reference, data.joint_states
     if ref.t_ns.size == 0:
         raise BagError(f"{data.path}: no message on /ftc_controller/reference")
-    index = {int(t): i for i, t in enumerate(js.t_ns)}
-    missing = [int(t) for t in ref.t_ns if int(t) not in index]
-    if missing:
-        raise BagError(f"{data.path}: {len(missing)} control steps have no /joint_states with the same stamp "
-                       f"(first at {missing[0] * 1e-9:.3f} s)")
-    rows = np.array([index[int(t)] for t in ref.t_ns], dtype=np.int64)
-    for name, series, width in (("/fault_injector/schedule", data.schedule, 3),
-                                ("/fault_injector/actuator_effectiveness", data.actuator_effectiveness, 2)):
-        if series.t_ns.size and series.values.shape[1] != width:
-            raise BagError(f"{data.path}: topic {name} has {series.values.shape[1]} values per message, "
-                           f"expected {width}")
+    rows = _rows_at(js, ref.t_ns, data, "/joint_states")
+    q_measured, qdot_measured = js.q[rows], js.qdot[rows]
+    q, qdot = q_measured, qdot_measured
+    if data.ground_truth is not None:
+        truth = data.ground_truth
+        true_rows = _rows_at(truth, ref.t_ns, data, "/arm_plant/ground_truth")
+        q, qdot = truth.q[true_rows], truth.qdot[true_rows]
+    eff = data.actuator_effectiveness
+    if eff.t_ns.size and eff.values.shape[1] != 2:
+        raise BagError(f"{data.path}: topic /fault_injector/actuator_effectiveness has {eff.values.shape[1]} "
+                       "values per message, expected 2")
     alpha_hat: FloatArray | None = None
     if _estimates(controller, estimates):
         alpha_hat = _alpha_hat_per_step(data)
@@ -277,12 +281,14 @@ def series_from_bag(
         label=label or default_label(controller),
         controller=controller,
         t=ref.t,
-        q=js.q[rows],
-        qdot=js.qdot[rows],
+        q=q,
+        qdot=qdot,
         q_d=ref.q_d,
         qdot_d=ref.qdot_d,
         u=ref.u,
         alpha_hat=alpha_hat,
-        alpha_true=true_alpha(ref.t_ns, data.schedule, data.actuator_effectiveness),
+        alpha_true=true_alpha(ref.t_ns, data.schedules, eff),
         fault_time=fault_time,
+        q_measured=q_measured,
+        qdot_measured=qdot_measured,
     )

@@ -17,6 +17,11 @@ def _num(x: Any) -> str:
     return f"{x:.4g}"
 
 
+def _pct(x: Any) -> str:
+    """A relative MAE in %; '-' where it is not defined (null: the true alpha is 0, a stuck actuator)."""
+    return "-" if x is None else f"{x:.2f}"
+
+
 def coverage_text(report: Mapping[str, Any]) -> str | None:
     """What part of its run an incomplete report's data covers; None if complete or not from a bag.
 
@@ -66,7 +71,7 @@ def table2(report: Mapping[str, Any]) -> str:
     for j in range(2):
         ours = (report["alpha_settling_s"][j], report["alpha_mae"][j], report["alpha_rel_mae_pct"][j])
         lines.append(
-            f"{'alpha_hat_' + str(j + 1) + ' (ours)':<26}{_num(ours[0]):>14}{_num(ours[1]):>10}{ours[2]:>12.2f}"
+            f"{'alpha_hat_' + str(j + 1) + ' (ours)':<26}{_num(ours[0]):>14}{_num(ours[1]):>10}{_pct(ours[2]):>12}"
         )
         lines.append(
             f"{'alpha_hat_' + str(j + 1) + ' (paper)':<26}{TABLE2_SETTLING_S[j]:>14.3f}"

@@ -6,7 +6,9 @@ The names below are its public API; the other modules' names are for the package
 
 from .config import ControllerConfig, PlantConfig, Scenario, TrajectoryConfig, default_config_path, load_scenario
 from .errors import CheckpointError, ConfigError, FtcArmError, MetricsError, ParamFileError, SimulationError
+from .faults import NO_FAULT, PROFILES, FaultState, FaultTimeline, describe, step_fault, timeline_from
 from .params import CONTROLLER_NAMES, EXECUTOR_NAMES, NODE_PARAMS, ParamSpec, ParamValue
+from .plant import Actuation, Plant, SensorNoise, SensorNoiseParams
 from .simulation import SimulationResult, result_report, simulate
 from .stamps import NS_PER_S, from_stamp, split_ns, stamp_ns, to_ns
 from .types import FloatArray, Pair
@@ -15,10 +17,15 @@ __all__ = [
     "CONTROLLER_NAMES",
     "EXECUTOR_NAMES",
     "NODE_PARAMS",
+    "NO_FAULT",
     "NS_PER_S",
+    "PROFILES",
+    "Actuation",
     "CheckpointError",
     "ConfigError",
     "ControllerConfig",
+    "FaultState",
+    "FaultTimeline",
     "FloatArray",
     "FtcArmError",
     "MetricsError",
@@ -26,17 +33,23 @@ __all__ = [
     "ParamFileError",
     "ParamSpec",
     "ParamValue",
+    "Plant",
     "PlantConfig",
     "Scenario",
+    "SensorNoise",
+    "SensorNoiseParams",
     "SimulationError",
     "SimulationResult",
     "TrajectoryConfig",
     "default_config_path",
+    "describe",
     "from_stamp",
     "load_scenario",
     "result_report",
     "simulate",
     "split_ns",
     "stamp_ns",
+    "step_fault",
+    "timeline_from",
     "to_ns",
 ]

@@ -61,7 +61,8 @@ from numpy.typing import ArrayLike
 
 from .arm import ArmModel, State
 from .controllers import restore_fields, snapshot_fields
-from .faults import StepFault
+from .faults import FaultTimeline
+from .stamps import to_ns
 from .trajectory import Reference
 from .types import Pair
 
@@ -111,7 +112,7 @@ class _Sampled:
 
     def __init__(self) -> None:
         self._last_t: float | None = None
-        self.known_fault: StepFault | None = None
+        self.known_fault: FaultTimeline | None = None
 
     def snapshot(self) -> dict[str, Any]:
         """The internal state (:attr:`STATE_FIELDS`) for a checkpoint (the known fault is the schedule's)."""
@@ -126,15 +127,15 @@ class _Sampled:
         self._last_t = t
         return dt
 
-    def know_fault(self, fault: StepFault | None) -> None:
+    def know_fault(self, fault: FaultTimeline | None) -> None:
         """The fault schedule a fault-compensated law may use (ignored by the others)."""
         self.known_fault = fault
 
     def _compensation(self, t: float) -> Pair:
-        """alpha_f from t_f on for the FC laws, 1 otherwise."""
+        """For the FC laws the known timeline's alpha (1 where stuck: nothing to rescale), else 1."""
         fault = self.known_fault
-        if self.uses_known_fault and fault is not None and fault.active(t):
-            return fault.alpha_fault
+        if self.uses_known_fault and fault is not None:
+            return fault.compensation(to_ns(t))
         return (1.0, 1.0)
 
     @property

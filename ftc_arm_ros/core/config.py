@@ -8,7 +8,7 @@ schema in :mod:`ftc_arm_ros.core.params`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -17,8 +17,9 @@ from .arm import ArmParams, CoriolisForm
 from .comparison import DEFAULT_FTSMC, DEFAULT_MRAC, DEFAULT_PID, FtsmcGains, MracGains, PidGains
 from .controllers import AdaptationGains, CtcGains
 from .errors import ConfigError
-from .faults import DisturbanceParams, StepFault
+from .faults import DisturbanceParams, FaultTimeline, timeline_from
 from .params import NODE_PARAMS, ParamSpec, ParamValue, validate
+from .plant import SensorNoiseParams
 from .trajectory import SinusoidalTrajectory
 from .types import Pair
 
@@ -44,6 +45,7 @@ class PlantConfig:
     wait_for_readers: tuple[str, ...] = ()
     wait_for_clock_readers: tuple[str, ...] = ()
     wait_for_fault_injector: int = 0
+    sensor_noise: SensorNoiseParams = field(default_factory=SensorNoiseParams)
 
     @property
     def clock_every(self) -> int:
@@ -94,7 +96,7 @@ class Scenario:
     plant: PlantConfig
     trajectory: SinusoidalTrajectory
     duration: float
-    fault: StepFault
+    fault: FaultTimeline
     controller: ControllerConfig
     recorder: RecorderConfig
     source: Path | None = None
@@ -130,7 +132,7 @@ def node_values(node: str, raw: dict[str, Any], where: str | None = None,
                     f"{prefix}{spec.name}: missing; expected {spec.allowed()} ({spec.description})"
                 )
             values[spec.name] = spec.default
-        elif raw[spec.name] is None and spec.kind == "string_array":  # rcl reads [] as "no value"; so do the nodes
+        elif raw[spec.name] is None and spec.kind.endswith("_array"):  # rcl reads [] as "no value"; so do the nodes
             values[spec.name] = ()
         else:
             if ros_typed:
@@ -278,6 +280,11 @@ def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
         wait_for_readers=cast(tuple[str, ...], v["wait_for_readers"]),
         wait_for_clock_readers=cast(tuple[str, ...], v["wait_for_clock_readers"]),
         wait_for_fault_injector=cast(int, v["wait_for_fault_injector"]),
+        sensor_noise=SensorNoiseParams(
+            position_std=cast(Pair, v["position_noise_std"]),
+            velocity_std=cast(Pair, v["velocity_noise_std"]),
+            seed=cast(int, v["noise_seed"]),
+        ),
     )
 
 
@@ -322,9 +329,9 @@ def trajectory_config_from(v: dict[str, ParamValue]) -> TrajectoryConfig:
                             point_period=cast(float, v["point_period"]))
 
 
-def fault_from(v: dict[str, ParamValue]) -> StepFault:
-    """The scheduled step fault from validated fault_injector values."""
-    return StepFault(alpha_fault=cast(Pair, v["alpha_fault"]), fault_time=cast(float, v["fault_time"]))
+def fault_from(v: dict[str, ParamValue]) -> FaultTimeline:
+    """The fault timeline of validated fault_injector values; :class:`ConfigError` if they do not combine."""
+    return timeline_from(v)
 
 
 def scenario_from_mapping(document: object, source: str = "<config>", ros_typed: bool = False) -> Scenario:

@@ -51,7 +51,7 @@ from typing import Any, Protocol
 
 from .arm import ArmModel, State
 from .errors import CheckpointError
-from .faults import StepFault
+from .faults import FaultTimeline
 from .trajectory import Reference
 
 
@@ -77,7 +77,7 @@ class ControlLaw(Protocol):
         """Continue from ``previous``'s internal state after a gain change."""
         ...
 
-    def know_fault(self, fault: StepFault | None) -> None:
+    def know_fault(self, fault: FaultTimeline | None) -> None:
         """The fault schedule, for laws that assume the post-fault alpha known (FC)."""
         ...
 
@@ -160,7 +160,7 @@ class CtcController:
     def carry_over(self, previous: Any) -> None:
         """Continue from ``previous``'s internal state after a gain change (none for CTC)."""
 
-    def know_fault(self, fault: StepFault | None) -> None:
+    def know_fault(self, fault: FaultTimeline | None) -> None:
         """CTC and FTC do not use a known fault."""
 
     def desired_torque(self, x: State, ref: Reference) -> tuple[float, float, float, float]:

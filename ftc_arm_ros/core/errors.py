@@ -35,7 +35,15 @@ class ParamFileError(ConfigError):
 
 
 class SimulationError(FtcArmError, ValueError):
-    """A simulation cannot run as asked (e.g. its state left the finite numbers)."""
+    """A simulation cannot run as asked: its state diverged, or the law asked for a command the plant refuses.
+
+    ``at``: when, in sim s; ``unsafe``: it was a command beyond the plant's ``max_command``.
+    """
+
+    def __init__(self, message: str, at: float | None = None, unsafe: bool = False) -> None:
+        super().__init__(message)
+        self.at = at
+        self.unsafe = unsafe
 
 
 class MetricsError(FtcArmError, ValueError):

@@ -39,7 +39,8 @@ class EstimationMetrics(NamedTuple):
 
     alpha_settling_s: list[float | None]
     alpha_mae: list[float]
-    alpha_rel_mae_pct: list[float]
+    alpha_rel_mae_pct: list[float | None]
+    """None for a joint whose true alpha is 0 (a stuck actuator) in the window: no relative error."""
 
 
 def _series(t: ArrayLike, *arrays: ArrayLike) -> tuple[FloatArray, list[FloatArray]]:
@@ -126,14 +127,23 @@ def estimation_metrics(
     mae_window: float = 2.0,
     band: float = 0.1,
 ) -> EstimationMetrics:
-    """Settling times, MAE and relative MAE (% of the true alpha) over the last ``mae_window`` s."""
+    """Settling times, MAE and relative MAE (% of the true alpha) over the last ``mae_window`` s.
+
+    The relative MAE of a joint whose true alpha is 0 anywhere in the window (a stuck
+    actuator) is None: a relative error of 0 is not defined.
+    """
     tt, (est, tru) = _series(t, alpha_hat, alpha)
     win = _window(tt, float(tt[-1]) - mae_window, "alpha MAE")
     err = np.abs(est - tru)[win]
+    truth = tru[win]
+    rel: list[float | None] = []
+    for j in range(err.shape[1]):
+        defined = bool(np.all(truth[:, j] != 0.0))
+        rel.append(float(100.0 * np.mean(err[:, j] / truth[:, j])) if defined else None)
     return EstimationMetrics(
         alpha_settling_s=settling_times(tt, est, tru, fault_time, band),
         alpha_mae=np.mean(err, axis=0).tolist(),
-        alpha_rel_mae_pct=(100.0 * np.mean(err / tru[win], axis=0)).tolist(),
+        alpha_rel_mae_pct=rel,
     )
 
 

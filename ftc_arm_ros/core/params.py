@@ -14,9 +14,10 @@ from typing import Literal
 
 from ..topics import NamespaceError, normalize_namespace
 from .errors import ConfigError
+from .faults import PROFILES
 
-ParamKind = Literal["double", "double_array", "string", "string_array", "integer"]
-ParamValue = float | int | str | tuple[float, ...] | tuple[str, ...]
+ParamKind = Literal["double", "double_array", "string", "string_array", "integer", "integer_array"]
+ParamValue = float | int | str | tuple[float, ...] | tuple[str, ...] | tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -44,10 +45,11 @@ class ParamSpec:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         what = {
             "double": "a number",
-            "double_array": f"a list of {self.length} numbers",
+            "double_array": f"a list of {self.length} numbers" if self.length else "a list of numbers",
             "string": "a string",
             "string_array": "a list of node names" if self.node_names else "a list of strings",
             "integer": "an integer",
+            "integer_array": f"a list of {self.length} integers" if self.length else "a list of integers",
         }[self.kind]
         bounds = []
         if self.low is not None:
@@ -55,7 +57,7 @@ class ParamSpec:
         if self.high is not None:
             bounds.append(("< " if self.high_open else "<= ") + f"{self.high:g}")
         if bounds:
-            what += (" each " if self.kind == "double_array" else " ") + " and ".join(bounds)
+            what += (" each " if self.kind.endswith("_array") else " ") + " and ".join(bounds)
         return what
 
 
@@ -118,6 +120,12 @@ def validate(spec: ParamSpec, value: object, where: str = "") -> ParamValue:
         return tuple(str(v) for v in value)
     if spec.length is not None and len(value) != spec.length:
         raise refuse(f"wrong length {len(value)}")
+    if spec.kind == "integer_array":
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            raise refuse("list holds a non-integer")
+        if not all(_in_range(spec, float(v)) for v in value):
+            raise refuse("an element is out of range")
+        return tuple(int(v) for v in value)
     if not all(_is_number(v) for v in value):
         raise refuse("list holds a non-number")
     values = tuple(float(v) for v in value)
@@ -222,6 +230,14 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "Lockstep: wall seconds waiting for the command before the controller is reported "
               "silent (a log line and /diagnostics WARN; sim time keeps waiting)",
               low=0.0, low_open=True, required=False),
+    _pair("position_noise_std", (0.0, 0.0),
+          "Standard deviation of the seeded Gaussian noise on the measured joint positions in "
+          "joint_states, rad (ground_truth carries the true state)", low=0.0, required=False),
+    _pair("velocity_noise_std", (0.0, 0.0),
+          "Standard deviation of the seeded Gaussian noise on the measured joint velocities in "
+          "joint_states, rad/s", low=0.0, required=False),
+    ParamSpec("noise_seed", "integer", 0, "Seed of the sensor noise (the same seed gives the same noise "
+              "in ftc_arm sim and in the graph)", low=0.0, read_only=True, required=False),
     *_checkpoint_params("the step, the arm state, the applied alpha and the fault events"),
 )
 
@@ -321,7 +337,25 @@ FAULT_PARAMS: tuple[ParamSpec, ...] = (
     _pair("alpha_fault", (0.5, 0.7), "Effectiveness alpha_i after the fault (eq. 6)",
           low=0.0, high=1.0, low_open=True),
     ParamSpec("fault_time", "double", 4.0, "Sim time t_f of the scheduled fault in s; < 0 = none"),
-    ParamSpec("profile", "string", "step", "Fault profile: 'step' (eq. 6)", choices=("step",)),
+    ParamSpec("profile", "string", "step",
+              "Fault profile from fault_time on: 'step' (eq. 6: alpha_fault), 'ramp' (linear to alpha_fault "
+              "over ramp_duration), 'intermittent' (alpha_fault for duty * period, healthy for the rest, "
+              "repeating), 'sequence' (piecewise constant: events), 'bias' (a torque bias added, with "
+              "alpha_fault), 'stuck' (the stuck_joints keep the torque they had)",
+              choices=PROFILES, required=False),
+    ParamSpec("ramp_duration", "double", 1.0, "ramp: seconds from alpha = 1 at fault_time to alpha_fault",
+              low=0.0, low_open=True, required=False),
+    ParamSpec("period", "double", 1.0, "intermittent: length of one faulted + healthy cycle in s",
+              low=0.0, low_open=True, required=False),
+    ParamSpec("duty", "double", 0.5, "intermittent: faulted fraction of each period",
+              low=0.0, high=1.0, low_open=True, high_open=True, required=False),
+    ParamSpec("events", "double_array", (),
+              "sequence: [t, alpha1, alpha2, t, alpha1, alpha2, ...] with t increasing from fault_time "
+              "and each alpha in (0, 1]; each event's alpha holds from its t", required=False),
+    _pair("bias", (0.0, 0.0), "bias: torque added to each actuator from fault_time, N m", required=False),
+    ParamSpec("stuck_joints", "integer_array", (0, 0),
+              "stuck: one flag per joint, 1 = that actuator keeps delivering the torque it had at fault_time",
+              length=2, low=0.0, high=1.0, required=False),
     *_checkpoint_params("the active fault, the schedule and the run-time values of alpha_fault and fault_time"),
 )
 

@@ -1,21 +1,21 @@
 """The scenario on the pure core: the reference every ROS run must agree with.
 
-Step k (t_k = k dt, k = 0..N): the controller sees the state x_k and the reference at t_k
-and returns u_k; the plant applies tau_k = sat(diag(alpha(t_k)) u_k + d(t_k)) and holds
-it over [t_k, t_k+1] while RK4 integrates. Sample N (t = duration) is controlled and
-recorded but not integrated further, so a trace has N + 1 rows.
+Step k (t_k = k dt, k = 0..N): the controller sees the measured state y_k (the true x_k
+plus the sensor noise, if any) and the reference at t_k and returns u_k; the plant
+(:class:`ftc_arm_ros.core.plant.Plant`) applies tau_k = sat(diag(alpha(t_k)) u_k + b(t_k) +
+d(t_k)) over [t_k, t_k+1] while RK4 integrates. Sample N (t = duration) is controlled and
+recorded but not integrated further, so a trace has N + 1 rows. Metrics use the true state.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .arm import ArmModel, State
+from .arm import ArmModel
 from .comparison import FtsmcFcController, MracPidController, PidFcController
 from .config import ControllerConfig, Scenario
 from .controllers import ControlLaw, CtcController, FtcController
@@ -23,6 +23,7 @@ from .errors import ConfigError, SimulationError
 from .faults import Disturbance
 from .metrics import report
 from .params import CONTROLLER_NAMES
+from .plant import Plant, SensorNoise, saturate
 from .types import FloatArray
 
 
@@ -39,6 +40,9 @@ class Trace:
     tau: FloatArray
     alpha: FloatArray
     alpha_hat: FloatArray
+    q_measured: FloatArray
+    """What the controller saw (equal to ``q`` without sensor noise)."""
+    qdot_measured: FloatArray
 
 
 @dataclass(frozen=True)
@@ -67,52 +71,58 @@ def make_controller(config: ControllerConfig, name: str | None = None) -> Contro
     raise ConfigError(f"controller: unknown name {chosen!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
 
 
-def saturate(x: float, limit: float) -> float:
-    """Clip x to [-limit, limit]; a limit of 0 means no limit."""
-    if limit <= 0.0:
-        return x
-    return -limit if x < -limit else limit if x > limit else x
-
-
 def applied_torque(
     alpha: tuple[float, float], u: tuple[float, float], d: tuple[float, float], limit: tuple[float, float]
 ) -> tuple[float, float]:
-    """Tau = sat(diag(alpha) u + d) (eq. 5): the one formula the core and arm_plant share."""
+    """Tau = sat(diag(alpha) u + d) (eq. 5) of a healthy or effectiveness-faulted actuator, for checks."""
     return saturate(alpha[0] * u[0] + d[0], limit[0]), saturate(alpha[1] * u[1] + d[1], limit[1])
+
+
+def make_plant(scenario: Scenario) -> Plant:
+    """The scenario's arm at its initial state, with its fault timeline and disturbance."""
+    c = scenario.plant
+    return Plant(ArmModel(c.arm), c.dt, c.torque_limit, Disturbance(c.disturbance), scenario.fault,
+                 c.initial_state, c.max_command)
 
 
 def simulate(scenario: Scenario, controller: str | None = None) -> SimulationResult:
     """Run the scenario with the named controller (default: the config's)."""
-    plant = scenario.plant
-    dt = plant.dt
+    dt = scenario.plant.dt
     ctrl = make_controller(scenario.controller, controller)
     ctrl.know_fault(scenario.fault)  # the FC laws assume the scheduled fault known (Table 3)
-    model = ArmModel(plant.arm)
+    plant = make_plant(scenario)
+    sensor = SensorNoise(scenario.plant.sensor_noise)
     reference = scenario.trajectory.sample
-    alpha_of = scenario.fault.alpha
-    disturbance = Disturbance(plant.disturbance)
-    limit = plant.torque_limit
     n = scenario.steps
     rows: list[tuple[float, ...]] = []
     append = rows.append
-    x: State = plant.initial_state
     start = time.perf_counter()
     k = 0
+    problem = ""
+    unsafe: str | None = None
     try:
         for k in range(n + 1):
             t = k * dt
+            x = plant.x
+            y = sensor.measure(k, x)
             ref = reference(t)
-            u = ctrl.command(t, x, ref)
-            alpha = alpha_of(t)
-            tau1, tau2 = applied_torque(alpha, u, disturbance.at(t), limit)
-            append((t, *x, *ref[:4], *u, tau1, tau2, *alpha, *ctrl.alpha_hat))
-            if k < n:
-                x = model.rk4_step(x, tau1, tau2, dt)
+            u = ctrl.command(t, y, ref)
+            unsafe = plant.unsafe(u)
+            if unsafe is not None:  # arm_plant drops it, and sim time stops there
+                break
+            a = plant.step(u) if k < n else plant.actuation(u)
+            if a is None:
+                break
+            append((t, *x, *ref[:4], *u, *a.tau, *a.alpha, *ctrl.alpha_hat, *y))
     except (ValueError, OverflowError, ZeroDivisionError) as exc:
-        raise SimulationError(f"{ctrl.name}: the state diverged at t = {k * dt:g} s ({exc}); last state {x}") from exc
+        problem = f" ({exc})"
+    if len(rows) < n + 1:
+        if unsafe is not None:
+            raise SimulationError(f"{ctrl.name}: the run stopped at t = {k * dt:g} s: the plant refuses its "
+                                  f"{unsafe}; last state {plant.x}", at=k * dt, unsafe=True)
+        raise SimulationError(f"{ctrl.name}: the state diverged at t = {k * dt:g} s{problem}; last state {plant.x}",
+                              at=k * dt)
     elapsed = time.perf_counter() - start
-    if not all(math.isfinite(v) for v in x):
-        raise SimulationError(f"{ctrl.name}: the state diverged by t = {n * dt:g} s; last state {x}")
     data = np.array(rows)
     trace = Trace(
         t=data[:, 0],
@@ -124,6 +134,8 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
         tau=data[:, 11:13],
         alpha=data[:, 13:15],
         alpha_hat=data[:, 15:17],
+        q_measured=data[:, 17:19],
+        qdot_measured=data[:, 19:21],
     )
     return SimulationResult(ctrl.name, trace, elapsed)
 

@@ -1,49 +1,42 @@
-"""arm_plant: integrates the arm under tau = diag(alpha) u + d and is the graph's sim clock.
+"""arm_plant: the simulated arm (:class:`ftc_arm_ros.core.plant.Plant`) on ROS topics; the graph's sim clock.
+
+This file holds what both sync modes share: parameters, the core plant, the fault inputs,
+the start gate, publishing, checkpoints and diagnostics. How steps are paced lives in the
+drivers: :mod:`.plant_lockstep` (default: one step per command) and :mod:`.plant_realtime`
+(a steady timer with a watchdog).
 
 /clock goes out every ``clock_period`` of sim time (default 10 ms, like gazebo_ros's
 publish_rate), not every step: the other nodes use sim time only for logs, timers and the
 fault schedule's bookkeeping, each step's data carry their own stamps, and a /clock message
-per step costs every node of the graph a wake-up per step.
+per step costs every node of the graph a wake-up per step. The first state goes out once the
+readers the parameters name are there; pacing and start-up timers run on a steady clock
+because this node is the /clock source.
 
-Lockstep (default): publish /clock (when due) and /joint_states for step k, wait for the command, apply
-it over [t_k, t_k+1], repeat. Sim time moves only when the controller answers, so results do
-not depend on machine load. The first state goes out once a controller is subscribed and a
-command publisher exists; pacing and start-up timers run on a steady clock because this node
-is the /clock source.
+Sensor noise: /joint_states carries the measured state (the truth plus seeded Gaussian
+noise, ``position_noise_std``, ``velocity_noise_std``, ``noise_seed``), what a controller on
+real hardware sees; while noise is on, arm_plant/ground_truth carries the true state with the
+same stamps. JointState effort is the torque applied over the step that ended at the state's
+stamp (zero at t = 0).
 
-Realtime: a steady timer steps every dt / real_time_factor wall seconds with the latest valid
-command, counting steps without a fresh command (missing) and late ticks (more than 1.5
-periods after the previous one, which includes a tick the timer skipped). The watchdog: once
-no valid command came for ``command_timeout`` wall seconds, the plant applies
-``watchdog_action`` (hold the last command, zero, or gravity compensation G(q)) and says so;
-the next valid command releases it.
-
-Controller loss and restart (lockstep): a controller silent for ``lockstep_timeout`` is
-reported (log and /diagnostics WARN: one whose trajectory ended is silent too; ERROR once no
-command publisher is left). When a new command publisher appears while the plant
-waits, the state it waits on is sent again (a new controller missed it: volatile) and the run
-continues; a controller that had answered it answers it again with the same command.
+Faults: the timeline on /fault_injector/schedule and a value on
+/fault_injector/actuator_effectiveness each take effect from the next step started after
+they arrive, by the core's rule (:class:`ftc_arm_ros.core.faults.FaultState`); a timeline
+evaluated at each step applies a scheduled fault at exactly the first step with t >= t_f
+whatever the delivery delay.
 
 Plant restart: with ``checkpoint`` set the plant rewrites the file at every published state
-(step, arm state, last torque, applied alpha, pending and applied fault events, noise stream).
-Restarted on a checkpoint its predecessor did not close, it publishes that state again and
-the run goes on exactly as if nothing had happened; a fault event it has already applied is
-not applied a second time when the injector announces it again.
-
-Faults: a time-tagged event on /fault_injector/schedule applies at the first step with
-t >= t_effective; a value on /fault_injector/actuator_effectiveness applies at the next step
-started after it arrives. JointState effort is the torque applied over the step that ended
-at the state's stamp (zero at t = 0).
+(step, arm state, last torque and actuator output, the faults in force and pending, both
+noise streams). Restarted on a checkpoint its predecessor did not close, under the same
+configuration, it publishes that state again and the run goes on exactly as if nothing had
+happened; a timeline the injector announces again changes nothing.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import replace
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.topic_endpoint_info import TopicEndpointInfo
@@ -55,15 +48,18 @@ from .. import topics
 from ..core import checkpoint
 from ..core.arm import ArmModel
 from ..core.config import check_arm, plant_from
-from ..core.faults import Disturbance, reached
+from ..core.faults import NO_FAULT, Disturbance, FaultState, describe
 from ..core.params import PLANT_PARAMS
-from ..core.simulation import applied_torque
+from ..core.plant import Plant, SensorNoise
+from ..core.types import Pair
 from .checkpoints import open_checkpoint
 from .diagnostics import diagnostic, diagnostics_publisher
 from .drops import DropCounter
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
-from .parsers import effectiveness_pair, finite_pair, schedule_event
+from .parsers import effectiveness_pair, finite_pair, profile_label, schedule_timeline
+from .plant_lockstep import LockstepDriver
+from .plant_realtime import RealtimeDriver
 from .plant_status import (
     COMMANDS_STATUS,
     LATE_STEPS_PCT,
@@ -72,6 +68,7 @@ from .plant_status import (
     MISSING_COMMANDS,
     PLANT_NODE,
     REFUSED_STEPS,
+    STALLED_KEY,
     STEPS,
     WATCHDOG_TRIPS,
     PlantStatus,
@@ -80,10 +77,6 @@ from .qos import LATCHED_QOS, STEP_QOS, STEP_READER_QOS
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
 from .stamps import steady_clock, to_stamp
 from .streams import StreamGuard
-
-RESEND_AFTER_S = 0.25
-"""Lockstep: the state is resent to a new controller only after this long without an answer, so
-a live controller (answering in milliseconds) never gets a state twice and answers it twice."""
 
 
 class ArmPlant(Node):
@@ -95,44 +88,32 @@ class ArmPlant(Node):
         self.params.on_change = self._reconfigure
         self.config = plant_from(self.params.values)
         self.model = ArmModel(self.config.arm)
-        self.disturbance = Disturbance(self.config.disturbance)
-        self.k = 0
-        self.x = self.config.initial_state
-        self.alpha = (1.0, 1.0)
-        self.last_tau = (0.0, 0.0)
-        self._incoming_alpha: tuple[float, float] | None = None
-        self._scheduled: tuple[float, float, float] | None = None
-        self._applied_events: list[tuple[float, float, float]] = []
-        """Schedule events already applied: announced again (a restarted injector), they are not re-applied."""
+        c = self.config
+        self.plant = Plant(self.model, c.dt, c.torque_limit, Disturbance(c.disturbance), NO_FAULT, c.initial_state,
+                           c.max_command)
+        self.sensor = SensorNoise(c.sensor_noise)
+        self.alpha: Pair = (1.0, 1.0)
+        """The effectiveness applied over the latest step."""
         self._heard_schedule = False
-        self._latest_command: tuple[float, float] | None = None
-        self._fresh_command = False
         self.waiting = False
+        """A state is out and its command has not come yet."""
         self.started = False
+        self.state_wall = 0.0
+        """Steady time the latest state went out."""
         self.drops = DropCounter(self)
-        self.missing_commands = 0
-        self.late_steps = 0
-        self.watchdog_active = False
-        self.watchdog_trips = 0
-        self.watchdog_steps = 0
-        self.controller_lost = False
-        self.resent_states = 0
         self.refused_steps = 0
-        self.latencies: list[float] = []
-        """Realtime: wall seconds from publishing a state to the first command after it."""
-        self._state_wall = 0.0
-        self._last_command_wall = time.monotonic()
-        self.controller_silent = False
-        self._first_seen: dict[bytes, float] = {}
-        """Wall time each command publisher and /joint_states subscriber was first seen."""
+        self.saturated_steps = [0, 0]
         self.resumed_at: float | None = None
         """Sim time this plant resumed a crashed run at (None: a fresh run)."""
         self._checkpoint = open_checkpoint(self, self.params.values, "arm_plant", self._fingerprint(), self._restore)
 
         self._state_msg = JointState()
         self._state_msg.name = list(topics.JOINT_NAMES)
+        self._truth_msg = JointState()
+        self._truth_msg.name = list(topics.JOINT_NAMES)
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STEP_QOS)
         self._state_pub = self.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+        self._truth_pub = self.create_publisher(JointState, topics.GROUND_TRUTH, STEP_QOS)
         self._command_sub = self.create_subscription(
             Float64MultiArray, topics.COMMANDS, self._on_command, STEP_READER_QOS)
         self.command_guard = StreamGuard(self, topics.COMMANDS, "the plant")
@@ -143,67 +124,78 @@ class ArmPlant(Node):
         steady = steady_clock()
         self._waiting_logged = time.monotonic() - WAITING_LOG_PERIOD_S + 1.0  # first line after 1 s
         self._start_timer = self.create_timer(0.02, self._try_start, clock=steady)
-        self._tick_timer = None
-        self._watch_timer = self.create_timer(0.1, self._check_controller, clock=steady)
-        self.saturated_steps = [0, 0]
+        self._watch_timer = self.create_timer(0.1, self._watch, clock=steady)
         self._reported: dict[str, int] = {}
+        self.lockstep = LockstepDriver(self) if c.sync == "lockstep" else None
+        self.realtime = RealtimeDriver(self) if c.sync == "realtime" else None
         diagnostics_publisher(self, self.diagnostics)
-        if self.config.sync == "realtime":
-            rtf = self.config.real_time_factor or 1.0
-            self._period = self.config.dt / rtf
-            self._last_tick: float | None = None
-            self._tick_timer = self.create_timer(self._period, self._realtime_tick, clock=steady)
+
+    @property
+    def k(self) -> int:
+        """The current step."""
+        return self.plant.k
+
+    @property
+    def x(self) -> tuple[float, float, float, float]:
+        """The true arm state (q1, q2, qdot1, qdot2)."""
+        return self.plant.x
 
     @property
     def t(self) -> float:
         """Sim time of the current state."""
-        return self.k * self.config.dt
+        return self.plant.t
 
     def _fingerprint(self) -> str:
+        """What a resume must not change: the arm, the step, the start, both noise streams."""
         c = self.config
-        return checkpoint.fingerprint(c.arm, c.dt, c.initial_state, c.disturbance)
+        return checkpoint.fingerprint(c.arm, c.dt, c.initial_state, c.disturbance, c.sensor_noise, c.torque_limit)
 
     def _seldom_key(self) -> object:
-        """What the JSON part of the checkpoint is made of (the noise generator moves every step)."""
-        return (self.alpha, self._incoming_alpha, self._scheduled, len(self._applied_events),
-                self.k if self.disturbance.noisy else None)
+        """What the JSON part of the checkpoint is made of (a noise generator moves every step)."""
+        noisy = self.plant.disturbance.noisy or self.config.sensor_noise.noisy
+        return (self.alpha, self.plant.faults.timeline, self.plant.faults.override, self.plant.faults.pending,
+                self.plant.output, self.k if noisy else None)
 
     def _seldom(self) -> dict[str, Any]:
-        """The checkpoint's JSON part: alpha, the fault events and the noise generator."""
-        return {"alpha": list(self.alpha),
-                "incoming_alpha": None if self._incoming_alpha is None else list(self._incoming_alpha),
-                "scheduled": None if self._scheduled is None else list(self._scheduled),
-                "applied_events": [list(e) for e in self._applied_events],
-                "disturbance": self.disturbance.snapshot()}
+        """The checkpoint's JSON part: faults, actuator output and the noise generators."""
+        return {"alpha": list(self.alpha), "output": list(self.plant.output),
+                "faults": self.plant.faults.snapshot(), "heard_schedule": self._heard_schedule,
+                "disturbance": self.plant.disturbance.snapshot(), "sensor": self.sensor.snapshot()}
 
     def _hot(self) -> tuple[float, ...]:
         """The checkpoint's doubles: the step and the arm state."""
-        x, tau = self.x, self.last_tau
+        x, tau = self.plant.x, self.plant.tau
         return (float(self.k), x[0], x[1], x[2], x[3], tau[0], tau[1])
 
     def _restore(self, snap: checkpoint.Snapshot) -> str:
         state = snap.state
         k, q1, q2, v1, v2, tau1, tau2 = snap.hot
-        self.k = int(k)
-        self.x = (q1, q2, v1, v2)
-        self.last_tau = (tau1, tau2)
+        plant = self.plant
+        plant.k = int(k)
+        plant.x = (q1, q2, v1, v2)
+        plant.tau = (tau1, tau2)
+        plant.output = (float(state["output"][0]), float(state["output"][1]))
+        plant.faults = FaultState.restore(state["faults"])
+        plant.disturbance.restore(state["disturbance"])
+        self.sensor.restore(state["sensor"])
         self.alpha = (float(state["alpha"][0]), float(state["alpha"][1]))
-        incoming, scheduled = state["incoming_alpha"], state["scheduled"]
-        self._incoming_alpha = None if incoming is None else (float(incoming[0]), float(incoming[1]))
-        self._scheduled = None if scheduled is None else (
-            float(scheduled[0]), float(scheduled[1]), float(scheduled[2]))
-        self._applied_events = [(float(e[0]), float(e[1]), float(e[2])) for e in state["applied_events"]]
-        self.disturbance.restore(state["disturbance"])
+        self._heard_schedule = bool(state["heard_schedule"])
         self.resumed_at = self.t
-        return f" at t = {self.t:.3f} s (step {self.k}, alpha {list(self.alpha)})"
+        return (f" at t = {self.t:.3f} s (step {self.k}, alpha {list(self.alpha)}, "
+                f"{describe(plant.faults.timeline)})")
 
     def _reconfigure(self, changed: set[str]) -> None:
         self.config = plant_from(self.params.values)
         self.model = ArmModel(self.config.arm)
+        plant = self.plant
+        plant.model, plant.torque_limit, plant.max_command = self.model, self.config.torque_limit, \
+            self.config.max_command
         if any(name.startswith("disturbance_") for name in changed):  # the noise stream restarts
-            self.disturbance = Disturbance(self.config.disturbance)
+            plant.disturbance = Disturbance(self.config.disturbance)
+        if changed & {"position_noise_std", "velocity_noise_std"}:  # same stream, new scale
+            self.sensor.params = self.config.sensor_noise
         if changed & {"initial_positions", "initial_velocities"} and not self.started and self.resumed_at is None:
-            self.x = self.config.initial_state
+            plant.x = self.config.initial_state
 
     def waiting_for(self) -> list[str]:
         """What the first step still waits for, in words (empty: ready)."""
@@ -232,29 +224,37 @@ class ArmPlant(Node):
                                        + " (parameters wait_for_readers, wait_for_clock_readers, "
                                          "wait_for_fault_injector)")
             return
-        pubs, subs = self._endpoints()  # the graph's view too, so a later look sees no old endpoint as new
+        pubs, subs = self.endpoints()  # the graph's view too, so a later look sees no old endpoint as new
         self.started = True
         self._start_timer.cancel()
-        now = time.monotonic()
-        for gid in pubs | subs:
-            self._first_seen.setdefault(gid, now)
-        self._publish_state()
+        if self.lockstep is not None:
+            self.lockstep.started(pubs, subs)
+        self.publish_state()
 
-    def _publish_state(self) -> None:
+    def publish_state(self) -> None:
+        """Send the current state (measured on joint_states, true on ground_truth) and, when due, /clock."""
         stamp = to_stamp(self.t)
         if self.k % self.config.clock_every == 0:
             self._clock_pub.publish(ClockMsg(clock=stamp))
+        x, tau = self.plant.x, self.plant.tau
+        y = self.sensor.measure(self.k, x)
         msg = self._state_msg  # reused: publish copies it
         msg.header.stamp = stamp
-        x = self.x
-        msg.position = x[0:2]
-        msg.velocity = x[2:4]
-        msg.effort = self.last_tau
+        msg.position = y[0:2]
+        msg.velocity = y[2:4]
+        msg.effort = tau
         if self._checkpoint is not None:  # before it goes out: a restart resumes from what was published
             self._checkpoint.save(self._seldom, self._hot(), key=self._seldom_key())
+        if self.config.sensor_noise.noisy:
+            truth = self._truth_msg
+            truth.header.stamp = stamp
+            truth.position = x[0:2]
+            truth.velocity = x[2:4]
+            truth.effort = tau
+            self._truth_pub.publish(truth)
         self._state_pub.publish(msg)
         self.waiting = True
-        self._state_wall = time.monotonic()
+        self.state_wall = time.monotonic()
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         self.drops.took(topics.COMMANDS)
@@ -262,27 +262,19 @@ class ArmPlant(Node):
         if isinstance(u, str):
             self.drops.drop(topics.COMMANDS, u)
             return
-        if abs(u[0]) > self.config.max_command or abs(u[1]) > self.config.max_command:
-            self.drops.drop(topics.COMMANDS, f"command {list(u)} beyond max_command {self.config.max_command:g} N m")
+        unsafe = self.plant.unsafe(u)
+        if unsafe is not None:
+            self.drops.drop(topics.COMMANDS, unsafe)
+            if self.lockstep is not None and self.started and self.waiting:
+                self.lockstep.stall(f"the answer to the state at t = {self.t:.3f} s was refused: {unsafe}")
             return
         if self.command_guard.hold():
             return
         now = time.monotonic()
-        if self.waiting and self.config.sync == "realtime":  # the answer to the latest state
-            self.latencies.append(now - self._state_wall)
-            self.waiting = False
-        self._latest_command = u
-        self._fresh_command = True
-        self._last_command_wall = now
-        if self.controller_silent:
-            self.controller_silent = False
-            self.get_logger().warning(f"commands resumed at t = {self.t:.3f} s after {now - self._state_wall:.1f} s")
-        if self.config.sync == "lockstep" and self.started and self.waiting and self.context.ok():
-            self.waiting = False
-            if self.step(u):
-                self._publish_state()
-            else:  # refused: the state stands, and a fresh command for it is what could move it on
-                self.waiting = True
+        if self.lockstep is not None:
+            self.lockstep.on_command(u, now)
+        elif self.realtime is not None:
+            self.realtime.on_command(u, now)
 
     def _on_alpha(self, msg: Float64MultiArray) -> None:
         self.drops.took(topics.ACTUATOR_EFFECTIVENESS)
@@ -290,182 +282,90 @@ class ArmPlant(Node):
         if isinstance(a, str):
             self.drops.drop(topics.ACTUATOR_EFFECTIVENESS, a)
             return
-        self._incoming_alpha = a
+        self.plant.faults.receive(a)
         self.get_logger().info(f"alpha {list(a)} received at t = {self.t:.3f} s; applies from the next step")
 
     def _on_schedule(self, msg: Float64MultiArray) -> None:
         self.drops.took(topics.FAULT_SCHEDULE)
-        event = schedule_event(msg.data)
-        if isinstance(event, str):
-            self.drops.drop(topics.FAULT_SCHEDULE, event)
+        timeline = schedule_timeline(profile_label(msg.layout.dim), msg.data)
+        if isinstance(timeline, str):
+            self.drops.drop(topics.FAULT_SCHEDULE, timeline)
             return
-        t_f, a = event
         self._heard_schedule = True
-        if (t_f, a[0], a[1]) in self._applied_events:
-            self.get_logger().info(f"fault schedule {list(msg.data)} announced again: applied already, ignored")
+        if not self.plant.faults.receive(timeline):
+            self.get_logger().info(f"fault timeline announced again ({describe(timeline)}): nothing changes")
             return
-        self._scheduled = None if t_f < 0 else (t_f, a[0], a[1])
-        self.get_logger().info(f"fault schedule received at t = {self.t:.3f} s: {list(msg.data)}")
+        self.get_logger().info(f"fault timeline received at t = {self.t:.3f} s: {describe(timeline)}; "
+                               "in force from the next step")
 
-    def step(self, u: tuple[float, float]) -> bool:
+    def step(self, u: Pair) -> bool:
         """Apply u over one step from the current state (the core's step, exactly); False if refused."""
         t = self.t
-        if self._scheduled is not None and reached(t, self._scheduled[0]):
-            self.alpha = (self._scheduled[1], self._scheduled[2])
-            self._applied_events.append(self._scheduled)
-            self._scheduled = None
-        if self._incoming_alpha is not None:
-            self.alpha, self._incoming_alpha = self._incoming_alpha, None
-        tau = applied_torque(self.alpha, u, self.disturbance.at(t), self.config.torque_limit)
-        for i, limit in enumerate(self.config.torque_limit):
-            if limit > 0.0 and abs(tau[i]) >= limit:
-                self.saturated_steps[i] += 1
-        try:
-            x = self.model.rk4_step(self.x, tau[0], tau[1], self.config.dt)
-        except (ValueError, OverflowError, ZeroDivisionError):
-            x = (math.nan,) * 4
-        if not all(math.isfinite(v) for v in x):
-            # the integration broke down (a runaway arm): keep the last good state, say so
+        done = self.plant.step(u)
+        if done is None:  # the integration broke down (a runaway arm): the last good state stands
             self.refused_steps += 1
             self.get_logger().error(
-                f"step from t = {t:.3f} s with tau = {list(tau)} diverged; state kept "
+                f"step from t = {t:.3f} s with u = {list(u)} diverged; state kept "
                 f"({self.refused_steps} refused so far)", throttle_duration_sec=1.0)
             return False
-        self.x = x
-        self.last_tau = tau
-        self.k += 1
+        self.alpha = done.alpha
+        for i, hit in enumerate(done.saturated):
+            if hit:
+                self.saturated_steps[i] += 1
         return True
 
-    def _realtime_tick(self) -> None:
-        if not self.started or self._latest_command is None or not self.context.ok() or self.command_guard.alarm:
-            return
-        now = time.monotonic()
-        # late: more than half a period after the previous tick's due time (a skipped tick too)
-        if self._last_tick is not None and now - self._last_tick > 1.5 * self._period:
-            self.late_steps += 1
-        self._last_tick = now
-        if not self._fresh_command:
-            self.missing_commands += 1
-        self._fresh_command = False
-        if self.step(self._watchdog(now)):
-            self._publish_state()
-
-    def _watchdog(self, now: float) -> tuple[float, float]:
-        """The command to apply: the latest, or the safe action once commands stopped coming."""
-        assert self._latest_command is not None
-        silent = now - self._last_command_wall
-        if silent <= self.config.command_timeout:
-            if self.watchdog_active:
-                self.watchdog_active = False
-                self.get_logger().warning(f"commands resumed at t = {self.t:.3f} s; watchdog released")
-            return self._latest_command
-        if not self.watchdog_active:
-            self.watchdog_active = True
-            self.watchdog_trips += 1
-            self.get_logger().error(
-                f"no valid command for {silent:.3f} s (command_timeout {self.config.command_timeout:g} s) "
-                f"at t = {self.t:.3f} s: applying '{self.config.watchdog_action}' until commands resume")
-        self.watchdog_steps += 1
-        action = self.config.watchdog_action
-        if action == "zero":
-            return (0.0, 0.0)
-        if action == "gravity":
-            q1, q2 = self.x[0], self.x[1]
-            terms = self.model.terms(q1, q2, 0.0, 0.0)
-            return (terms[5], terms[6])
-        return self._latest_command
-
-    def _endpoints(self, pubs: list[TopicEndpointInfo] | None = None) -> tuple[set[bytes], set[bytes]]:
+    def endpoints(self, pubs: list[TopicEndpointInfo] | None = None) -> tuple[set[bytes], set[bytes]]:
         """GIDs of the command publishers (``pubs``, else queried) and of the /joint_states subscribers now."""
         if pubs is None:
             pubs = self.get_publishers_info_by_topic(self._command_sub.topic_name)
         subs = self.get_subscriptions_info_by_topic(self._state_pub.topic_name)
         return {bytes(i.endpoint_gid) for i in pubs}, {bytes(i.endpoint_gid) for i in subs}
 
-    def _check_controller(self) -> None:
-        """Lockstep: report a silent or vanished controller; resend the waited-on state to a new one.
-
-        A controller started after the state went out has missed it (volatile), so once one is
-        both publishing commands and reading /joint_states (endpoints first seen after that
-        state was published), the plant publishes the state again, same stamp. DDS keeps a
-        killed process's endpoints until its lease ends, so the check is on new endpoints, not
-        on counts.
-        """
+    def _watch(self) -> None:
+        """10 Hz: a second command publisher; in lockstep, a silent, vanished or restarted controller."""
         alarmed = self.command_guard.alarm is not None
         command_publishers = self.get_publishers_info_by_topic(self._command_sub.topic_name)
         self.command_guard.check(command_publishers)
-        if not self.started or self.config.sync != "lockstep":
-            return
-        if alarmed and self.command_guard.alarm is None and self.waiting:  # the held answer is gone: ask again
-            self._publish_state()
-        now = time.monotonic()
-        pubs, subs = self._endpoints(command_publishers)
-        for gid in pubs | subs:
-            self._first_seen.setdefault(gid, now)
-        if not pubs and not self.controller_lost:
-            self.controller_lost = True
-            self.get_logger().error(f"no command publisher at t = {self.t:.3f} s: waiting for a controller")
-        elif pubs:
-            self.controller_lost = False
-        if not self.waiting:
-            return
-        silent_for = now - self._state_wall
-        timeout = self.config.lockstep_timeout
-        if silent_for > timeout and not self.controller_silent:
-            self.controller_silent = True
-            self.get_logger().warning(
-                f"no command for {silent_for:.1f} s at t = {self.t:.3f} s (lockstep_timeout {timeout:g} s): "
-                "the controller is silent or gone (or its trajectory ended); sim time waits "
-                f"({len(pubs)} command publisher(s) known; a killed one stays known until its DDS lease ends)")
-        fresh = [g for g in pubs if self._first_seen[g] > self._state_wall]
-        if silent_for > RESEND_AFTER_S and fresh and any(self._first_seen[g] > self._state_wall for g in subs):
-            self.resent_states += 1
-            self.get_logger().warning(f"a controller is back; resending the state at t = {self.t:.3f} s")
-            self._publish_state()
+        if self.started and self.lockstep is not None:
+            self.lockstep.check(command_publishers, alarmed and self.command_guard.alarm is None)
 
     def _new_since_report(self, key: str, count: int) -> int:
         new = count - self._reported.get(key, 0)
         self._reported[key] = count
         return new
 
-    def _timed(self) -> bool:
-        """Whether there are realtime timing figures: realtime sync, and a command has answered a state."""
-        return self.config.sync == "realtime" and bool(self.latencies)
-
     def plant_status(self) -> PlantStatus:
-        """The figures of the "commands" status, typed; the timing ones only with :meth:`_timed`."""
-        timing = PlantStatus()
-        if self._timed():
-            p50, p99 = np.percentile(self.latencies, [50, 99])
-            timing = PlantStatus(steps=self.k, late_steps_pct=100.0 * self.late_steps / max(self.k, 1),
-                                 latency_p50_ms=float(1e3 * p50), latency_p99_ms=float(1e3 * p99))
-        return replace(timing, missing_commands=self.missing_commands, watchdog_trips=self.watchdog_trips,
-                       refused_steps=self.refused_steps)
+        """The figures of the "commands" status, typed; timing ones in realtime once a command answered."""
+        rt = self.realtime
+        timed = rt.timing(self.k) if rt is not None else None
+        return replace(timed or PlantStatus(), missing_commands=rt.missing_commands if rt is not None else 0,
+                       watchdog_trips=rt.watchdog_trips if rt is not None else 0, refused_steps=self.refused_steps)
 
     def diagnostics(self) -> list[DiagnosticStatus]:
-        """Commands (watchdog), saturation and dropped inputs, for /diagnostics."""
-        if self.watchdog_active:
-            cmd = ("ERROR", f"watchdog: no command, applying '{self.config.watchdog_action}'")
-        elif self.controller_lost:
-            cmd = ("ERROR", "no controller: waiting for a command publisher")
-        elif self.controller_silent:  # WARN: a controller whose trajectory ended is silent too
-            cmd = ("WARN", f"controller silent: no command for {time.monotonic() - self._state_wall:.1f} s")
-        else:
+        """Commands (watchdog, controller), saturation and dropped inputs, for /diagnostics."""
+        driver = self.lockstep or self.realtime
+        cmd = driver.command_status() if driver is not None else None
+        if cmd is None:
             cmd = ("OK", "commands arriving" if self.started else "waiting to start")
         figures = self.plant_status()
         timing: dict[str, object] = {}
-        if self._timed():
+        rt = self.realtime
+        if rt is not None and rt.latencies:
             timing = {STEPS: figures.steps,
                       LATE_STEPS_PCT: f"{figures.late_steps_pct:.3f}",
                       LATENCY_P50_MS: f"{figures.latency_p50_ms:.4f}",
                       LATENCY_P99_MS: f"{figures.latency_p99_ms:.4f}",
-                      "period_ms": f"{1e3 * self._period:.4f}"}
+                      "period_ms": f"{1e3 * rt.period:.4f}"}
+        stalled = {STALLED_KEY: self.lockstep.stalled} if self.lockstep is not None and self.lockstep.stalled else {}
         statuses = [diagnostic(self, COMMANDS_STATUS, *cmd, {
-            **timing,
+            **timing, **stalled,
             "sim_time_s": f"{self.t:.3f}", "sync": self.config.sync, WATCHDOG_TRIPS: figures.watchdog_trips,
-            "watchdog_steps": self.watchdog_steps, MISSING_COMMANDS: figures.missing_commands,
-            "late_steps": self.late_steps, "resent_states": self.resent_states,
+            "watchdog_steps": rt.watchdog_steps if rt is not None else 0,
+            MISSING_COMMANDS: figures.missing_commands,
+            "late_steps": rt.late_steps if rt is not None else 0,
+            "resent_states": self.lockstep.resent_states if self.lockstep is not None else 0,
             "resumed_at_s": "" if self.resumed_at is None else f"{self.resumed_at:.3f}",
+            "faults": describe(self.plant.faults.timeline),
             REFUSED_STEPS: figures.refused_steps})]
         new_sat = self._new_since_report("saturated", sum(self.saturated_steps))
         statuses.append(diagnostic(
@@ -480,13 +380,10 @@ class ArmPlant(Node):
         """Close the checkpoint (the next start is a fresh run); log what happened to inputs."""
         if self._checkpoint is not None:
             self._checkpoint.close(self._seldom, self._hot())
+        driver = self.lockstep or self.realtime
         closing_logger(self).info(
             f"stopped at t = {self.t:.3f} s after {self.k} steps; dropped inputs: {dict(self.drops.counts)}"
-            + (f"; missing commands {self.missing_commands}, late steps {self.late_steps}, "
-               f"watchdog trips {self.watchdog_trips} ({self.watchdog_steps} steps)"
-               if self.config.sync == "realtime" else "")
-            + (f"; states resent to a restarted controller: {self.resent_states}" if self.resent_states else "")
-        )
+            + (driver.summary() if driver is not None else ""))
 
 
 def main(args: list[str] | None = None) -> int:

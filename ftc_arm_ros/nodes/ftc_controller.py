@@ -46,7 +46,7 @@ from ..core.arm import State
 from ..core.checkpoint import flatten, unflatten
 from ..core.config import check_controller, controller_from
 from ..core.errors import ConfigError
-from ..core.faults import StepFault
+from ..core.faults import FaultTimeline
 from ..core.params import CONTROLLER_PARAMS, ParamValue
 from ..core.simulation import make_controller
 from ..core.stamps import from_stamp
@@ -56,7 +56,7 @@ from .diagnostics import diagnostic, diagnostics_publisher
 from .drops import DropCounter
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
-from .parsers import schedule_event
+from .parsers import profile_label, schedule_timeline
 from .qos import LATCHED_QOS, STATUS_QOS, STEP_QOS, STEP_READER_QOS
 from .readers import WAITING_LOG_PERIOD_S, missing_readers
 from .stamps import steady_clock, to_stamp
@@ -132,7 +132,7 @@ class FtcControllerNode(Node):
         self.state_guard = StreamGuard(self, topics.JOINT_STATES, "the controller", "states going back in time")
         self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
         self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
-        self.known_fault: StepFault | None = None
+        self.known_fault: FaultTimeline | None = None
         self._outputs_matched = False
         self._waiting_logged = time.monotonic() - WAITING_LOG_PERIOD_S + 1.0  # first line after 1 s
         self._retry_timer = self.create_timer(0.02, self._retry_pending, clock=steady_clock())
@@ -142,16 +142,24 @@ class FtcControllerNode(Node):
         self._last_state_wall = time.monotonic()
         self.plant_silent = False
         self.resumed_at: float | None = None
+        self.resumed = False
+        """True when this node took over a crashed run from its checkpoint."""
         self._trajectory_nows: deque[float] = deque(maxlen=LATCHED_QOS.depth)
         """The "now" each received trajectory was read at (a zero stamp starts it then)."""
         self._replayed_nows: list[float] = []
         self._resumed_answer: Answer | None = None
         """Restored from a checkpoint: its alpha_hat and reference go out again once the recorder reads."""
         self._checkpoint = open_checkpoint(self, self.params.values, "ftc_controller",
-                                           self.config.controller, self._restore)
+                                           self._fingerprint(), self._restore)
         self.create_timer(0.1, self._check_plant, clock=steady_clock())
         diagnostics_publisher(self, self.diagnostics)
         self._publish_status()
+
+    def _fingerprint(self) -> str:
+        """What a resume must not change: the law, its gains and its arm model (what its state means)."""
+        c = self.config
+        return checkpoint.fingerprint(c.controller, c.arm, c.gains, c.adaptation, c.pid, c.mrac, c.ftsmc,
+                                      c.torque_limit)
 
     def _restore(self, snap: checkpoint.Snapshot) -> str:
         answered, last_t, *rest = snap.hot
@@ -166,6 +174,7 @@ class FtcControllerNode(Node):
             self._last_answer = (t, (q1, q2, v1, v2), (a1, a2), (u1, u2), tuple(ref))
             self._resumed_answer = self._last_answer
         self.resumed_at = self.last_t
+        self.resumed = True
         return f" at t = {self.last_t} s with alpha_hat {list(self.law.alpha_hat)}"
 
     def _write_checkpoint(self, final: bool = False) -> None:
@@ -214,22 +223,13 @@ class FtcControllerNode(Node):
             )
 
     def _on_schedule(self, msg: Float64MultiArray) -> None:
-        """The fault schedule, which the fault-compensated laws (pid_fc, ftsmc_fc) assume known.
-
-        A new time-tagged event replaces the known fault; a cancellation (t < 0) only removes
-        a fault still in the future: one that has happened stays known.
-        """
+        """The fault timeline, which the fault-compensated laws (pid_fc, ftsmc_fc) assume known."""
         self.drops.took(topics.FAULT_SCHEDULE)
-        event = schedule_event(msg.data)
-        if isinstance(event, str):
-            self.drops.drop(topics.FAULT_SCHEDULE, event)
+        timeline = schedule_timeline(profile_label(msg.layout.dim), msg.data)
+        if isinstance(timeline, str):
+            self.drops.drop(topics.FAULT_SCHEDULE, timeline)
             return
-        t_f, alpha = event
-        now = self.last_t if self.last_t is not None else 0.0
-        if t_f >= 0.0:
-            self.known_fault = StepFault(alpha_fault=alpha, fault_time=t_f)
-        elif self.known_fault is not None and not self.known_fault.active(now):
-            self.known_fault = None
+        self.known_fault = timeline
         self.law.know_fault(self.known_fault)
 
     def _reconfigure(self, changed: set[str]) -> None:

@@ -20,6 +20,7 @@ _TYPES = {
     "string": Parameter.Type.STRING,
     "string_array": Parameter.Type.STRING_ARRAY,
     "integer": Parameter.Type.INTEGER,
+    "integer_array": Parameter.Type.INTEGER_ARRAY,
 }
 
 
@@ -38,15 +39,20 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return d
 
 
+def ros_parameter(spec: ParamSpec, value: Any) -> Parameter:
+    """A Parameter of the schema's type: an empty list would otherwise go out as a byte array."""
+    return Parameter(spec.name, _TYPES[spec.kind], list(value) if isinstance(value, tuple) else value)
+
+
 def ros_value(spec: ParamSpec, value: Any) -> Any:
     """A parameter value as plain Python for the schema.
 
-    ROS hands arrays over as array.array, and an empty string array can only be declared as
-    "string array, no value", which then arrives as None: that None is the empty default.
+    ROS hands arrays over as array.array, and an empty array can only be declared as "array
+    of that type, no value", which then arrives as None: that None is the empty default.
     """
     if isinstance(value, (array.array, tuple)):
         return list(value)
-    if value is None and spec.kind == "string_array":
+    if value is None and spec.kind.endswith("_array"):
         return []
     return value
 
@@ -83,8 +89,8 @@ class SchemaParameters:
         for spec in specs:
             default: Any = list(spec.default) if isinstance(spec.default, tuple) else spec.default
             ignore_override = False
-            if spec.kind == "string_array" and not default:
-                default = Parameter.Type.STRING_ARRAY
+            if spec.kind.endswith("_array") and not default:
+                default = _TYPES[spec.kind]
                 # rclpy re-infers an override's type from its value, and [] comes out BYTE_ARRAY:
                 # an empty override is the (empty) default, declared as a string array
                 override = node._parameter_overrides.get(spec.name)

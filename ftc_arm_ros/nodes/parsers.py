@@ -1,9 +1,12 @@
-"""Checks of incoming message data: finite pairs, effectiveness values, fault schedule events."""
+"""Checks of incoming message data: finite pairs, effectiveness values, fault timelines."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+
+from ..core.errors import ConfigError
+from ..core.faults import FaultTimeline
 
 
 def finite_pair(data: Sequence[float]) -> tuple[float, float] | str:
@@ -26,12 +29,17 @@ def effectiveness_pair(data: Sequence[float]) -> tuple[float, float] | str:
     return a
 
 
-def schedule_event(data: Sequence[float]) -> tuple[float, tuple[float, float]] | str:
-    """A /fault_injector/schedule event ``[t_f, alpha1, alpha2]`` (t_f < 0: none), or why not."""
-    if len(data) != 3:
-        return f"expected [t, alpha1, alpha2], got {len(data)} values"
-    t_f = float(data[0])
-    if not math.isfinite(t_f):
-        return f"non-finite event time in {list(data)}"
-    alpha = effectiveness_pair(data[1:])
-    return alpha if isinstance(alpha, str) else (t_f, alpha)
+def schedule_timeline(label: str, data: Sequence[float]) -> FaultTimeline | str:
+    """The fault timeline a /fault_injector/schedule message carries, or why it cannot be one.
+
+    ``label`` is the message's ``layout.dim[0].label`` (the profile; empty: step).
+    """
+    try:
+        return FaultTimeline.from_message(label, data)
+    except (ConfigError, ValueError, TypeError) as exc:
+        return str(exc)
+
+
+def profile_label(layout_dims: Sequence[object]) -> str:
+    """The profile a schedule message's layout names (its first dimension's label; '' if none)."""
+    return str(getattr(layout_dims[0], "label", "")) if layout_dims else ""

@@ -14,7 +14,9 @@ Keys of the status (all values are strings, as KeyValue carries them):
 - ``missing_commands``: steps taken without a fresh command;
 - ``watchdog_trips``: times the command watchdog zeroed the torque;
 - ``refused_steps``: steps the plant refused because the integration broke down (a runaway
-  arm): the run cannot reach its end.
+  arm): the run cannot reach its end;
+- ``stalled`` (lockstep, at ERROR): why sim time cannot move on: the answer to the waited-on
+  state was refused (beyond ``max_command``) or its step diverged. ``ftc_arm run`` stops on it.
 
 The status carries more keys for people (sim time, sync, resent states, ...); they are not
 part of this interface.
@@ -37,6 +39,8 @@ LATENCY_P99_MS = "latency_p99_ms"
 MISSING_COMMANDS = "missing_commands"
 WATCHDOG_TRIPS = "watchdog_trips"
 REFUSED_STEPS = "refused_steps"
+STALLED_KEY = "stalled"
+"""Lockstep: why sim time cannot move on (a refused command or step); the bring-up ends the run on it."""
 
 
 @dataclass(frozen=True)
