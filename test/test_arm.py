@@ -149,8 +149,15 @@ def test_array_functions_name_a_bad_shape() -> None:
         coriolis_matrix(TABLE1, [0.0, 0.0], [1.0, 2.0, 3.0])
 
 
-def test_fault_time_comparison_copes_with_huge_and_infinite_times() -> None:
-    from ftc_arm_ros.core.faults import reached
+def test_fault_times_compare_in_whole_nanoseconds_and_refuse_what_they_cannot_hold() -> None:
+    from ftc_arm_ros.core.errors import ConfigError
+    from ftc_arm_ros.core.faults import step_fault
+    from ftc_arm_ros.core.stamps import to_ns
 
-    assert reached(4.0, 4.0) and not reached(3.9999999994, 4.0) and reached(3.9999999996, 4.0)  # to the ns
-    assert not reached(10.0, math.inf) and reached(10.0, -math.inf) and not reached(10.0, 1e308)
+    f = step_fault((0.5, 0.7), 4.0)
+    assert f.alpha(to_ns(3.9999999994)) == (1.0, 1.0) and f.alpha(to_ns(3.9999999996)) == (0.5, 0.7)  # to the ns
+    for huge in (math.inf, 1e308, -1e12):
+        with pytest.raises(ConfigError, match="fault_time"):
+            step_fault((0.5, 0.7), huge)
+
+

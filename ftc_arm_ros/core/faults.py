@@ -29,13 +29,16 @@ PROFILES: tuple[str, ...] = ("step", "ramp", "intermittent", "sequence", "bias",
 """The fault profiles, in the order the docs list them."""
 
 HEALTHY: Pair = (1.0, 1.0)
+MAX_TIME_S = 1e9
+"""Fault times and durations stay below this (about 31 years of sim time), so whole nanoseconds hold them."""
 
 
-def reached(t: float, t_event: float) -> bool:
-    """Whether t >= t_event, compared as whole nanoseconds, the resolution of ROS stamps."""
-    if not (abs(t) < 1e9 and abs(t_event) < 1e9):  # beyond 30 years (or inf): no rounding needed
-        return t >= t_event
-    return to_ns(t) >= to_ns(t_event)
+def _seconds(value: object, key: str, what: str) -> float:
+    """A time in s as a float that whole nanoseconds can hold; :class:`ConfigError` naming ``key``."""
+    t = float(value)  # type: ignore[arg-type]
+    if not (math.isfinite(t) and abs(t) < MAX_TIME_S):
+        raise ConfigError(f"{key}: {t:g} s; {what} must be finite and below {MAX_TIME_S:g} s in size")
+    return t
 
 
 @dataclass(frozen=True)
@@ -173,9 +176,7 @@ def timeline_from(values: Mapping[str, Any], where: str = "fault_injector.") -> 
     profile = str(values.get("profile", "step"))
     if profile not in PROFILES:
         raise ConfigError(f"{where}profile: unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
-    t_f = float(values["fault_time"])
-    if not math.isfinite(t_f):
-        raise ConfigError(f"{where}fault_time: {t_f} is not finite; give a sim time in s (< 0 = no fault)")
+    t_f = _seconds(values["fault_time"], f"{where}fault_time", "a fault time (< 0 = no fault)")
     a = tuple(float(v) for v in values["alpha_fault"])
     if len(a) != 2 or not all(0.0 < v <= 1.0 for v in a):
         raise ConfigError(f"{where}alpha_fault: {list(a)}; expected 2 values each in (0, 1]")
@@ -183,13 +184,14 @@ def timeline_from(values: Mapping[str, Any], where: str = "fault_injector.") -> 
     fault_ns = to_ns(t_f) if t_f >= 0.0 else -1
     out: dict[str, Any] = {"profile": profile, "fault_time_ns": fault_ns, "alpha_fault": alpha_fault}
     if profile == "ramp":
-        d = float(values.get("ramp_duration", 0.0))
-        if not (math.isfinite(d) and d > 0.0) or to_ns(d) <= 0:
+        d = _seconds(values.get("ramp_duration", 0.0), f"{where}ramp_duration", "a ramp duration")
+        if not d > 0.0 or to_ns(d) <= 0:
             raise ConfigError(f"{where}ramp_duration: {d:g} s; a ramp needs a duration > 0 (at least 1 ns)")
         out["ramp_duration_ns"] = to_ns(d)
     elif profile == "intermittent":
-        period, duty = float(values.get("period", 0.0)), float(values.get("duty", 0.0))
-        if not (math.isfinite(period) and period > 0.0) or to_ns(period) <= 0:
+        period = _seconds(values.get("period", 0.0), f"{where}period", "a period")
+        duty = float(values.get("duty", 0.0))
+        if not period > 0.0 or to_ns(period) <= 0:
             raise ConfigError(f"{where}period: {period:g} s; an intermittent fault needs a period > 0")
         if not (0.0 < duty < 1.0):
             raise ConfigError(f"{where}duty: {duty:g}; the faulted fraction of each period must be in (0, 1) "
@@ -228,8 +230,9 @@ def _events(raw: Sequence[Any], fault_ns: int, where: str) -> tuple[tuple[int, f
     for i in range(0, len(flat), 3):
         t, a1, a2 = flat[i:i + 3]
         n = i // 3
-        if not math.isfinite(t) or t < 0.0:
-            raise ConfigError(f"{key}: event {n} at t = {t:g} s; event times are sim times >= 0")
+        if not (math.isfinite(t) and 0.0 <= t < MAX_TIME_S):
+            raise ConfigError(f"{key}: event {n} at t = {t:g} s; event times are sim times >= 0 "
+                              f"and below {MAX_TIME_S:g} s")
         if not (0.0 < a1 <= 1.0 and 0.0 < a2 <= 1.0):
             raise ConfigError(f"{key}: event {n} sets alpha [{a1:g}, {a2:g}]; each must be in (0, 1]")
         t_ns = to_ns(t)

@@ -238,7 +238,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
           "joint_states, rad/s", low=0.0, required=False),
     ParamSpec("noise_seed", "integer", 0, "Seed of the sensor noise (the same seed gives the same noise "
               "in ftc_arm sim and in the graph)", low=0.0, read_only=True, required=False),
-    *_checkpoint_params("the step, the arm state, the applied alpha and the fault events"),
+    *_checkpoint_params("the step, the arm state, the faults in force and both noise streams"),
 )
 
 CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc")
@@ -336,7 +336,8 @@ TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
 FAULT_PARAMS: tuple[ParamSpec, ...] = (
     _pair("alpha_fault", (0.5, 0.7), "Effectiveness alpha_i after the fault (eq. 6)",
           low=0.0, high=1.0, low_open=True),
-    ParamSpec("fault_time", "double", 4.0, "Sim time t_f of the scheduled fault in s; < 0 = none"),
+    ParamSpec("fault_time", "double", 4.0, "Sim time t_f of the scheduled fault in s; < 0 = none",
+              low=-1e9, high=1e9, low_open=True, high_open=True),
     ParamSpec("profile", "string", "step",
               "Fault profile from fault_time on: 'step' (eq. 6: alpha_fault), 'ramp' (linear to alpha_fault "
               "over ramp_duration), 'intermittent' (alpha_fault for duty * period, healthy for the rest, "
