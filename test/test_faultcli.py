@@ -240,3 +240,24 @@ def test_profile_options_only_go_with_inject(no_ros: None, capsys: pytest.Captur
     assert main(["fault", "clear", "--profile", "ramp"]) == 2
     assert capsys.readouterr().err.splitlines() == [
         "ftc_arm fault: error: --profile: only with inject (clear restores a healthy arm)"]
+
+
+def test_inject_with_a_profile_sets_it_atomically_and_starts_it_now(injector: list[list[float]]) -> None:
+    deadline = time.monotonic() + DEADLINE_S
+    while True:  # retried while the injector has not yet matched the stand-in plant's subscription
+        try:
+            report = fault_command("inject", {"profile": "ramp", "alpha_fault": [0.6, 0.8], "ramp_duration": 0.5},
+                                   timeout=ANSWER_S)
+            break
+        except FaultCallError as exc:
+            if "no subscriber" not in str(exc) or time.monotonic() > deadline:
+                raise
+        time.sleep(0.2)
+    assert "set profile = ramp, alpha_fault = [0.6, 0.8], ramp_duration = 0.5" in report
+    assert "ramp to alpha = [0.6, 0.8] over 0.5 s at t = 0 s from the next step" in report
+    status = fault_command("status", None, timeout=ANSWER_S)
+    assert "profile = ramp" in status and "schedule: ramp to alpha = [0.6, 0.8] over 0.5 s at t = 0 s" in status
+    # a combination the injector refuses with its current values (a duty of 1 is a step) changes nothing
+    with pytest.raises(FaultCallError, match="duty"):
+        fault_command("inject", {"profile": "intermittent", "duty": 1.0}, timeout=ANSWER_S)
+    assert "profile = ramp" in fault_command("status", None, timeout=ANSWER_S)

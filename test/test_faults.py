@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
+from ftc_arm_ros.core.config import default_config_path, load_scenario
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.core.faults import PROFILES, FaultState, FaultTimeline, describe, timeline_from
 from ftc_arm_ros.core.stamps import to_ns
+
+from .conftest import params
 
 pytestmark = pytest.mark.unit
 
@@ -110,3 +115,22 @@ def test_the_fault_state_takes_changes_from_the_next_step_in_order() -> None:
     assert state.override is None and state.alpha(5 * S) == ramp.alpha(5 * S)
     restored = FaultState.restore(state.snapshot())
     assert restored.timeline == state.timeline and restored.override is None and not restored.receive(ramp)
+
+
+@pytest.mark.parametrize(("section", "named"), [
+    ({"profile": "ramp", "ramp_duration": 0.0}, "fault_injector.ramp_duration"),
+    ({"profile": "intermittent", "duty": 1.5}, "fault_injector.duty"),
+    ({"profile": "sequence", "events": [5.0, 0.5, 0.7, 4.5, 0.5, 0.7]}, "fault_injector.events"),
+    ({"profile": "stuck", "stuck_joints": [0, 2]}, "fault_injector.stuck_joints"),
+    ({"profile": "stuck", "stuck_joints": [0.0, 1.0]}, "fault_injector.stuck_joints"),
+    ({"profile": "wobble"}, "fault_injector.profile"),
+])
+def test_a_config_file_with_a_bad_profile_is_refused_naming_the_parameter(
+        tmp_path: Path, section: dict[str, Any], named: str) -> None:
+    doc = yaml.safe_load(default_config_path().read_text())
+    params(doc, "fault_injector").update(section)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(path)
+    assert named in str(exc.value), str(exc.value)
