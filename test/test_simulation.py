@@ -72,7 +72,21 @@ def test_runs_are_deterministic_including_seeded_noise() -> None:
 
 
 def test_divergence_is_reported_not_returned() -> None:
-    with pytest.raises(SimulationError, match=r"ftc: the state diverged (at|by) t ="):
-        sc = scenario_with()  # a gain the schema refuses (docs/gain_bounds.md); the core runs it as given
-        c = sc.controller
-        simulate(replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=(5000.0, 5000.0)))), "ftc")
+    sc = scenario_with(arm_plant__max_command=1e300)  # no command refused: the state itself runs away
+    c = sc.controller
+    wild = replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=(5000.0, 5000.0))))
+    with pytest.raises(SimulationError, match=r"ftc: the state diverged at t =") as diverged:
+        simulate(wild, "ftc")  # a gain the schema refuses (docs/gain_bounds.md); the core runs it as given
+    assert not diverged.value.unsafe and diverged.value.at is not None and diverged.value.at > 4.0
+
+
+def test_a_command_beyond_max_command_stops_the_run_where_the_plant_would_refuse_it() -> None:
+    sc = scenario_with()
+    c = sc.controller
+    wild = replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=(5000.0, 5000.0))))
+    with pytest.raises(SimulationError, match=r"the plant refuses its command .* beyond max_command 1000 N m") as exc:
+        simulate(wild, "ftc")
+    assert exc.value.unsafe and exc.value.at is not None
+    k = round(exc.value.at / sc.plant.dt)
+    shorter = simulate(replace(wild, duration=(k - 1) * sc.plant.dt), "ftc")  # up to the step before: runs
+    assert abs(shorter.trace.u).max() <= 1000.0

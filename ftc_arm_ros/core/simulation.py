@@ -9,6 +9,7 @@ recorded but not integrated further, so a trace has N + 1 rows. Metrics use the 
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -107,6 +108,9 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
             y = sensor.measure(k, x)
             ref = reference(t)
             u = ctrl.command(t, y, ref)
+            if not (math.isfinite(u[0]) and math.isfinite(u[1])):  # the law ran away with the state
+                problem = f" (command {list(u)})"
+                break
             unsafe = plant.unsafe(u)
             if unsafe is not None:  # arm_plant drops it, and sim time stops there
                 break
