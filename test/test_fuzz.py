@@ -66,7 +66,8 @@ def pair_ok(v: list[float], lo: float = -math.inf, hi: float = math.inf, lo_open
 
 
 def schedule_ok(v: list[float]) -> bool:
-    return len(v) == 3 and math.isfinite(v[0]) and pair_ok(v[1:], 0.0, 1.0, lo_open=True)
+    """A step timeline (no label): [t_f, alpha1, alpha2] with t_f a time whole nanoseconds hold (|t_f| < 1e9 s)."""
+    return len(v) == 3 and math.isfinite(v[0]) and abs(v[0]) < 1e9 and pair_ok(v[1:], 0.0, 1.0, lo_open=True)
 
 
 def random_param(rng: random.Random, spec: ParamSpec) -> Parameter:
