@@ -21,6 +21,10 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>launch_xml</exec_depend>
+  <!-- dask[distributed] (the dask backend of ftc_arm sweep): rosdistro has no key for it yet; python3-dask-pip
+       follows rosdep's pip naming (PyPI dask[distributed]) and has to be added to rosdistro's
+       rosdep/python.yaml (or skipped with skip-keys) before rosdep install resolves it. -->
+  <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <!-- rosbags is on PyPI only; rosdep installs it with pip. -->

@@ -167,3 +167,14 @@ def test_run_refuses_options_that_cannot_apply_before_making_anything(
     assert main(["run", "--out", str(tmp_path / "run"), *argv]) == 2
     assert words in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.unit
+def test_sim_runs_the_configs_controller_when_none_is_given(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    doc = yaml.safe_load(PAPER_YAML.read_text())
+    params(doc, "ftc_controller")["controller"] = "pid_fc"
+    params(doc, "trajectory_generator")["duration"] = 4.5
+    path = tmp_path / "pid.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    assert main(["sim", "--config", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["controller"] == "pid_fc"

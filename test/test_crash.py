@@ -27,7 +27,7 @@ from ftc_arm_ros.core.simulation import result_report, simulate
 from ftc_arm_ros.core.stamps import from_stamp
 from ftc_arm_ros.graph import GraphError, Progress, executable, isolated_env, ros_args, run_processes
 from ftc_arm_ros.nodes.lifecycle import make_executor
-from ftc_arm_ros.nodes.qos import STEP_QOS
+from ftc_arm_ros.nodes.qos import STEP_READER_QOS
 
 from .conftest import PAPER_YAML, params, spare_domain
 
@@ -122,7 +122,7 @@ def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
     def on_clock(msg: Clock) -> None:
         seen["t"] = from_stamp(msg.clock)
 
-    watcher.create_subscription(Clock, topics.CLOCK, on_clock, STEP_QOS)
+    watcher.create_subscription(Clock, topics.CLOCK, on_clock, STEP_READER_QOS)
     ex = make_executor(context)
     ex.add_node(watcher)
 

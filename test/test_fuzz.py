@@ -35,7 +35,7 @@ from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
 from ftc_arm_ros.nodes.lifecycle import make_executor
-from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
+from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS, STEP_READER_QOS
 
 pytestmark = pytest.mark.graph
 
@@ -111,7 +111,7 @@ def test_plant_survives_random_commands_alphas_schedules_and_parameters(context:
     plant = ArmPlant(context=context, parameter_overrides=[Parameter("max_command", value=MAX_COMMAND)])
     fuzzer = Node("fuzzer", context=context)
     states: list[JointState] = []
-    fuzzer.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    fuzzer.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_READER_QOS)
     pubs = {t: fuzzer.create_publisher(Float64MultiArray, t, STEP_QOS if t == topics.COMMANDS else LATCHED_QOS)
             for t in (topics.COMMANDS, topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE)}
     ex = make_executor(context)
@@ -186,7 +186,7 @@ def test_controller_survives_random_states_trajectories_schedules_and_parameters
     ctrl = FtcControllerNode(context=context)
     fuzzer = Node("fuzzer", context=context)
     commands: list[Float64MultiArray] = []
-    fuzzer.create_subscription(Float64MultiArray, topics.COMMANDS, commands.append, STEP_QOS)
+    fuzzer.create_subscription(Float64MultiArray, topics.COMMANDS, commands.append, STEP_READER_QOS)
     js = fuzzer.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     traj = fuzzer.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
     sched = fuzzer.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)

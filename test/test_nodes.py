@@ -26,7 +26,7 @@ from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
 from ftc_arm_ros.nodes.lifecycle import make_executor
 from ftc_arm_ros.nodes.plant_lockstep import LockstepDriver
 from ftc_arm_ros.nodes.plant_realtime import RealtimeDriver
-from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
+from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS, STEP_READER_QOS
 from ftc_arm_ros.nodes.stamps import to_stamp
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
 
@@ -61,7 +61,7 @@ def controller_probe(context: rclpy.Context, name: str = "probe") -> tuple[Node,
     """A stand-in controller: a node that collects the joint states and a command publisher."""
     probe = Node(name, context=context)
     states: list[JointState] = []
-    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    probe.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_READER_QOS)
     return probe, states, probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
 
 
@@ -70,7 +70,7 @@ def command_probe(context: rclpy.Context) -> tuple[Node, list[list[float]], Any]
     probe = Node("probe", context=context)
     got: list[list[float]] = []
     probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
-                              STEP_QOS)
+                              STEP_READER_QOS)
     return probe, got, probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
 
 
@@ -91,7 +91,7 @@ def test_controller_answers_a_state_with_the_cores_command_and_drops_bad_states(
     probe = Node("probe", context=context)
     got: list[list[float]] = []
     probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
-                             STEP_QOS)
+                             STEP_READER_QOS)
     pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     nodes = [ctrl, gen, probe]
     spin_until(context, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
@@ -255,7 +255,7 @@ def test_realtime_plant_counts_late_steps_when_the_period_is_too_short(context: 
     plant = ArmPlant(context=context, parameter_overrides=[
         Parameter("sync", value="realtime"), Parameter("real_time_factor", value=100.0)])
     probe = Node("probe", context=context)
-    probe.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, STEP_QOS)
+    probe.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, STEP_READER_QOS)
     cmd = probe.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
     spin_until(context, [plant, probe], lambda: plant.started and cmd.get_subscription_count() > 0)
     cmd.publish(Float64MultiArray(data=[0.0, 0.0]))
@@ -286,7 +286,7 @@ def test_controller_holds_the_first_answer_until_the_recorder_has_matched(contex
     plant_side = Node("plant_side", context=context)
     commands: list[list[float]] = []
     plant_side.create_subscription(Float64MultiArray, topics.COMMANDS,
-                                   lambda m: commands.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
+                                   lambda m: commands.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
     pub = plant_side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     nodes = [ctrl, gen, plant_side]
     spin_until(context, nodes, lambda: len(ctrl.trajectories) == 1 and pub.get_subscription_count() > 0)
@@ -300,7 +300,7 @@ def test_controller_holds_the_first_answer_until_the_recorder_has_matched(contex
     seen: dict[str, list[object]] = {t: [] for t in (topics.ALPHA_HAT, topics.REFERENCE, topics.COMMANDS)}
     for topic, kind in ((topics.ALPHA_HAT, Float64MultiArray), (topics.REFERENCE, JointState),
                         (topics.COMMANDS, Float64MultiArray)):
-        recorder.create_subscription(kind, topic, seen[topic].append, STEP_QOS)
+        recorder.create_subscription(kind, topic, seen[topic].append, STEP_READER_QOS)
     spin_until(context, [*nodes, recorder], lambda: all(len(v) == 1 for v in seen.values()) and len(commands) == 1)
     ref = seen[topics.REFERENCE][0]
     assert isinstance(ref, JointState) and ref.header.stamp.sec == 0 and ref.header.stamp.nanosec == 0

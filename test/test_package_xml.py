@@ -34,6 +34,7 @@ ROSDEP_KEYS: dict[str, str] = {
     "launch_xml": "launch_xml",
     "ros2launch": "ros2launch",
     "builtin_interfaces": "builtin_interfaces",
+    "dask": "python3-dask-pip",  # not in rosdistro yet; see the comment in package.xml
     "diagnostic_msgs": "diagnostic_msgs",
     "matplotlib": "python3-matplotlib",
     "mcap": "python3-mcap-pip",  # not in rosdistro yet; see the comment in package.xml

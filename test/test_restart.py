@@ -34,7 +34,7 @@ from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode, parse_trajectory
 from ftc_arm_ros.nodes.lifecycle import make_executor
-from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS
+from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS, STEP_READER_QOS
 from ftc_arm_ros.nodes.stamps import to_stamp
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator, trajectory_message
 
@@ -126,6 +126,7 @@ def test_a_restarted_plant_resumes_the_crashed_run_exactly(context: rclpy.Contex
     for k in range(50):
         alpha = (0.5, 0.7) if 10 <= k < 15 else (1.0, 1.0)
         tau = applied_torque(alpha, _u(k), noise.at(k * 1e-3), (0.0, 0.0))
+        noise.commit()  # a taken step uses its draw up
         x = model.rk4_step(x, tau[0], tau[1], 1e-3)
     assert second.x == x
     second.close()  # a clean stop closes the checkpoint: the next start is a fresh run
@@ -148,7 +149,7 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
     got: list[list[float]] = []
     trajectory: list[JointTrajectory] = []
     probe.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)),  # type: ignore[attr-defined]
-                              STEP_QOS)
+                              STEP_READER_QOS)
     probe.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, trajectory.append, LATCHED_QOS)
     pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     model = ArmModel(ArmParams())
@@ -175,8 +176,8 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
     alphas: list[list[float]] = []
     refs: list[JointState] = []
     recorder.create_subscription(Float64MultiArray, topics.ALPHA_HAT,
-                                 lambda m: alphas.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
-    recorder.create_subscription(JointState, topics.REFERENCE, refs.append, STEP_QOS)
+                                 lambda m: alphas.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
+    recorder.create_subscription(JointState, topics.REFERENCE, refs.append, STEP_READER_QOS)
     n = len(got)
     second = FtcControllerNode(context=context, parameter_overrides=overrides)
     assert second.law.alpha_hat == estimate and second.answered == 300
@@ -381,9 +382,10 @@ def test_an_injector_fires_a_scheduled_fault_only_on_a_crossing_it_sees(context:
     assert from_start.active
     spin.drop(from_start)
     alphas.clear()
-    # restarted without a checkpoint, after the fault time: the plant applied the event itself,
-    # and the fault may have been cleared since; this injector must not set it again (in-process,
-    # a destroyed node's latched samples can still reach a new reader: the values are this test's)
+    # restarted without a checkpoint, after the fault time: the plant evaluates the timeline
+    # itself; this injector announces no alpha of its own (in-process, a destroyed node's
+    # latched samples can still reach a new reader: the values are this test's). It knows the
+    # fault is in force from its timeline, which it announced again.
     restarted = FaultInjector(context=context, parameter_overrides=timed)
     spin.add(restarted)
     spin.until(lambda: clock.get_subscription_count() > 0 and restarted._alpha_pub.get_subscription_count() > 0)
@@ -391,7 +393,7 @@ def test_an_injector_fires_a_scheduled_fault_only_on_a_crossing_it_sees(context:
         tick(restarted, t)
     deadline = time.monotonic() + 0.3  # what it would have sent has had time to arrive
     spin.until(lambda: time.monotonic() > deadline)
-    assert [0.33, 0.44] not in alphas and restarted.alpha is None and not restarted.active
+    assert [0.33, 0.44] not in alphas and restarted.alpha is None and restarted.active
     spin.drop(restarted)
     spin.drop(probe)
 

@@ -19,7 +19,7 @@ from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
-from ftc_arm_ros.nodes.qos import CLOCK_QOS, LATCHED_QOS, STATUS_QOS, STEP_QOS
+from ftc_arm_ros.nodes.qos import CLOCK_QOS, LATCHED_QOS, STATUS_QOS, STEP_QOS, STEP_READER_QOS
 from ftc_arm_ros.nodes.stamps import to_stamp
 
 from .test_nodes import controller_probe, spin_until, state_msg
@@ -30,7 +30,7 @@ pytestmark = pytest.mark.graph
 def _reader(context: rclpy.Context, name: str, topic: str) -> Node:
     """A node called ``name`` reading joint states on ``topic`` (what a recorder looks like to a gate)."""
     node = Node(name, context=context)
-    node.create_subscription(JointState, topic, lambda _m: None, STEP_QOS)
+    node.create_subscription(JointState, topic, lambda _m: None, STEP_READER_QOS)
     return node
 
 
@@ -49,7 +49,7 @@ def test_the_plant_waits_for_each_named_reader_and_says_which(context: rclpy.Con
     spin_until(context, [plant, probe, recorder],
                lambda: "bag_recorder reading /joint_states" not in plant.waiting_for())
     assert plant.waiting_for() == ["bag_recorder reading /clock"] and not plant.started
-    recorder.create_subscription(ClockMsg, topics.CLOCK, lambda _m: None, STEP_QOS)
+    recorder.create_subscription(ClockMsg, topics.CLOCK, lambda _m: None, STEP_READER_QOS)
     spin_until(context, [plant, probe, recorder], lambda: plant.started and len(states) > 0)
     assert states[0].header.stamp.sec == 0 and states[0].header.stamp.nanosec == 0
     for n in (plant, probe, recorder):
@@ -95,7 +95,8 @@ def test_the_end_of_the_trajectory_is_a_zero_command_and_a_latched_status(contex
     ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="ctc")])
     plant_side = Node("plant_side", context=context)
     got: list[list[float]] = []
-    plant_side.create_subscription(Float64MultiArray, topics.COMMANDS, lambda m: got.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
+    plant_side.create_subscription(Float64MultiArray, topics.COMMANDS,
+                                   lambda m: got.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
     states = plant_side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     traj = plant_side.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
     traj.publish(JointTrajectory(joint_names=list(topics.JOINT_NAMES), points=[

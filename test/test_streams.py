@@ -15,7 +15,7 @@ from ftc_arm_ros.graph import Progress
 from ftc_arm_ros.nodes import streams
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
-from ftc_arm_ros.nodes.qos import STEP_QOS
+from ftc_arm_ros.nodes.qos import STEP_QOS, STEP_READER_QOS
 from ftc_arm_ros.nodes.streams import ALARM_KEY
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
 
@@ -34,7 +34,7 @@ def test_two_live_command_publishers_are_reported_and_the_plant_holds(
     plant = ArmPlant(context=context)
     first, second = Node("controller_a", context=context), Node("controller_b", context=context)
     states: list[JointState] = []
-    first.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_QOS)
+    first.create_subscription(JointState, topics.JOINT_STATES, states.append, STEP_READER_QOS)
     cmd_a = first.create_publisher(Float64MultiArray, topics.COMMANDS, STEP_QOS)
     nodes = [plant, first, second]
     spin_until(context, nodes, lambda: len(states) == 1 and cmd_a.get_subscription_count() > 0, WAIT_S)
@@ -67,7 +67,7 @@ def test_two_plants_feeding_the_controller_are_reported_and_held_off(context: rc
     first, second = Node("plant_a", context=context), Node("plant_b", context=context)
     got: list[list[float]] = []
     first.create_subscription(Float64MultiArray, topics.COMMANDS,
-                              lambda m: got.append(list(m.data)), STEP_QOS)  # type: ignore[attr-defined]
+                              lambda m: got.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
     pub_a = first.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     pub_b = second.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     nodes = [ctrl, gen, first, second]

@@ -20,6 +20,10 @@ Restart: with ``checkpoint`` set, the run-time parameter values, the alpha annou
 whether a fault is active are written at every change; an injector restarted on its
 predecessor's open checkpoint announces the same timeline and alpha again (which the plant
 recognises as an announcement again) and answers the services as if it had never gone.
+Without a checkpoint a restarted injector knows its parameters only: it announces the
+timeline they make, which the plant takes if it differs from the one in force (a fault
+cleared at run time comes back), and it announces no alpha for a fault whose time passed
+before it saw /clock.
 """
 
 from __future__ import annotations
@@ -201,7 +205,7 @@ class FaultInjector(Node):
             return response
         alpha = self.timeline.alpha(self.sim_time_ns) if verb == "inject" else (1.0, 1.0)
         self.active = verb == "inject"
-        if verb == "clear" or self.timeline.profile == "step":
+        if (verb == "clear" or self.timeline.profile == "step") and self.alpha != alpha:  # once (the set may have)
             self._publish_alpha(alpha)
         self._save()
         response.success = True

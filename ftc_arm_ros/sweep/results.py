@@ -1,0 +1,268 @@
+"""results.csv (one row per run, appended and flushed per batch), its reading back, and summary.json.
+
+Cells: floats as Python's ``repr`` (they read back to the same float), integers as written,
+booleans ``true``/``false``, None (a settling time never reached, a diverged run's metrics) empty.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import fcntl
+import io
+import json
+import math
+import os
+import signal
+import threading
+from array import array
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from .campaign import RUN_ID, Campaign
+from .errors import ResumeError
+
+RESULTS_CSV = "results.csv"
+SUMMARY_JSON = "summary.json"
+CAMPAIGN_JSON = "campaign.json"
+
+SCALAR_METRICS = ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q")
+JOINT_METRICS = ("rmse_q_joint", "rmse_qdot_joint", "peak_q_joint", "ss_mae_q_joint")
+TIME_METRICS = ("exec_time_s",)
+ESTIMATION_METRICS = ("alpha_settling_s", "alpha_mae", "alpha_rel_mae_pct")
+METRIC_KEYS = (*SCALAR_METRICS, *JOINT_METRICS, *TIME_METRICS, *ESTIMATION_METRICS)
+"""The keys of ``core.simulation.result_report`` (but ``controller``, a column of its own), in its order."""
+LIST_METRICS = frozenset((*JOINT_METRICS, *ESTIMATION_METRICS))
+"""Per-joint lists: two columns each, ``_1`` and ``_2``."""
+JOINTS = 2
+
+
+def metric_columns() -> list[str]:
+    """The metric columns of results.csv, per-joint lists as ``_1``, ``_2``."""
+    out: list[str] = []
+    for key in METRIC_KEYS:
+        out.extend([f"{key}_{j + 1}" for j in range(JOINTS)] if key in LIST_METRICS else [key])
+    return out
+
+
+TAIL_COLUMNS = ("diverged", "stopped_at_s", "reason")
+
+
+def header(campaign: Campaign) -> list[str]:
+    """results.csv's columns: run_id, controller, the varied parameters, the metrics, the run's outcome."""
+    return ["run_id", "controller", *(c for v in campaign.varied for c in v.columns()),
+            *metric_columns(), *TAIL_COLUMNS]
+
+
+def cell(value: Any) -> str:
+    """One value as a CSV cell (floats round-trip)."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def value_cells(value: Any, width: int) -> list[str]:
+    """A parameter's cells: one for a single value, ``width`` for a list (blank past its end)."""
+    if width == 0:
+        return [cell(value)]
+    items = list(value) if isinstance(value, (list, tuple)) else []
+    return [cell(items[i]) if i < len(items) else "" for i in range(width)]
+
+
+def metric_cells(report: Mapping[str, Any] | None) -> list[str]:
+    """The metric cells of a report (all blank without one); keys beyond METRIC_KEYS are not written."""
+    out: list[str] = []
+    for key in METRIC_KEYS:
+        value = None if report is None else report.get(key)
+        if key in LIST_METRICS:
+            out.extend(value_cells(value, JOINTS))
+        else:
+            out.append(cell(value))
+    return out
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Hold a Ctrl-C that arrives inside the block until it ends (main thread only; elsewhere no effect)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            if callable(previous):
+                previous(signal.SIGINT, None)
+            elif previous != signal.SIG_IGN:
+                raise KeyboardInterrupt
+
+
+class ResultsFile:
+    """results.csv of an output folder, open for appending; holds a lock so two sweeps cannot mix rows."""
+
+    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+        self.path = path
+        self.columns = list(columns)
+        self.done: set[str] = set()
+        self._file: IO[str] | None = None
+
+    def open(self) -> ResultsFile:
+        """Open (creating it with its header), lock, and read the ids already done.
+
+        An unfinished last line (a write cut by a kill) is cut off; a header that differs is refused.
+        """
+        handle = self.path.open("a", newline="", encoding="utf-8")  # O_APPEND: every write lands at the end
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            raise ResumeError(f"{self.path}: another ftc_arm sweep is writing it (locked); wait for it to end, "
+                              "or choose another --out") from None
+        self._file = handle
+        data = self.path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data):
+            os.truncate(self.path, end)
+        if end == 0:
+            handle.write(",".join(self.columns) + "\n")
+            handle.flush()
+            return self
+        reader = csv.reader(io.StringIO(data[:end].decode("utf-8")))
+        if next(reader, None) != self.columns:
+            self.close()
+            raise ResumeError(f"{self.path}: its columns are not this campaign's; choose another --out")
+        self.done = {row[0] for row in reader if row}
+        return self
+
+    def append(self, rows: Iterable[Sequence[str]]) -> int:
+        """Write rows in one go and flush; returns how many."""
+        assert self._file is not None, "open() first"
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        count = 0
+        for row in rows:
+            writer.writerow(row)
+            self.done.add(row[0])
+            count += 1
+        with _sigint_deferred():  # a batch's rows are all in the file or none of them
+            self._file.write(buf.getvalue())
+            self._file.flush()
+        return count
+
+    def close(self) -> None:
+        """Unlock and close."""
+        if self._file is not None:
+            with contextlib.suppress(OSError):
+                fcntl.flock(self._file.fileno(), fcntl.LOCK_UN)
+            self._file.close()
+            self._file = None
+
+
+STATUS_COMPLETED, STATUS_DIVERGED, STATUS_REFUSED = 0, 1, 2
+
+
+@dataclass
+class ControllerColumns:
+    """One controller's rows of results.csv, column by column (bounded: 8 bytes a number)."""
+
+    points: array[int] = field(default_factory=lambda: array("q"))
+    status: array[int] = field(default_factory=lambda: array("b"))
+    metrics: dict[str, array[float]] = field(default_factory=dict)
+
+    def values(self, column: str) -> np.ndarray[Any, np.dtype[np.float64]]:
+        """A metric over the completed runs (NaN where the run has none, e.g. never settled)."""
+        data = np.frombuffer(self.metrics[column], dtype=np.float64)
+        keep = np.frombuffer(self.status, dtype=np.int8) == STATUS_COMPLETED
+        return np.asarray(data[keep], dtype=np.float64)
+
+
+def read_results(path: Path) -> dict[str, ControllerColumns]:
+    """results.csv back, per controller (in the campaign's order of first appearance), streamed."""
+    columns = metric_columns()
+    out: dict[str, ControllerColumns] = {}
+    with path.open(newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        head = next(reader, None) or []
+        at = {name: i for i, name in enumerate(head)}
+        index = [at[c] for c in columns]
+        i_div, i_reason = at["diverged"], at["reason"]
+        for row in _complete_rows(reader, len(head)):
+            match = RUN_ID.fullmatch(row[0])
+            if match is None:
+                continue
+            data = out.setdefault(row[1], ControllerColumns(metrics={c: array("d") for c in columns}))
+            data.points.append(int(match[1]))
+            if row[i_div] == "true":
+                status = STATUS_DIVERGED
+            elif row[i_reason]:
+                status = STATUS_REFUSED
+            else:
+                status = STATUS_COMPLETED
+            data.status.append(status)
+            for c, i in zip(columns, index, strict=True):
+                data.metrics[c].append(float(row[i]) if row[i] else math.nan)
+    return out
+
+
+def _complete_rows(reader: Iterator[list[str]], width: int) -> Iterator[list[str]]:
+    for row in reader:
+        if len(row) == width:
+            yield row
+
+
+def _stats(values: np.ndarray[Any, np.dtype[np.float64]]) -> dict[str, Any]:
+    have = values[~np.isnan(values)]
+    if have.size == 0:
+        return {"median": None, "p95": None, "worst": None, "n": 0, "missing": int(values.size)}
+    return {"median": float(np.median(have)), "p95": float(np.percentile(have, 95)), "worst": float(np.max(have)),
+            "n": int(have.size), "missing": int(values.size - have.size)}
+
+
+WORST = "max: every metric is an error or a time, lower is better (docs/campaigns.md)"
+
+
+def summary(campaign: Campaign, data: Mapping[str, ControllerColumns]) -> dict[str, Any]:
+    """summary.json: per controller the run counts, the failure rate and each metric's median, p95 and worst.
+
+    Statistics are over the completed runs that have the value; ``missing`` counts completed runs
+    without it (a settling time never reached, a relative error of a stuck joint).
+    ``failure_rate`` = diverged / (runs - refused): of the runs that ran, those that diverged.
+    """
+    per: dict[str, Any] = {}
+    for controller in campaign.controllers:
+        cols = data.get(controller)
+        if cols is None:
+            per[controller] = {"runs": 0, "completed": 0, "diverged": 0, "refused": 0, "failure_rate": None,
+                               "metrics": {}}
+            continue
+        status = np.frombuffer(cols.status, dtype=np.int8)
+        runs = int(status.size)
+        diverged = int(np.count_nonzero(status == STATUS_DIVERGED))
+        refused = int(np.count_nonzero(status == STATUS_REFUSED))
+        ran = runs - refused
+        per[controller] = {
+            "runs": runs, "completed": runs - diverged - refused, "diverged": diverged, "refused": refused,
+            "failure_rate": diverged / ran if ran else None,
+            "metrics": {c: _stats(cols.values(c)) for c in metric_columns()},
+        }
+    done = sum(v["runs"] for v in per.values())
+    return {"fingerprint": campaign.fingerprint, "runs": campaign.runs, "done": done,
+            "complete": done == campaign.runs, "worst": WORST, "controllers": per}
+
+
+def write_json(path: Path, data: object) -> None:
+    """Write a JSON file whole or not at all."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    tmp.replace(path)

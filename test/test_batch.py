@@ -1,0 +1,269 @@
+"""The batch engine against the scalar core: the same reports, the same stops, the same noise."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ftc_arm_ros.core import batch
+from ftc_arm_ros.core.batch import BatchResult, BatchTimeline, simulate_batch
+from ftc_arm_ros.core.config import Scenario
+from ftc_arm_ros.core.errors import ConfigError, MetricsError, SimulationError
+from ftc_arm_ros.core.faults import PROFILES, Disturbance, DisturbanceParams, FaultTimeline, timeline_from
+from ftc_arm_ros.core.params import CONTROLLER_NAMES
+from ftc_arm_ros.core.plant import SensorNoise, SensorNoiseParams
+from ftc_arm_ros.core.simulation import result_report, simulate
+from ftc_arm_ros.core.stamps import to_ns
+
+from .conftest import scenario_with
+
+pytestmark = pytest.mark.unit
+
+SEED = 20261217
+
+
+def _u(rng: np.random.Generator, lo: float, hi: float, n: int = 2) -> list[float]:
+    return [float(v) for v in rng.uniform(lo, hi, n)]
+
+
+def random_fault(rng: np.random.Generator, profile: str, fault_time: float) -> dict[str, Any]:
+    """fault_injector overrides of one profile with random values."""
+    out: dict[str, Any] = {"fault_injector__profile": profile, "fault_injector__fault_time": fault_time,
+                           "fault_injector__alpha_fault": _u(rng, 0.4, 1.0)}
+    if profile == "ramp":
+        out["fault_injector__ramp_duration"] = float(rng.uniform(0.01, 0.6))
+    elif profile == "intermittent":
+        out["fault_injector__period"] = float(rng.uniform(0.02, 0.3))
+        out["fault_injector__duty"] = float(rng.uniform(0.2, 0.8))
+    elif profile == "sequence":
+        times = fault_time + np.cumsum(rng.uniform(0.0, 0.3, int(rng.integers(1, 5))))
+        out["fault_injector__events"] = [float(v) for t in times for v in (t, *rng.uniform(0.4, 1.0, 2))]
+    elif profile == "bias":
+        out["fault_injector__bias"] = _u(rng, -1.0, 1.0)
+    elif profile == "stuck":
+        out["fault_injector__stuck_joints"] = [[1, 0], [0, 1], [1, 1]][int(rng.integers(3))]
+    return out
+
+
+def random_overrides(rng: np.random.Generator, profile: str, noisy: bool) -> dict[str, Any]:
+    """A 1-s scenario with its fault early and most parameters drawn at random."""
+    amplitude, frequency, phase = _u(rng, 0.1, 0.6), _u(rng, 0.5, 2.0), _u(rng, -1.0, 1.0)
+    offset = _u(rng, -0.3, 0.3)
+    q0 = [o + a * math.sin(p) for o, a, p in zip(offset, amplitude, phase, strict=True)]  # near q_d(0), qdot_d(0)
+    v0 = [a * w * math.cos(p) for a, w, p in zip(amplitude, frequency, phase, strict=True)]
+    masses, lengths = _u(rng, 0.8, 1.2), _u(rng, 0.35, 0.55)
+    out: dict[str, Any] = {
+        "trajectory_generator__duration": 1.0,
+        "trajectory_generator__amplitude": amplitude,
+        "trajectory_generator__frequency": frequency,
+        "trajectory_generator__phase": phase,
+        "trajectory_generator__offset": offset,
+        "arm_plant__link_masses": masses,
+        "arm_plant__link_lengths": lengths,
+        "arm_plant__initial_positions": [q + d for q, d in zip(q0, _u(rng, -0.02, 0.02), strict=True)],
+        "arm_plant__initial_velocities": [v + d for v, d in zip(v0, _u(rng, -0.1, 0.1), strict=True)],
+        "arm_plant__disturbance_amplitude": _u(rng, 0.0, 0.1),
+        "arm_plant__disturbance_frequency": _u(rng, 1.0, 6.0),
+        "arm_plant__disturbance_phase": _u(rng, -1.0, 1.0),
+        # model error: the controller's arm is not the plant's
+        "ftc_controller__link_masses": [m * f for m, f in zip(masses, _u(rng, 0.85, 1.15), strict=True)],
+        "ftc_controller__link_lengths": [m * f for m, f in zip(lengths, _u(rng, 0.95, 1.05), strict=True)],
+        "ftc_controller__lambda": _u(rng, 4.0, 6.0),  # mrac_pid shares it: beyond, it runs away
+        "ftc_controller__ks": _u(rng, 5.0, 10.0),
+        "ftc_controller__gamma": _u(rng, 20.0, 80.0),
+        "ftc_controller__alpha_bounds": [float(rng.uniform(0.05, 0.3)), 1.0],
+        "ftc_controller__mrac_gamma": _u(rng, 50.0, 250.0),
+        "ftc_controller__smc_k2": _u(rng, 10.0, 30.0),
+        "ftc_controller__smc_power": float(rng.uniform(0.2, 0.8)),
+        **random_fault(rng, profile, float(np.round(rng.uniform(0.05, 0.5), 3))),
+    }
+    if noisy:
+        out["arm_plant__position_noise_std"] = _u(rng, 0.0, 2e-4)
+        out["arm_plant__velocity_noise_std"] = _u(rng, 0.0, 2e-3)
+        out["arm_plant__noise_seed"] = int(rng.integers(1000))
+        out["arm_plant__disturbance_noise_std"] = _u(rng, 0.0, 0.05)
+        out["arm_plant__disturbance_seed"] = int(rng.integers(1000))
+    if rng.uniform() < 0.3:
+        out["arm_plant__torque_limit"] = [float(rng.uniform(8.0, 20.0)), 0.0]
+        out["ftc_controller__torque_limit"] = [0.0, float(rng.uniform(2.0, 8.0))]
+    return out
+
+
+def sample() -> list[Scenario]:
+    """Every profile with and without noise, random otherwise; one run without a fault, one at dt 2 ms."""
+    rng = np.random.default_rng(SEED)
+    scenarios = [scenario_with(**random_overrides(rng, p, noisy)) for noisy in (False, True) for p in PROFILES]
+    scenarios.append(scenario_with(**{**random_overrides(rng, "step", True), "fault_injector__fault_time": -1.0}))
+    scenarios.append(scenario_with(**{**random_overrides(rng, "ramp", False), "arm_plant__dt": 0.002,
+                                      "trajectory_generator__duration": 0.7}))
+    return scenarios
+
+
+SAMPLE = sample()
+
+
+def scalar(scenario: Scenario, controller: str) -> dict[str, Any] | SimulationError:
+    try:
+        return result_report(simulate(scenario, controller), scenario.fault.fault_time)
+    except SimulationError as exc:
+        return exc
+
+
+def assert_same_report(got: dict[str, Any], want: dict[str, Any]) -> None:
+    assert list(got) == list(want)
+    for key, value in want.items():
+        if key == "exec_time_s":
+            continue
+        if isinstance(value, list):
+            assert len(got[key]) == len(value), key
+            for g, w in zip(got[key], value, strict=True):
+                assert (g is None) == (w is None), key
+                if w is not None:
+                    assert g == pytest.approx(w, rel=1e-9, abs=1e-12), key
+        elif isinstance(value, float):
+            assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+        else:
+            assert got[key] == value, key
+
+
+def assert_same(got: BatchResult, want: dict[str, Any] | SimulationError, controller: str) -> None:
+    assert got.controller == controller
+    if isinstance(want, SimulationError):
+        assert (got.diverged, got.stopped_at_s, got.unsafe, got.reason) == (True, want.at, want.unsafe, str(want))
+        assert got.report is None
+    else:
+        assert (got.diverged, got.stopped_at_s, got.reason) == (False, None, "")
+        assert got.report is not None
+        assert_same_report(got.report, want)
+
+
+@pytest.fixture
+def small_segments(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Segments of a few dozen steps and noise drawn in short blocks: every boundary gets crossed."""
+    monkeypatch.setattr(batch, "SEGMENT_LANE_STEPS", 37 * len(SAMPLE))
+    monkeypatch.setattr(batch, "NOISE_LANE_STEPS", 101)
+    yield
+
+
+@pytest.mark.parametrize("controller", CONTROLLER_NAMES)
+def test_every_run_reports_what_the_scalar_core_reports(controller: str, small_segments: None) -> None:
+    results = simulate_batch(SAMPLE, controller, chunk=7)
+    wants = [scalar(s, controller) for s in SAMPLE]
+    for got, want in zip(results, wants, strict=True):
+        assert_same(got, want, controller)
+    finished = [r.report for r in results if r.report is not None]
+    assert len(finished) >= 5  # the sample exercises the metrics, not only the stops
+    exec_times = {rep["exec_time_s"] for rep in finished}  # the call's wall time over B, the same for all
+    assert len(exec_times) == 1 and exec_times.pop() > 0.0
+
+
+def test_the_sample_covers_every_profile_noise_and_model_error() -> None:
+    assert {s.fault.profile for s in SAMPLE} == set(PROFILES)
+    assert {s.plant.sensor_noise.noisy for s in SAMPLE} == {True, False}
+    assert all(s.controller.arm != s.plant.arm for s in SAMPLE)
+    assert len({(s.plant.dt, s.steps) for s in SAMPLE}) == 2
+
+
+def test_a_stopped_run_is_marked_where_the_scalar_core_stops_and_the_others_carry_on() -> None:
+    short = {"trajectory_generator__duration": 1.0, "fault_injector__fault_time": 0.3}
+    runaway = scenario_with(**short, arm_plant__link_masses=[0.02, 0.02], arm_plant__max_command=1e308)
+    refused = scenario_with(**short, arm_plant__max_command=12.0)
+    fine = [scenario_with(**short), scenario_with(**short, arm_plant__position_noise_std=[1e-4, 1e-4],
+                                                  fault_injector__profile="bias", fault_injector__bias=[0.3, -0.2])]
+    runs = [fine[0], runaway, fine[1], refused]
+    reasons = []
+    for controller in ("ctc", "ftc"):
+        results = simulate_batch(runs, controller)
+        reasons.append(results[1].reason)
+        wants = [scalar(s, controller) for s in runs]
+        assert isinstance(wants[1], SimulationError) and not wants[1].unsafe  # the state goes non-finite
+        assert isinstance(wants[3], SimulationError) and wants[3].unsafe  # a command beyond max_command
+        assert not isinstance(wants[0], SimulationError) and not isinstance(wants[2], SimulationError)
+        for got, want in zip(results, wants, strict=True):
+            assert_same(got, want, controller)
+    assert "(command" not in reasons[0] and "(command [" in reasons[1]  # the state went non-finite, then the command
+
+
+def test_a_run_without_a_post_fault_window_has_the_metrics_error_as_reason() -> None:
+    late = scenario_with(trajectory_generator__duration=0.5, fault_injector__fault_time=0.8)
+    with pytest.raises(MetricsError) as exc:
+        result_report(simulate(late, "ctc"), late.fault.fault_time)
+    got = simulate_batch([late, scenario_with(trajectory_generator__duration=0.5, fault_injector__fault_time=0.2)],
+                         "ctc")
+    assert (got[0].report, got[0].diverged, got[0].reason) == (None, False, str(exc.value))
+    assert got[1].report is not None
+
+
+def test_an_unknown_controller_or_chunk_is_refused() -> None:
+    with pytest.raises(ConfigError, match="controller"):
+        simulate_batch(SAMPLE[:1], "lqr")
+    with pytest.raises(ConfigError, match="chunk"):
+        simulate_batch(SAMPLE[:1], "ftc", chunk=0)
+    assert simulate_batch([], "ftc") == []
+
+
+# --- the assumptions and parts the engine rests on -------------------------------------------
+
+
+@pytest.mark.parametrize("width", [2, 4])
+def test_drawing_ahead_gives_the_numbers_of_one_draw_per_step(width: int) -> None:
+    """Generator.standard_normal((m, w)) equals m draws of w, however the m steps are split."""
+    step_by_step = np.random.default_rng(7)
+    one_by_one = np.array([step_by_step.standard_normal(width) for _ in range(1000)])
+    np.testing.assert_array_equal(np.random.default_rng(7).standard_normal((1000, width)), one_by_one)
+    ahead = np.random.default_rng(7)
+    pieces = [ahead.standard_normal((m, width)) for m in (1, 99, 300, 600)]
+    np.testing.assert_array_equal(np.concatenate(pieces), one_by_one)
+
+
+def test_the_noise_streams_are_the_scalar_sensor_and_disturbance_draws(monkeypatch: pytest.MonkeyPatch) -> None:
+    sensor = SensorNoise(SensorNoiseParams((1e-3, 2e-3), (3e-3, 0.0), seed=11))
+    dist = Disturbance(DisturbanceParams(noise_std=(0.1, 0.2), seed=5))
+    x = (0.0, 0.0, 0.0, 0.0)
+    want_sensor, want_dist = [], []
+    for k in range(250):
+        want_sensor.append(sensor.measure(k, x))
+        want_dist.append(dist.at(0.0))
+        dist.commit()
+    monkeypatch.setattr(batch, "NOISE_LANE_STEPS", 33)  # blocks of 33 steps: refills within a take
+    s_stream = batch._NoiseStream([11], 4, np.array([[1e-3], [2e-3], [3e-3], [0.0]]), 250)
+    d_stream = batch._NoiseStream([5], 2, np.array([[0.1], [0.2]]), 250)
+    got_sensor = np.concatenate([s_stream.take(m) for m in (10, 40, 200)])[:, :, 0]
+    got_dist = np.concatenate([d_stream.take(m) for m in (125, 125)])[:, :, 0]
+    np.testing.assert_array_equal(-0.0 + got_sensor, np.array(want_sensor))
+    np.testing.assert_array_equal(got_dist, np.array(want_dist))
+
+
+def random_timelines(rng: np.random.Generator, count: int) -> list[FaultTimeline]:
+    out = []
+    for i in range(count):
+        profile = PROFILES[i % len(PROFILES)]
+        values = {k.split("__")[1]: v for k, v in random_fault(rng, profile, float(rng.uniform(0.0, 0.5))).items()}
+        if i % 7 == 6:
+            values["fault_time"] = -1.0
+        out.append(timeline_from(values))
+    return out
+
+
+def test_the_batch_timeline_is_the_scalar_timeline() -> None:
+    timelines = random_timelines(np.random.default_rng(SEED), 60)
+    edges = [to_ns(v) + d for tl in timelines for v in (tl.fault_time,) for d in (-1, 0, 1)]
+    events = [t + d for tl in timelines for t, _, _ in tl.events for d in (-1, 0, 1)]
+    t_ns = np.unique(np.array([*range(0, 1_000_000_001, 997_000), *edges, *events], dtype=np.int64))
+    t_ns = t_ns[t_ns >= 0]
+    vec = BatchTimeline(timelines)
+    alpha, bias, stuck = vec.alpha(t_ns), vec.bias_at(t_ns), vec.stuck_at(t_ns)
+    for i, tl in enumerate(timelines):
+        np.testing.assert_array_equal(alpha[:, :, i], [tl.alpha(int(t)) for t in t_ns], err_msg=tl.profile)
+        np.testing.assert_array_equal(bias[:, :, i], [tl.bias_at(int(t)) for t in t_ns], err_msg=tl.profile)
+        np.testing.assert_array_equal(stuck[:, :, i], [tl.stuck_at(int(t)) for t in t_ns], err_msg=tl.profile)
+
+
+def test_time_to_ns_rounds_as_the_scalar_stamps() -> None:
+    t = np.arange(0, 200_001, dtype=np.float64) * 0.001
+    t = np.concatenate([t, np.arange(0, 20_001, dtype=np.float64) * 0.0007, [0.5e-9, 1.5e-9, 2.5e-9]])
+    assert batch.to_ns(t).tolist() == [to_ns(float(v)) for v in t]
