@@ -69,6 +69,93 @@ def format_offline(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def batch(
+    config: Path,
+    runs: int = 1000,
+    controller: str = "ftc",
+    repeat: int = 3,
+    sweep: bool = True,
+    progress: TextIO | None = sys.stderr,
+) -> dict[str, Any]:
+    """Per-run cost of one batch of ``runs`` scenarios against one scalar ``simulate()``, side by side.
+
+    The batch's runs are the config's scenario with ``runs`` different sensor-noise seeds (and
+    a small noise), so no two are alike; the scalar run is the first of them. Rounds alternate
+    scalar and batch so both meet the same load; figures are medians over the rounds. With
+    ``sweep``, the whole ``ftc_arm sweep`` command on a campaign of the same ``runs`` runs is
+    timed too, from process start to exit, and compared with the scalar run.
+    """
+    import dataclasses
+    import resource
+    import subprocess
+    import tempfile
+
+    from .core.batch import simulate_batch
+    from .core.config import load_scenario
+    from .core.plant import SensorNoiseParams
+
+    if runs < 1:
+        raise ValueError(f"runs: {runs}; give at least 1")
+    base = load_scenario(config)
+    noise = SensorNoiseParams(position_std=(1e-5, 1e-5), velocity_std=(1e-4, 1e-4))
+    scenarios = [dataclasses.replace(base, plant=dataclasses.replace(
+        base.plant, sensor_noise=dataclasses.replace(noise, seed=i))) for i in range(runs)]
+    simulate(scenarios[0], controller)  # warm caches and imports before timing
+    scalar_s: list[float] = []
+    batch_s: list[float] = []
+    for i in range(repeat):
+        start = time.perf_counter()
+        simulate(scenarios[0], controller)
+        scalar_s.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        results = simulate_batch(scenarios, controller)
+        batch_s.append(time.perf_counter() - start)
+        if progress is not None:
+            print(f"\r  batch bench: round {i + 1}/{repeat}", end="", file=progress, flush=True)
+    if progress is not None:
+        print(file=progress)
+    failed = sum(r.diverged for r in results)
+    scalar = statistics.median(scalar_s)
+    per_run = statistics.median(batch_s) / runs
+    out: dict[str, Any] = {
+        "runs": runs, "controller": controller, "duration_s": base.duration, "steps": base.steps + 1,
+        "rounds": repeat, "scalar_s": scalar, "batch_s": statistics.median(batch_s), "batch_per_run_s": per_run,
+        "per_run_speedup": scalar / per_run, "diverged": failed,
+        "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "machine": f"{os.cpu_count()} CPUs, {sys.platform}, Python {sys.version.split()[0]}",
+    }
+    if sweep:
+        with tempfile.TemporaryDirectory(prefix="ftc_arm_bench_") as tmp:
+            campaign = Path(tmp) / "campaign.yaml"
+            campaign.write_text(
+                f"base: {config}\ncontrollers: [{controller}]\nrandom:\n  samples: {runs}\n  seed: 1\n"
+                "  arm_plant.noise_seed: {integers: [0, 1000000]}\n")
+            start = time.perf_counter()
+            done = subprocess.run([sys.executable, "-m", "ftc_arm_ros.cli", "sweep", str(campaign), "--out",
+                                   str(Path(tmp) / "out")], capture_output=True, text=True)
+            wall = time.perf_counter() - start
+            if done.returncode != 0:
+                raise RuntimeError(f"ftc_arm sweep failed ({done.returncode}): {done.stderr[-2000:]}")
+        out |= {"sweep_wall_s": wall, "sweep_to_scalar": wall / scalar}
+    return out
+
+
+def format_batch(result: dict[str, Any]) -> str:
+    """Human-readable lines of :func:`batch`'s result."""
+    lines = [
+        f"batch engine, {result['duration_s']:g} s scenario ({result['steps']} steps), {result['controller']}, "
+        f"{result['runs']} runs per batch, median of {result['rounds']} interleaved rounds ({result['machine']})",
+        f"  one scalar simulate(): {result['scalar_s']:.4f} s",
+        f"  one batch:             {result['batch_s']:.3f} s = {1e3 * result['batch_per_run_s']:.3f} ms per run "
+        f"({result['per_run_speedup']:.1f}x cheaper per run); {result['diverged']} diverged; "
+        f"peak RSS {result['max_rss_mb']:.0f} MB",
+    ]
+    if "sweep_wall_s" in result:
+        lines.append(f"  ftc_arm sweep of {result['runs']} runs, start to exit: {result['sweep_wall_s']:.2f} s "
+                     f"= {result['sweep_to_scalar']:.1f}x one scalar run")
+    return "\n".join(lines)
+
+
 GRAPH_LAYOUTS = ("separate", "respawn", "pinned", "composed")
 """Separate processes; separate with the checkpoints ``ftc_arm run --respawn`` writes (their cost
 side by side with separate); separate with the lockstep pair on one CPU (``ftc_arm run --pin``);

@@ -245,7 +245,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     config = (args.config or default_config_path()).resolve()
     results: dict[str, object] = {}
     texts = []
-    if args.offline or not (args.graph or args.table3 or args.realtime):
+    if args.batch:
+        if args.runs < 1:
+            raise FtcArmError(f"--runs: {args.runs}; give at least 1")
+        b = bench.batch(config, runs=args.runs, repeat=args.repeat or 3)
+        results["batch"] = b
+        texts.append(bench.format_batch(b))
+    if args.offline or not (args.graph or args.table3 or args.realtime or args.batch):
         offline = bench.offline(load_scenario(config), repeat=args.repeat or 7)
         results["offline"] = offline
         texts.append(bench.format_offline(offline))
@@ -413,6 +419,10 @@ def build_parser() -> argparse.ArgumentParser:
                          help="all five methods offline and through the graph: Table 3 beside the paper's, "
                               "time ratios to ctc, chattering, Fig. 5")
     p_bench.add_argument("--offline-only", action="store_true", help="table3: skip the graph runs")
+    p_bench.add_argument("--batch", action="store_true",
+                         help="the batch engine: per-run cost of a batch against one scalar run, and the whole "
+                              "ftc_arm sweep command of as many runs")
+    p_bench.add_argument("--runs", type=int, default=1000, help="batch: runs per batch (default 1000)")
     p_bench.add_argument("--realtime", action="store_true",
                          help="realtime sync under load: late steps and command latency p50/p99")
     p_bench.add_argument("--duration", type=float, default=60.0, help="realtime: seconds to run (default 60)")

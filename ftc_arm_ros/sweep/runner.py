@@ -40,7 +40,7 @@ from .results import (
     write_json,
 )
 
-BATCH_SIZE = 250
+BATCH_SIZE = 1000
 """Runs per engine call (and per dask task): memory stays bounded, progress comes often enough."""
 MAX_PENDING_BATCHES = 4
 """Runs waiting for their batch to fill, at most this many batches' worth (then the largest group goes)."""
