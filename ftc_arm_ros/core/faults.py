@@ -29,6 +29,7 @@ PROFILES: tuple[str, ...] = ("step", "ramp", "intermittent", "sequence", "bias",
 """The fault profiles, in the order the docs list them."""
 
 HEALTHY: Pair = (1.0, 1.0)
+NO_BIAS: Pair = (0.0, 0.0)
 MAX_TIME_S = 1e9
 """Fault times and durations stay below this (about 31 years of sim time), so whole nanoseconds hold them."""
 
@@ -309,6 +310,8 @@ class FaultState:
 
     def take(self) -> None:
         """At the start of a step: what arrived takes effect."""
+        if not self._pending:
+            return
         for change in self._pending:
             if isinstance(change, FaultTimeline):
                 self.timeline, self.override = change, None
@@ -320,6 +323,17 @@ class FaultState:
     def pending(self) -> tuple[FaultChange, ...]:
         """What arrived and takes effect from the next step."""
         return tuple(self._pending)
+
+    def applied(self, t_ns: int) -> tuple[Pair, Pair, tuple[bool, bool] | None]:
+        """(alpha, bias, stuck or None) at ``t_ns``: the same as :meth:`alpha`, ``bias_at``, ``stuck_at``.
+
+        In one call, with the healthy arm answered at once: the plant asks at every step.
+        """
+        timeline = self.timeline
+        if not timeline.active(t_ns):
+            return (HEALTHY if self.override is None else self.override), NO_BIAS, None
+        stuck = timeline.stuck_at(t_ns)
+        return self.alpha(t_ns), timeline.bias_at(t_ns), (stuck if stuck[0] or stuck[1] else None)
 
     def alpha(self, t_ns: int) -> Pair:
         """The effectiveness at ``t_ns`` (0 where stuck)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -32,9 +32,8 @@ def saturate(x: float, limit: float) -> float:
     return -limit if x < -limit else limit if x > limit else x
 
 
-@dataclass(frozen=True)
-class Actuation:
-    """What the actuators did over one step."""
+class Actuation(NamedTuple):
+    """What the actuators did over one step (a NamedTuple: one is made per step, cheaply)."""
 
     alpha: Pair
     """The effectiveness applied (0 where stuck)."""
@@ -68,16 +67,26 @@ class SensorNoise:
     """
 
     def __init__(self, params: SensorNoiseParams) -> None:
-        self.params = params
+        self._params = params
+        self._noisy = params.noisy
         self._rng = np.random.default_rng(params.seed)
         self._k: int | None = None
         self._draw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
+    @property
+    def params(self) -> SensorNoiseParams:
+        """The standard deviations and seed; a new value keeps the stream and changes the scale."""
+        return self._params
+
+    @params.setter
+    def params(self, value: SensorNoiseParams) -> None:
+        self._params, self._noisy = value, value.noisy
+
     def measure(self, k: int, x: State) -> State:
         """The measured state of step ``k`` whose true state is ``x``."""
-        p = self.params
-        if not p.noisy:
+        if not self._noisy:
             return x
+        p = self._params
         if self._k != k:
             n = self._rng.standard_normal(4)
             self._k, self._draw = k, (float(n[0]), float(n[1]), float(n[2]), float(n[3]))
@@ -137,15 +146,16 @@ class Plant:
 
     def actuation(self, u: Pair) -> Actuation:
         """What command ``u`` would do over the next step (draws its noise, uses nothing up)."""
-        t_ns = self.t_ns
-        self.faults.take()
-        timeline = self.faults.timeline
-        stuck = timeline.stuck_at(t_ns)
-        alpha = self.faults.alpha(t_ns)
-        b = timeline.bias_at(t_ns)
+        faults = self.faults
+        faults.take()
+        alpha, bias, stuck = faults.applied(self.t_ns)
         d = self.disturbance.at(self.t)
-        out1 = self.output[0] if stuck[0] else alpha[0] * u[0] + b[0]
-        out2 = self.output[1] if stuck[1] else alpha[1] * u[1] + b[1]
+        if stuck is None:
+            out1 = alpha[0] * u[0] + bias[0]
+            out2 = alpha[1] * u[1] + bias[1]
+        else:
+            out1 = self.output[0] if stuck[0] else alpha[0] * u[0] + bias[0]
+            out2 = self.output[1] if stuck[1] else alpha[1] * u[1] + bias[1]
         lim = self.torque_limit
         tau = (saturate(out1 + d[0], lim[0]), saturate(out2 + d[1], lim[1]))
         sat = (lim[0] > 0.0 and abs(tau[0]) >= lim[0], lim[1] > 0.0 and abs(tau[1]) >= lim[1])
@@ -158,7 +168,7 @@ class Plant:
             x = self.model.rk4_step(self.x, a.tau[0], a.tau[1], self.dt)
         except (ValueError, OverflowError, ZeroDivisionError):
             return None
-        if not all(math.isfinite(v) for v in x):
+        if not math.isfinite(x[0] + x[1] + x[2] + x[3]):  # one test for all four (a NaN or inf spreads)
             return None
         self.x, self.tau, self.output = x, a.tau, a.output
         self.k += 1
