@@ -22,7 +22,7 @@ import pytest
 import yaml
 
 from ftc_arm_ros.bringup import NODE_EXECUTABLES, RESPAWNABLE, graph_nodes
-from ftc_arm_ros.core.config import default_config_path
+from ftc_arm_ros.core.config import default_config_path, load_scenario
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.launch_file import REGENERATE, render_launch_xml
 
@@ -582,6 +582,8 @@ def test_run_choice_defaults_are_ftc_arm_run_defaults() -> None:
 
     args = build_parser().parse_args(["run", "--out", "unused"])
     choice = RunChoice()
-    assert (args.controller, args.config or default_config_path(), args.namespace, bool(args.respawn)) == (
+    config = args.config or default_config_path()
+    controller = args.controller or load_scenario(config).controller.controller  # run's default: the file's
+    assert (controller, config, args.namespace, bool(args.respawn)) == (
         choice.controller, choice.config, choice.namespace, choice.respawn)
     assert choice.config == REPO / "config" / "paper.yaml"
