@@ -148,18 +148,20 @@ class Plant:
         """What command ``u`` would do over the next step (draws its noise, uses nothing up)."""
         faults = self.faults
         faults.take()
-        alpha, bias, stuck = faults.applied(self.t_ns)
-        d = self.disturbance.at(self.t)
+        t = self.k * self.dt
+        alpha, bias, stuck = faults.applied(round(t * 1e9))  # the stamp's nanoseconds (core.stamps.to_ns)
+        d = self.disturbance.at(t)
         if stuck is None:
             out1 = alpha[0] * u[0] + bias[0]
             out2 = alpha[1] * u[1] + bias[1]
         else:
             out1 = self.output[0] if stuck[0] else alpha[0] * u[0] + bias[0]
             out2 = self.output[1] if stuck[1] else alpha[1] * u[1] + bias[1]
-        lim = self.torque_limit
-        tau = (saturate(out1 + d[0], lim[0]), saturate(out2 + d[1], lim[1]))
-        sat = (lim[0] > 0.0 and abs(tau[0]) >= lim[0], lim[1] > 0.0 and abs(tau[1]) >= lim[1])
-        return Actuation(alpha, (out1, out2), tau, sat)
+        lim1, lim2 = self.torque_limit
+        tau1 = saturate(out1 + d[0], lim1) if lim1 > 0.0 else out1 + d[0]
+        tau2 = saturate(out2 + d[1], lim2) if lim2 > 0.0 else out2 + d[1]
+        sat = (lim1 > 0.0 and abs(tau1) >= lim1, lim2 > 0.0 and abs(tau2) >= lim2)
+        return Actuation(alpha, (out1, out2), (tau1, tau2), sat)
 
     def step(self, u: Pair) -> Actuation | None:
         """Apply ``u`` over one step and integrate; None (and nothing changed) if the state diverged."""
@@ -172,5 +174,6 @@ class Plant:
             return None
         self.x, self.tau, self.output = x, a.tau, a.output
         self.k += 1
-        self.disturbance.commit()
+        if self.disturbance.noisy:
+            self.disturbance.commit()
         return a

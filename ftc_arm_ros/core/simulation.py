@@ -101,20 +101,22 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
     k = 0
     problem = ""
     unsafe: str | None = None
+    limit = plant.max_command
+    measure, command, step = sensor.measure, ctrl.command, plant.step
     try:
         for k in range(n + 1):
             t = k * dt
             x = plant.x
-            y = sensor.measure(k, x)
+            y = measure(k, x)
             ref = reference(t)
-            u = ctrl.command(t, y, ref)
-            if not (math.isfinite(u[0]) and math.isfinite(u[1])):  # the law ran away with the state
-                problem = f" (command {list(u)})"
+            u = command(t, y, ref)
+            if not (abs(u[0]) <= limit and abs(u[1]) <= limit):  # one test per step; NaN fails it too
+                if not (math.isfinite(u[0]) and math.isfinite(u[1])):  # the law ran away with the state
+                    problem = f" (command {list(u)})"
+                else:  # arm_plant drops it, and sim time stops there
+                    unsafe = plant.unsafe(u)
                 break
-            unsafe = plant.unsafe(u)
-            if unsafe is not None:  # arm_plant drops it, and sim time stops there
-                break
-            a = plant.step(u) if k < n else plant.actuation(u)
+            a = step(u) if k < n else plant.actuation(u)
             if a is None:
                 break
             append((t, *x, *ref[:4], *u, *a.tau, *a.alpha, *ctrl.alpha_hat, *y))
