@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from ftc_arm_ros.cli import main
 from ftc_arm_ros.core.config import default_config_path, load_scenario
 from ftc_arm_ros.core.faults import PROFILES
 
@@ -33,10 +32,8 @@ def test_each_profile_file_is_what_the_tool_writes_and_names_its_profile(profile
     assert scenario.plant == paper.plant and scenario.controller == paper.controller  # only the fault differs
 
 
-def test_a_profile_file_runs_through_ftc_arm_sim_as_is() -> None:
+def test_a_profile_file_runs_through_ftc_arm_sim_as_is(capsys: pytest.CaptureFixture[str]) -> None:
     path = default_config_path("faults/ramp.yaml")
-    out = subprocess.run([sys.executable, "-m", "ftc_arm_ros.cli", "sim", "--config", str(path), "--json"],
-                         capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    report = json.loads(out.stdout)
+    assert main(["sim", "--config", str(path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
     assert report["controller"] == "ftc" and report["rmse_q"] < 0.01

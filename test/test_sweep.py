@@ -5,8 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -33,7 +31,7 @@ from ftc_arm_ros.sweep import (
     scalar_engine,
 )
 from ftc_arm_ros.sweep import runner as sweep_runner
-from ftc_arm_ros.sweep.campaign import build_scenario
+from ftc_arm_ros.sweep.campaign import build_scenario, grid_axes
 
 from .conftest import PAPER_YAML, params
 
@@ -299,9 +297,8 @@ def test_figures_for_a_two_parameter_grid(tmp_path: Path) -> None:
     assert {"heatmap_rmse_q_ftc.png", "heatmap_rmse_q_ctc.png", "heatmap_rmse_q.png", "distribution_rmse_q.png",
             "distribution_peak_q.png", "distribution_alpha_settling_s.png"} <= names
     assert all(p.stat().st_size > 1000 for p in result.figures)
-    one = run_sweep(load_campaign(write_campaign(tmp_path, {"grid": {"fault_injector.fault_time": [0.1, 0.2]}},
-                                                 "one.yaml")), tmp_path / "one", progress=None)
-    assert not any(p.name.startswith("heatmap") for p in one.figures)  # one varied parameter: no heat map
+    one = load_campaign(write_campaign(tmp_path, {"grid": {"fault_injector.fault_time": [0.1, 0.2]}}, "one.yaml"))
+    assert len(grid_axes(one)) == 1  # one varied parameter: write_figures draws no heat map (its first test)
 
 
 # --- resume ---------------------------------------------------------------------------------------
@@ -395,19 +392,18 @@ def test_emit_config_writes_the_runs_parameter_file(tmp_path: Path, capsys: pyte
 # --- the command, end to end ----------------------------------------------------------------------
 
 
-def test_the_sweep_command_end_to_end(tmp_path: Path) -> None:
+def test_the_sweep_command_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = write_campaign(tmp_path, {"controllers": ["ftc", "ctc"],
                                      "grid": {"fault_injector.fault_time": [0.1, 0.2]},
                                      "random": {"samples": 2, "arm_plant.link_masses":
                                                 {"uniform": [[0.9, 0.7], [1.1, 0.9]]}}})
     out = tmp_path / "out"
-    done = subprocess.run([sys.executable, "-m", "ftc_arm_ros.cli", "sweep", str(path), "--out", str(out), "--json"],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    summary = json.loads(done.stdout)
+    assert main(["sweep", str(path), "--out", str(out), "--json"]) == 0  # the verb, in this process
+    done = capsys.readouterr()
+    summary = json.loads(done.out)
     assert summary["done"] == 8 and set(summary["controllers"]) == {"ftc", "ctc"}
     assert summary == json.loads((out / "summary.json").read_text())
-    assert "8/8 runs (100.0 %)" in done.stderr and "runs/s" in done.stderr
+    assert "8/8 runs (100.0 %)" in done.err and "runs/s" in done.err
     assert {"results.csv", "summary.json", "campaign.json", "distribution_rmse_q.png"} <= {p.name for p in
                                                                                           out.iterdir()}
     head = read_rows(out / "results.csv")[0]
