@@ -715,15 +715,22 @@ def _check_alive(procs: list[Proc]) -> None:
             raise _died(p, code)
 
 
-def stop_processes(procs: list[Proc], grace_s: float = 5.0) -> dict[str, int]:
-    """SIGINT every process, wait, then SIGKILL what is left; returns exit codes."""
+STOP_GRACE_S = 20.0
+"""How long a node may take to exit after SIGINT before it is killed: a bound for a hang, not a
+speed. A plant once took over 5 s to tear its DDS participant down on a loaded host (the
+previous bound) after a complete run, and was reported as failed."""
+
+
+def stop_processes(procs: list[Proc], grace_s: float = STOP_GRACE_S) -> dict[str, int]:
+    """SIGINT every process, wait (all of them within ``grace_s`` together), then SIGKILL what is left."""
     for p in procs:
         if p.popen.poll() is None:
             p.popen.send_signal(signal.SIGINT)
     codes: dict[str, int] = {}
+    deadline = time.monotonic() + grace_s
     for p in procs:
         try:
-            codes[p.name] = p.popen.wait(timeout=grace_s)
+            codes[p.name] = p.popen.wait(timeout=max(deadline - time.monotonic(), 0.1))
         except subprocess.TimeoutExpired:
             p.popen.kill()
             codes[p.name] = p.popen.wait()
