@@ -308,11 +308,15 @@ class Progress:
 
         Per answered state the controller sends alpha_hat, a command and a reference, and the
         plant had sent the state (plus the one past the end that ended the run); a step
-        answered twice (a restart) only adds to the counts.
+        answered twice (a restart) only adds to the counts. The fault schedule and the
+        trajectory (latched, one message each at least) must be there too.
         """
         per_answer = (topics.REFERENCE, topics.ALPHA_HAT, topics.COMMANDS)
         want = {topics.qualify(t, self._namespace): self.answered for t in per_answer}
         want[topics.qualify(topics.JOINT_STATES, self._namespace)] = self.answered + 1
+        # the latched inputs too: on a busy host the recorder may find them only late in a short run
+        for latched in (topics.FAULT_SCHEDULE, topics.JOINT_TRAJECTORY):
+            want[topics.qualify(latched, self._namespace)] = 1
         return all(self.recorded.get(topic, 0) >= n for topic, n in want.items())
 
     def on_state(self, msg: JointState) -> None:

@@ -24,6 +24,7 @@ METRICS = ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q")
 def test_an_emitted_run_through_the_graph_equals_its_row(tmp_path: Path) -> None:
     short_base(tmp_path, duration=3.0, fault_time=1.0)
     campaign = write_campaign(tmp_path, {
+        "base": "base.yaml",
         "controllers": ["ftc", "pid_fc"],
         "grid": {"fault_injector.profile": ["ramp"], "fault_injector.alpha_fault": [[0.6, 0.8]]},
         "random": {"samples": 1, "seed": 7,
