@@ -139,10 +139,14 @@ def test_the_bringup_stops_the_recorder_only_once_it_has_every_step() -> None:
     progress.on_status(_status("ftc_controller: trajectory", {"state": "ended", "answered": "3"}))
     assert progress.finished and progress.answered == 3
     behind = {"/joint_states": "4", "/ftc_controller/reference": "2", "/ftc_controller/alpha_hat": "3",
-              "/effort_controller/commands": "4"}
+              "/effort_controller/commands": "4", "/fault_injector/schedule": "1",
+              "/ftc_controller/joint_trajectory": "1"}
     progress.on_recorder_status(_status("bag_recorder: recorded", behind))
     assert not progress.recorded_every_step()  # one reference still to write
-    progress.on_recorder_status(_status("bag_recorder: recorded", {**behind, "/ftc_controller/reference": "3"}))
+    caught_up = {**behind, "/ftc_controller/reference": "3"}
+    progress.on_recorder_status(_status("bag_recorder: recorded", {**caught_up, "/fault_injector/schedule": "0"}))
+    assert not progress.recorded_every_step()  # every step, but not the fault schedule yet
+    progress.on_recorder_status(_status("bag_recorder: recorded", caught_up))
     assert progress.recorded_every_step()
 
 
