@@ -62,6 +62,16 @@
     smc_k2: [20.0, 20.0]
     smc_power: 0.3
     smc_boundary: 0.002
+    # ftc_rls, beyond the paper (docs/estimator.md): a least-squares alpha_hat with covariance
+    # resetting, and an integral disturbance estimate; same lambda, ks and gamma as ftc.
+    rls_bandwidth: 300.0
+    rls_weight: 1.0
+    rls_forgetting_time: 2.0
+    rls_bias_variance: 1.0
+    rls_reset_ratio: 0.1
+    rls_reset_floor: 0.05
+    rls_reset_steps: 2
+    integral_gain: [10000.0, 1000.0]
 
 /**/fault_injector:
   ros__parameters:

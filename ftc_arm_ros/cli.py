@@ -14,6 +14,7 @@ from . import bench, topics
 from .analysis import table2, table3
 from .core import (
     CONTROLLER_NAMES,
+    ESTIMATING_CONTROLLERS,
     EXECUTOR_NAMES,
     PROFILES,
     FtcArmError,
@@ -55,7 +56,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     print()
     print(table3(reports))
     for rep in reports:
-        if rep["controller"] == "ftc":
+        if rep["controller"] in ESTIMATING_CONTROLLERS:
             print()
             print(table2(rep))
     return 1 if failed else 0
@@ -179,7 +180,7 @@ def _write_run_info(out: Path, info: dict[str, object]) -> None:
 def _print_tables(reports: Sequence[dict[str, object]]) -> None:
     print(table3(reports))
     for rep in reports:
-        if rep["controller"] == "ftc":
+        if rep["controller"] in ESTIMATING_CONTROLLERS:
             print()
             print(table2(rep))
 

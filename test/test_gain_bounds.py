@@ -47,6 +47,7 @@ FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
     "smc_lambda": (("ftsmc", "lam"),),
     "smc_k1": (("ftsmc", "k1"),),
     "smc_k2": (("ftsmc", "k2"),),
+    "integral_gain": (("rls", "integral_gain"),),
 }
 """Each bounded ftc_controller gain and where the loader puts it in ControllerConfig."""
 GAINS = tuple(FIELDS)
@@ -54,7 +55,7 @@ GAINS = tuple(FIELDS)
 LAWS: dict[str, tuple[str, ...]] = {
     "gamma": ("ftc",), "lambda": ("ftc", "ctc", "mrac_pid"), "ks": ("ftc", "ctc"),
     "pid_kp": ("pid_fc", "mrac_pid"), "pid_ki": ("pid_fc", "mrac_pid"), "pid_kd": ("pid_fc", "mrac_pid"),
-    "mrac_gamma": ("mrac_pid",), "mrac_model_frequency": ("mrac_pid",),
+    "mrac_gamma": ("mrac_pid",), "mrac_model_frequency": ("mrac_pid",), "integral_gain": ("ftc_rls",),
     "smc_lambda": ("ftsmc_fc",), "smc_k1": ("ftsmc_fc",), "smc_k2": ("ftsmc_fc",),
 }
 """The laws that read each gain (what the measurement sweeps)."""
@@ -74,6 +75,7 @@ DIVERGENT: list[tuple[str, str, Value]] = [
     ("smc_lambda", "ftsmc_fc", (40.0, 2100.0)),  # from 1983
     ("smc_k1", "ftsmc_fc", (0.0, 2100.0)),  # from 1958
     ("smc_k2", "ftsmc_fc", (1300.0, 20.0)),  # peak |u| past max_command from 1231
+    ("integral_gain", "ftc_rls", (10000.0, 30000.0)),  # joint 2 from about 25000
 ]
 """Values docs/gain_bounds.md found divergent (others shipped), a little above the onset."""
 
@@ -84,6 +86,7 @@ AT_BOUND: list[tuple[str, str, int | None]] = [
     ("pid_ki", "pid_fc", 1), ("pid_ki", "mrac_pid", None), ("pid_kd", "pid_fc", None),
     ("mrac_gamma", "mrac_pid", None), ("mrac_model_frequency", "mrac_pid", None),
     ("smc_lambda", "ftsmc_fc", None), ("smc_k1", "ftsmc_fc", None), ("smc_k2", "ftsmc_fc", None),
+    ("gamma", "ftc_rls", None), ("lambda", "ftc_rls", None), ("ks", "ftc_rls", None), ("integral_gain", "ftc_rls", None),
 ]
 """(gain, law, joint) set to the bound (None: both joints, or the scalar). Left out, as the doc
 says: lambda and pid_kd at their bounds with mrac_pid, pid_ki at its bound on joint 1."""

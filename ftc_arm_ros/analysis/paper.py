@@ -30,7 +30,11 @@ TABLE2_MAE = (0.0080, 0.0395)
 TABLE2_REL_MAE_PCT = (1.6, 5.6)
 
 
+BEYOND_PAPER: dict[str, str] = {"ftc_rls": "FTC-RLS"}
+"""Names of our laws that the paper does not have (no paper row to print beside them)."""
+
+
 def method_label(controller: str) -> str:
-    """The paper's name for one of our controllers (the key itself if unknown)."""
+    """The paper's name for one of our controllers, ours for a law beyond it (else the key)."""
     row = TABLE3.get(controller)
-    return row.method if row else controller
+    return row.method if row else BEYOND_PAPER.get(controller, controller)

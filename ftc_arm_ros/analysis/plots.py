@@ -63,8 +63,9 @@ _STYLES: dict[str, tuple[str, LineStyle]] = {
     "pid_fc": ("#2ca02c", "-."),
     "mrac_pid": ("#9467bd", (0.0, (1.0, 1.2))),
     "ftsmc_fc": ("#ff7f0e", (0.0, (6.0, 1.5, 1.0, 1.5, 1.0, 1.5))),
+    "ftc_rls": ("#17becf", (0.0, (3.0, 1.0))),
 }
-_SPARE_COLOURS = ("#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f", "#393b79")
+_SPARE_COLOURS = ("#8c564b", "#e377c2", "#bcbd22", "#7f7f7f", "#393b79")
 _SPARE_DASHES: tuple[LineStyle, ...] = ("-", "--", "-.", (0.0, (1.0, 1.2)), (0.0, (4.0, 1.0, 1.0, 1.0)))
 _REF_STYLE: dict[str, Any] = {"color": "black", "linestyle": (0.0, (4.0, 2.0)), "linewidth": 1.1, "zorder": 5}
 _FAULT_COLOUR = "0.35"

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 
 from ..core import FloatArray
 from ..core.faults import NO_FAULT, FaultChange, replay
+from ..core.params import ESTIMATING_CONTROLLERS
 from .errors import BagError, PlotError
 from .paper import method_label
 
@@ -26,8 +27,6 @@ if TYPE_CHECKING:  # only for the annotations: this module must not need rosbags
     from ..core.simulation import Trace
     from .bag import BagData, IntArray, JointStates, Schedules, Series
 
-ESTIMATING_CONTROLLERS: frozenset[str] = frozenset({"ftc"})
-"""Controllers whose alpha_hat is an estimate; the others publish a constant [1, 1]."""
 
 _LABELS = {"ftc": "FTC (proposed)", "ctc": "no FTC (CTC)"}
 

@@ -7,7 +7,7 @@ The names below are its public API; the other modules' names are for the package
 from .config import ControllerConfig, PlantConfig, Scenario, TrajectoryConfig, default_config_path, load_scenario
 from .errors import CheckpointError, ConfigError, FtcArmError, MetricsError, ParamFileError, SimulationError
 from .faults import NO_FAULT, PROFILES, FaultState, FaultTimeline, describe, step_fault, timeline_from
-from .params import CONTROLLER_NAMES, EXECUTOR_NAMES, NODE_PARAMS, ParamSpec, ParamValue
+from .params import CONTROLLER_NAMES, ESTIMATING_CONTROLLERS, EXECUTOR_NAMES, NODE_PARAMS, ParamSpec, ParamValue
 from .plant import Actuation, Plant, SensorNoise, SensorNoiseParams
 from .simulation import SimulationResult, result_report, simulate
 from .stamps import NS_PER_S, from_stamp, split_ns, stamp_ns, to_ns
@@ -15,6 +15,7 @@ from .types import FloatArray, Pair
 
 __all__ = [
     "CONTROLLER_NAMES",
+    "ESTIMATING_CONTROLLERS",
     "EXECUTOR_NAMES",
     "NODE_PARAMS",
     "NO_FAULT",

@@ -731,8 +731,173 @@ class BatchFtsmcFc:
         """No state but the time base."""
 
 
+class BatchFtcRls(BatchCtc):
+    """:class:`~ftc_arm_ros.core.rls_ftc.RlsFtcController`: the reset least-squares fit, the integral, anti-windup.
+
+    Both joints at once as (2, B) pairs (the scalar's two ``_fit`` calls do not interact).
+    The history the scalar keeps as None (no previous sample yet, filter not started) is the
+    same for every run of a group, so it is one flag for all. The counters ``resets`` and
+    ``frozen_steps`` change nothing downstream and no batch law reports its counters: not kept.
+    """
+
+    name = "ftc_rls"
+
+    def __init__(self, configs: Sequence[ControllerConfig]) -> None:
+        super().__init__(configs)
+        rls = [c.rls for c in configs]
+        bounds = _pairs([c.adaptation.bounds for c in configs])
+        self.lo, self.hi = bounds[0], bounds[1]
+        self.initial = _pairs([c.adaptation.initial for c in configs])
+        self.limit = _no_limit(_pairs([c.torque_limit for c in configs]))
+        self.limited = bool(np.isfinite(self.limit).any())
+        self.ki = _pairs([r.integral_gain for r in rls])
+        self.ratio = _column([r.reset_ratio for r in rls])
+        self.floor = _column([r.reset_floor for r in rls])
+        self.reset_steps = np.array([r.reset_steps for r in rls], dtype=np.int64)
+        self._rls = rls
+        size = len(configs)
+        # the start covariance (P_aa, P_ab, P_bb) of both joints: diag(gamma_i, bias_variance)
+        self.paa0 = _pairs([c.adaptation.gamma for c in configs])
+        self.pbb0 = np.vstack([_column([r.bias_variance for r in rls])] * 2)
+        self.fits_bias = bool((self.pbb0 > 0.0).all())  # else b's cap ratio is 0 where its variance is
+        self._per_dt: dict[float, tuple[FloatArray, FloatArray, FloatArray]] = {}
+        self._alpha = self.initial.copy()
+        self._bias = np.zeros((2, size))
+        self._paa, self._pab, self._pbb = self.paa0.copy(), np.zeros((2, size)), self.pbb0.copy()
+        self._dhat = np.zeros((2, size))
+        self._over = np.zeros((2, size), dtype=np.int64)
+        self._prev: FloatArray | None = None  # (4, B): the last measured q, qdot
+        self._u_prev = np.zeros((2, size))
+        self._y_f: FloatArray | None = None
+        self._u_f = np.zeros((2, size))
+
+    @property
+    def alpha_hat(self) -> FloatArray:
+        """Current estimate (2, B)."""
+        return self._alpha
+
+    def _step_constants(self, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The filter's beta, the forgetting factor and 1 / (weight dt) of each run, by math's expm1 and exp.
+
+        Computed per run with the scalar's own functions (so the bits do not rest on numpy's
+        exp, which has its own AVX-512 kernels) and kept per dt: t_k - t_{k-1} takes a dozen
+        values over a run.
+        """
+        got = self._per_dt.get(dt)
+        if got is None:
+            got = (_column([-math.expm1(-r.bandwidth * dt) for r in self._rls]),
+                   _column([math.exp(-dt / r.forgetting_time) for r in self._rls]),
+                   _column([1.0 / (r.weight * dt) for r in self._rls]))
+            self._per_dt[dt] = got
+        return got
+
+    def _observe(self, dt: float, q: FloatArray, v: FloatArray, beta: FloatArray) -> None:
+        """Filter the torque the nominal arm received over the last step (at the midpoint state) and its command."""
+        if self._prev is None:
+            return
+        pq, pv = self._prev[0:2], self._prev[2:4]
+        acc = (v - pv) / dt
+        qm = q + pq
+        qm *= 0.5
+        vm = v + pv
+        vm *= 0.5
+        m = self.model.terms(trig_of(qm), vm)
+        y = m.times(acc)
+        y += m.cq
+        y += m.g  # M acc + C qdot + G at the midpoint
+        if self._y_f is None:
+            self._y_f, self._u_f = y, self._u_prev.copy()
+            return
+        y -= self._y_f
+        y *= beta
+        y += self._y_f  # yf + beta (y - yf)
+        self._y_f = y
+        du = self._u_prev - self._u_f
+        du *= beta
+        du += self._u_f
+        self._u_f = du
+
+    def _fit(self, dt: float, forget: FloatArray, inv_wdt: FloatArray) -> None:
+        """One least-squares update of [alpha, b] of both joints, with the reset, the cap of P and the projection."""
+        assert self._y_f is not None
+        phi = self._u_f
+        a, b = self._alpha, self._bias
+        paa, pab, pbb = self._paa, self._pab, self._pbb
+        error = self._y_f - a * phi
+        error -= b
+        big = np.abs(error) > self.ratio * np.abs(phi) + self.floor
+        over = np.where(big, self._over + 1, 0)
+        self._over = over
+        hit = over == self.reset_steps
+        if hit.any():  # reset_steps samples in a row beyond the threshold: back to the start covariance
+            paa, pab, pbb = np.where(hit, self.paa0, paa), np.where(hit, 0.0, pab), np.where(hit, self.pbb0, pbb)
+        pw_a = paa * phi
+        pw_a += pab
+        pw_b = pab * phi
+        pw_b += pbb
+        den = phi * pw_a
+        den += inv_wdt  # (1 / (weight dt) + phi pw_a) ...
+        den += pw_b  # ... + pw_b
+        gain = 1.0 / den
+        k_a, k_b = pw_a * gain, pw_b * gain
+        a = a + k_a * error
+        b = b + k_b * error
+        paa = (paa - k_a * pw_a) / forget
+        pab = (pab - k_a * pw_b) / forget
+        pbb = (pbb - k_b * pw_b) / forget
+        ra = paa / self.paa0
+        rb = pbb / self.pbb0 if self.fits_bias else np.where(self.pbb0 > 0.0, pbb / self.pbb0, 0.0)
+        cap = np.where(rb > ra, rb, ra)  # Python's max(ra, rb), NaN included
+        wound = cap > 1.0
+        if wound.any():  # no excitation: forgetting alone would wind P up without bound
+            paa, pab, pbb = np.where(wound, paa / cap, paa), np.where(wound, pab / cap, pab), \
+                np.where(wound, pbb / cap, pbb)
+        self._paa, self._pab, self._pbb = paa, pab, pbb
+        self._alpha = np.minimum(np.maximum(a, self.lo), self.hi)
+        self._bias = b
+
+    def command(self, q: FloatArray, v: FloatArray, ref: Sample, tr: Trig | None) -> FloatArray:
+        """Fit alpha_hat on the step that just ended, integrate d_hat, then u = (tau_des - d_hat) / alpha_hat."""
+        assert tr is not None
+        tau, s = self.desired_torque(q, v, ref, tr)
+        dt = ref.dt
+        if dt > 0.0:
+            beta, forget, inv_wdt = self._step_constants(dt)
+            self._observe(dt, q, v, beta)
+            if self._y_f is not None:
+                self._fit(dt, forget, inv_wdt)
+        old = self._dhat
+        new = old + dt * self.ki * s  # d + (dt K_I) s
+        alpha = self._alpha
+        u: FloatArray = (tau - new) / alpha
+        if self.limited:  # _limited: beyond the limit, clip and hold d_hat
+            over = np.abs(u) > self.limit
+            if over.any():
+                new = np.where(over, old, new)
+                u = np.where(over, np.copysign(np.minimum(np.abs((tau - old) / alpha), self.limit), u), u)
+        self._dhat = new
+        self._prev = np.concatenate([q, v])
+        self._u_prev = u
+        return u
+
+    def reset(self, lanes: BoolArray) -> None:
+        """Back to the start estimate and covariance, no integral; the history made finite (its values are ignored)."""
+        self._alpha[:, lanes] = self.initial[:, lanes]
+        self._bias[:, lanes] = 0.0
+        self._paa[:, lanes], self._pab[:, lanes], self._pbb[:, lanes] = self.paa0[:, lanes], 0.0, self.pbb0[:, lanes]
+        self._dhat[:, lanes] = 0.0
+        self._over[:, lanes] = 0
+        self._u_prev = np.where(lanes, 0.0, self._u_prev)  # not in place: it is the command just returned
+        self._u_f[:, lanes] = 0.0
+        if self._prev is not None:
+            self._prev[:, lanes] = 0.0
+        if self._y_f is not None:
+            self._y_f[:, lanes] = 0.0
+
+
 LAWS: dict[str, type[BatchCtc] | type[BatchPidFc] | type[BatchFtsmcFc]] = {
     "ftc": BatchFtc, "ctc": BatchCtc, "pid_fc": BatchPidFc, "mrac_pid": BatchMracPid, "ftsmc_fc": BatchFtsmcFc,
+    "ftc_rls": BatchFtcRls,
 }
 """The vectorised law of each controller name (:func:`~ftc_arm_ros.core.simulation.make_controller`)."""
 

@@ -20,6 +20,7 @@ from .errors import ConfigError
 from .faults import DisturbanceParams, FaultTimeline, timeline_from
 from .params import NODE_PARAMS, ParamSpec, ParamValue, validate
 from .plant import SensorNoiseParams
+from .rls_ftc import DEFAULT_RLS, RlsGains
 from .trajectory import SinusoidalTrajectory
 from .types import Pair
 
@@ -64,6 +65,7 @@ class ControllerConfig:
     pid: PidGains = DEFAULT_PID
     mrac: MracGains = DEFAULT_MRAC
     ftsmc: FtsmcGains = DEFAULT_FTSMC
+    rls: RlsGains = DEFAULT_RLS
     torque_limit: Pair = (0.0, 0.0)
     alpha_warn: float = 0.9
     alpha_error: float = 0.6
@@ -306,6 +308,11 @@ def controller_from(v: dict[str, ParamValue]) -> ControllerConfig:
         torque_limit=cast(Pair, v["torque_limit"]),
         ftsmc=FtsmcGains(lam=cast(Pair, v["smc_lambda"]), k1=cast(Pair, v["smc_k1"]), k2=cast(Pair, v["smc_k2"]),
                          power=cast(float, v["smc_power"]), boundary=cast(float, v["smc_boundary"])),
+        rls=RlsGains(bandwidth=cast(float, v["rls_bandwidth"]), weight=cast(float, v["rls_weight"]),
+                     forgetting_time=cast(float, v["rls_forgetting_time"]),
+                     bias_variance=cast(float, v["rls_bias_variance"]),
+                     reset_ratio=cast(float, v["rls_reset_ratio"]), reset_floor=cast(float, v["rls_reset_floor"]),
+                     reset_steps=cast(int, v["rls_reset_steps"]), integral_gain=cast(Pair, v["integral_gain"])),
         alpha_warn=cast(float, v["alpha_warn"]),
         alpha_error=cast(float, v["alpha_error"]),
         state_timeout=cast(float, v["state_timeout"]),

@@ -241,7 +241,9 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     *_checkpoint_params("the step, the arm state, the faults in force and both noise streams"),
 )
 
-CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc")
+CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc", "ftc_rls")
+ESTIMATING_CONTROLLERS: frozenset[str] = frozenset({"ftc", "ftc_rls"})
+"""Laws whose alpha_hat is an estimate (Table 2, Fig. 4); the others publish a constant [1, 1]."""
 
 EXECUTOR_NAMES: tuple[str, ...] = ("events", "single")
 """rclpy executors the nodes can run on (environment FTC_ARM_EXECUTOR; docs/benchmarks.md, "Node graph")."""
@@ -251,8 +253,9 @@ GAIN_BOUNDS = "docs/gain_bounds.md"
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("controller", "string", "ftc",
-              "Control law: 'ftc' (eq. 13-14, adaptive effectiveness), 'ctc' (eq. 17, no FTC), or the "
-              "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (docs/comparison_methods.md)",
+              "Control law: 'ftc' (eq. 13-14, adaptive effectiveness), 'ctc' (eq. 17, no FTC), the "
+              "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (docs/comparison_methods.md), or "
+              "'ftc_rls' (least-squares effectiveness estimate with covariance resetting, docs/estimator.md)",
               choices=CONTROLLER_NAMES),
     _pair("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s; at most 400: "
           f"the sampled ftc loop diverges from 827 at dt = 1 ms ({GAIN_BOUNDS})",
@@ -299,9 +302,36 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               low=0.0, high=1.0, low_open=True, high_open=True, required=False),
     ParamSpec("smc_boundary", "double", 0.01, "FTSMC-FC: boundary layer phi of sat(sigma / phi), rad/s",
               low=0.0, low_open=True, required=False),
+    ParamSpec("rls_bandwidth", "double", 300.0,
+              "ftc_rls: bandwidth of the low-pass on both sides of the torque balance, rad/s",
+              low=0.0, low_open=True, high=1.0e4, required=False),
+    ParamSpec("rls_weight", "double", 1.0,
+              "ftc_rls: weight of one second of prediction error in the fit, 1/((N m)^2 s)",
+              low=0.0, low_open=True, required=False),
+    ParamSpec("rls_forgetting_time", "double", 2.0,
+              "ftc_rls: memory of the fit between changes (exponential forgetting), s",
+              low=0.0, low_open=True, required=False),
+    ParamSpec("rls_bias_variance", "double", 1.0,
+              "ftc_rls: start and reset variance of the fitted additive torque b, (N m)^2 (0 = fit alpha alone); "
+              "the start variance of alpha_hat is gamma",
+              low=0.0, required=False),
+    ParamSpec("rls_reset_ratio", "double", 0.1,
+              "ftc_rls: the fit's covariance is reset when its prediction error exceeds this fraction of "
+              "the command (plus rls_reset_floor)",
+              low=0.0, high=1.0, low_open=True, high_open=True, required=False),
+    ParamSpec("rls_reset_floor", "double", 0.05,
+              "ftc_rls: prediction error in N m that never resets the fit (disturbance, noise)",
+              low=0.0, required=False),
+    ParamSpec("rls_reset_steps", "integer", 2,
+              "ftc_rls: consecutive samples beyond the reset threshold before a reset",
+              low=1.0, high=1000.0, required=False),
+    _pair("integral_gain", (10000.0, 1000.0),
+          "ftc_rls: K_I of the disturbance estimate d_hat_dot = K_I s per joint, N m/rad; at most 10000: "
+          f"joint 2's sampled integral loop diverges from about 25000 on the paper scenario at dt = 1 ms ({GAIN_BOUNDS})",
+          low=0.0, high=10000.0, required=False),
     _pair("torque_limit", (0.0, 0.0),
-          "Command limit per joint in N m (0 = none): ftc and mrac_pid clip their command to it "
-          "and freeze their adaptation while they do (anti-windup)",
+          "Command limit per joint in N m (0 = none): ftc, ftc_rls and mrac_pid clip their command to it "
+          "and freeze their adaptation (ftc_rls: its integral) while they do (anti-windup)",
           low=0.0, required=False),
     ParamSpec("alpha_warn", "double", 0.9,
               "/diagnostics: an actuator whose alpha_hat is below this is WARN (degraded)",

@@ -25,6 +25,7 @@ from .faults import Disturbance
 from .metrics import report
 from .params import CONTROLLER_NAMES
 from .plant import Plant, SensorNoise, saturate
+from .rls_ftc import RlsFtcController
 from .types import FloatArray
 
 
@@ -69,6 +70,8 @@ def make_controller(config: ControllerConfig, name: str | None = None) -> Contro
         return MracPidController(config.pid, config.mrac, config.torque_limit)
     if chosen == "ftsmc_fc":
         return FtsmcFcController(model, config.ftsmc)
+    if chosen == "ftc_rls":
+        return RlsFtcController(model, config.gains, config.adaptation, config.rls, config.torque_limit)
     raise ConfigError(f"controller: unknown name {chosen!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
 
 

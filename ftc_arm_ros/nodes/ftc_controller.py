@@ -158,7 +158,7 @@ class FtcControllerNode(Node):
     def _fingerprint(self) -> str:
         """What a resume must not change: the law, its gains and its arm model (what its state means)."""
         c = self.config
-        return checkpoint.fingerprint(c.controller, c.arm, c.gains, c.adaptation, c.pid, c.mrac, c.ftsmc,
+        return checkpoint.fingerprint(c.controller, c.arm, c.gains, c.adaptation, c.pid, c.mrac, c.ftsmc, c.rls,
                                       c.torque_limit)
 
     def _restore(self, snap: checkpoint.Snapshot) -> str:

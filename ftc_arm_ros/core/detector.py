@@ -1,0 +1,511 @@
+"""Actuator fault detection and isolation (FDI) from the measured motion and the applied commands.
+
+The rule, step by step on samples k = 0, 1, ... (times in whole nanoseconds), for B runs at once:
+
+1. Torque balance. The arm obeys tau = M(q) qddot + C(q, qdot) qdot + G(q), which is linear in
+   the base parameters theta = (a, b, d, g1, g2) of :class:`~ftc_arm_ros.core.arm.ArmModel`
+   (M11 = a + b cos q2, M12 = d + b cos q2 / 2, M22 = d, h = kc b with kc = 1/2 for the
+   "consistent" Coriolis form and 1 for "paper"): tau_i = Y_i . theta with
+
+       Y_1 = [acc1, cos q2 (acc1 + acc2/2) - kc sin q2 qdot2 (2 qdot1 + qdot2), acc2, cos q1, cos(q1+q2)]
+       Y_2 = [0, cos q2 acc1 / 2 + kc sin q2 qdot1^2, acc1 + acc2, 0, cos(q1+q2)].
+
+   Over the interval (t_{k-1}, t_k] the command u_{k-1} was held; acc = (qdot_k - qdot_{k-1}) / dt_k
+   is the interval's mean acceleration and Y is evaluated at the interval's midpoint state. No
+   acceleration is measured and none is differentiated twice.
+2. Filter. Y and u pass through the same first-order low-pass of bandwidth ``filter_bandwidth``,
+   discretised exactly (beta = -expm1(-bandwidth dt_k)), starting at the first interval's values.
+   The filter is linear, so the filtered pair still obeys uf_i = Yf_i . theta on a healthy arm,
+   while the differentiated sensor noise in acc is averaged away.
+3. Learning the healthy arm. For the first ``learning_time`` s the actuators are assumed healthy
+   (applied = commanded) and each joint accumulates the normal equations A_i += Yf_i Yf_i^T,
+   c_i += Yf_i uf_i. At the first sample after that, theta_hat_i = solve(A_i + rho_i I,
+   c_i + rho_i theta_nom) with rho_i = prior_weight trace(A_i) / 5: a ridge regression toward
+   the nominal parameters, so what the motion did not excite (joint 2's zero columns, nearly
+   collinear directions) stays nominal. The plant may differ from the nominal model by +-20 % in
+   masses and lengths, which makes its apparent effectiveness 0.5-1.7 against that model: a
+   fixed threshold on the nominal model cannot separate that from a fault, the learnt one can.
+   ``learning_time = 0`` uses theta_nom.
+4. Test per actuator, after learning: the torque the arm received, filtered, is tau_hat_i =
+   Yf_i . theta_hat_i; the residual r_i = uf_i - tau_hat_i fails the test when
+   |r_i| > (1 - alpha_threshold) |uf_i| + residual_floor: an effectiveness below alpha_threshold
+   (or above 2 - alpha_threshold) where the command is large enough to judge.
+   estimated_alpha_i = tau_hat_i / uf_i where |uf_i| > residual_floor, else NaN.
+5. Hold and latch. A detection needs the test to fail on hold_steps = max(1, ceil(hold_time / dt))
+   consecutive samples. Level 0 is OK, 1 WARN (failing, hold not complete), 2 ERROR (detected, at
+   the sample that completed the hold). ERROR is latched for the run: an intermittent fault that
+   switches off must not make its actuator look healthy. No test and no WARN while learning.
+
+Each joint's test uses only that joint's command and torque balance, which is what isolates the
+faulted actuator: a fault on actuator 1 changes the motion of both joints, but the torque the
+learnt model sees at joint 2 still equals the command of joint 2.
+
+One implementation serves a single run and a ROS node (B = 1) and the batch engine (B = 1000);
+every operation is elementwise over the batch, so run b of a batch computes the same floats as a
+detector of that run alone.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .arm import ArmModel
+from .errors import ConfigError, FtcArmError
+from .faults import FaultTimeline
+from .types import FloatArray
+
+if TYPE_CHECKING:  # the batch engine and the simulation may come to import this module
+    from .simulation import Trace
+
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+OK, WARN, ERROR = 0, 1, 2
+"""The levels of :attr:`FaultDetector.level` (those of diagnostic_msgs/DiagnosticStatus)."""
+N_PARAMS = 5
+"""Base parameters theta = (a, b, d, g1, g2)."""
+SETTLE_TIME_CONSTANTS = 5.0
+"""Filter time constants learning must last at least: the start-up transient is then below 1 %."""
+_SNAPSHOT_VERSION = 1
+
+
+class DetectorError(FtcArmError, ValueError):
+    """A sample or snapshot the detector cannot take; nothing is changed when it is raised.
+
+    A time not after the previous one, a non-finite value, a wrong shape, or a snapshot of
+    another detector.
+    """
+
+
+def _number(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"fault_detector.{name}: {value!r}; expected a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(f"fault_detector.{name}: {v}; expected a finite number")
+    return v
+
+
+@dataclass(frozen=True)
+class DetectorParams:
+    """The detector's tuning; every default is set for the paper scenario at dt = 1 ms.
+
+    - ``alpha_threshold`` 0.85: the paper's faults are 0.5 and 0.7; a learnt healthy arm under
+      sensor noise and the paper's disturbance stays within a few per cent of 1, so 0.85 sits
+      well between the two.
+    - ``residual_floor`` 0.05 N m: the size of the paper's unmodelled disturbance (0.05, 0.03 N m)
+      and of the filtered noise torque, so a command near a zero crossing is not judged.
+    - ``hold_time`` 0.02 s: one filter time constant (20 samples at 1 kHz); one noisy stretch
+      cannot raise an error, and the delay stays far below the 0.3 s asked.
+    - ``learning_time`` 1.0 s: 50 filter time constants of healthy data before the paper's
+      fault at 4 s, enough to fit the parameters the motion excites.
+    - ``filter_bandwidth`` 50 rad/s: 50 times the paper's trajectory frequency, so the filtered
+      balance follows the arm, while the velocity noise differentiated into acc (sqrt(2) 2e-3 /
+      1e-3 = 2.8 rad/s^2 per sample) is cut to about 0.1 rad/s^2 (a few hundredths of a N m).
+    - ``prior_weight`` 1e-3: the ridge is 1e-3 of the mean eigenvalue of the normal equations,
+      negligible along any well-excited direction, dominant along unexcited ones.
+    """
+
+    alpha_threshold: float = 0.85
+    residual_floor: float = 0.05
+    hold_time: float = 0.02
+    learning_time: float = 1.0
+    filter_bandwidth: float = 50.0
+    prior_weight: float = 1e-3
+
+    def __post_init__(self) -> None:
+        a = _number("alpha_threshold", self.alpha_threshold)
+        if not 0.0 < a < 1.0:
+            raise ConfigError(f"fault_detector.alpha_threshold: {a:g}; expected a value in (0, 1) "
+                              "(the effectiveness below which an actuator is faulted)")
+        for name, unit in (("residual_floor", "N m"), ("hold_time", "s"), ("learning_time", "s")):
+            v = _number(name, getattr(self, name))
+            if v < 0.0:
+                raise ConfigError(f"fault_detector.{name}: {v:g} {unit}; expected a value >= 0")
+        for name, unit in (("filter_bandwidth", "rad/s"), ("prior_weight", "")):
+            v = _number(name, getattr(self, name))
+            if not v > 0.0:
+                raise ConfigError(f"fault_detector.{name}: {v:g}{' ' + unit if unit else ''}; expected a value > 0")
+        settle = SETTLE_TIME_CONSTANTS / self.filter_bandwidth
+        if 0.0 < self.learning_time < settle:
+            raise ConfigError(
+                f"fault_detector.learning_time: {self.learning_time:g} s is shorter than "
+                f"{SETTLE_TIME_CONSTANTS:g} / filter_bandwidth = {settle:g} s, so the filter has not "
+                f"settled when the model is fitted; use learning_time >= {settle:g} s, a filter_bandwidth "
+                f">= {SETTLE_TIME_CONSTANTS / self.learning_time:g} rad/s, or learning_time 0 (no learning)")
+
+
+def base_parameters(model: ArmModel) -> tuple[tuple[float, float, float, float, float], float]:
+    """(theta = (a, b, d, g1, g2), kc) of a model: what the regressor multiplies."""
+    kc = 0.5 if model.params.coriolis == "consistent" else 1.0
+    return (model._a, model._b, model._d, model._g1, model._g2), kc
+
+
+def regressor(q: FloatArray, qdot: FloatArray, acc: FloatArray, kc: FloatArray) -> FloatArray:
+    """Y of shape (B, 2, 5) with tau_i = Y_i . theta, at states (B, 2) and accelerations (B, 2)."""
+    q1, q2 = q[:, 0], q[:, 1]
+    v1, v2 = qdot[:, 0], qdot[:, 1]
+    a1, a2 = acc[:, 0], acc[:, 1]
+    c2 = np.cos(q2)
+    ks2 = kc * np.sin(q2)
+    c12 = np.cos(q1 + q2)
+    y = np.zeros((q.shape[0], 2, N_PARAMS))
+    y[:, 0, 0] = a1
+    y[:, 0, 1] = c2 * (a1 + 0.5 * a2) - ks2 * v2 * (2.0 * v1 + v2)
+    y[:, 0, 2] = a2
+    y[:, 0, 3] = np.cos(q1)
+    y[:, 0, 4] = c12
+    y[:, 1, 1] = 0.5 * c2 * a1 + ks2 * v1 * v1
+    y[:, 1, 2] = a1 + a2
+    y[:, 1, 4] = c12
+    return y
+
+
+def _dot(y: FloatArray, theta: FloatArray) -> FloatArray:
+    """Y . theta over the last axis, summed in a fixed order (the same floats for any batch size)."""
+    out = y[..., 0] * theta[..., 0]
+    for j in range(1, N_PARAMS):
+        out = out + y[..., j] * theta[..., j]
+    return out
+
+
+class ActuatorStatus(NamedTuple):
+    """One actuator's state in words and numbers, for a diagnostics message or a log line."""
+
+    level: int
+    detected_at: float | None
+    """When the fault was detected, in s; None while not detected."""
+    estimated_alpha: float | None
+    """The effectiveness the learnt model sees; None while learning or with too small a command."""
+    message: str
+
+
+class FaultDetector:
+    """The detector of B runs stepped together (B = 1 for one run or a node); see the module doc."""
+
+    def __init__(self, nominal: Sequence[ArmModel], params: DetectorParams, dt: float) -> None:
+        if len(nominal) == 0:
+            raise ConfigError("fault_detector: no nominal model given; expected one ArmModel per run")
+        if isinstance(dt, bool) or not isinstance(dt, int | float) or not (math.isfinite(dt) and dt > 0.0):
+            raise ConfigError(f"fault_detector.dt: {dt!r}; expected the sample period in s, finite and > 0")
+        if params.filter_bandwidth * dt > math.pi:
+            raise ConfigError(
+                f"fault_detector.filter_bandwidth: {params.filter_bandwidth:g} rad/s is above the Nyquist "
+                f"frequency pi / dt = {math.pi / dt:g} rad/s of samples every {dt:g} s: the filter would pass "
+                "the differentiated noise; use a bandwidth well below it")
+        if 0.0 < params.learning_time < dt:
+            raise ConfigError(f"fault_detector.learning_time: {params.learning_time:g} s is shorter than one "
+                              f"sample ({dt:g} s); use at least a few samples, or 0 for no learning")
+        self.params = params
+        self.dt = float(dt)
+        self.batch = len(nominal)
+        base = [base_parameters(m) for m in nominal]
+        self._theta_nom: FloatArray = np.array([t for t, _ in base], dtype=float)
+        self._kc: FloatArray = np.array([k for _, k in base], dtype=float)
+        self.hold_steps = max(1, math.ceil(params.hold_time / self.dt - 1e-9))
+        self._learning_ns = round(params.learning_time * 1e9)
+        self._reset()
+
+    def _reset(self) -> None:
+        b = self.batch
+        self._t0_ns: int | None = None
+        self._prev_t_ns: int | None = None
+        self._q_prev: FloatArray = np.zeros((b, 2))
+        self._qdot_prev: FloatArray = np.zeros((b, 2))
+        self._filtered = False
+        self._yf: FloatArray = np.zeros((b, 2, N_PARAMS))
+        self._uf: FloatArray = np.zeros((b, 2))
+        self._a: FloatArray = np.zeros((b, 2, N_PARAMS, N_PARAMS))
+        self._c: FloatArray = np.zeros((b, 2, N_PARAMS))
+        self._learned = self._learning_ns == 0
+        self._theta_hat: FloatArray = np.repeat(self._theta_nom[:, None, :], 2, axis=1)
+        self._count: IntArray = np.zeros((b, 2), dtype=np.int64)
+        self._detected: BoolArray = np.zeros((b, 2), dtype=bool)
+        self._detected_at_ns: IntArray = np.full((b, 2), -1, dtype=np.int64)
+        self._level: IntArray = np.zeros((b, 2), dtype=np.int64)
+        self._alpha: FloatArray = np.full((b, 2), np.nan)
+        self._residual: FloatArray = np.full((b, 2), np.nan)
+        self._threshold: FloatArray = np.full((b, 2), np.nan)
+
+    # --- inputs --------------------------------------------------------------------------------
+
+    def _pairs(self, name: str, value: ArrayLike) -> FloatArray:
+        arr = np.array(value, dtype=float)  # a copy: the caller may reuse its buffer
+        if arr.shape == (2,) and self.batch == 1:
+            arr = arr.reshape(1, 2)
+        if arr.shape != (self.batch, 2):
+            raise DetectorError(f"fault_detector: {name} has shape {arr.shape}; expected ({self.batch}, 2)"
+                                + (" or (2,)" if self.batch == 1 else ""))
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            runs = sorted({int(r) for r in np.nonzero(bad)[0]})
+            raise DetectorError(f"fault_detector: {name} is not finite in run(s) {runs[:5]} "
+                                f"({arr[bad][0]!r}); the sample is refused, nothing changed")
+        return arr
+
+    def update(self, t_ns: int, q: ArrayLike, qdot: ArrayLike, u: ArrayLike | None) -> None:
+        """Take the sample at ``t_ns`` (measured q, qdot) and the command ``u`` applied since the last.
+
+        The first sample only starts the run (``u`` may be None). Raises :class:`DetectorError`
+        and changes nothing for a time not after the previous one or a non-finite input.
+        """
+        try:
+            t = operator.index(t_ns)
+        except TypeError:
+            raise DetectorError(f"fault_detector: t_ns {t_ns!r} is not an integer; expected whole "
+                                "nanoseconds") from None
+        if self._prev_t_ns is not None and t <= self._prev_t_ns:
+            raise DetectorError(f"fault_detector: sample at t_ns = {t} is not after the previous one "
+                                f"({self._prev_t_ns}); times must increase")
+        qa = self._pairs("q", q)
+        va = self._pairs("qdot", qdot)
+        if self._prev_t_ns is None:
+            if u is not None:
+                self._pairs("u", u)
+            self._t0_ns = self._prev_t_ns = t
+            self._q_prev, self._qdot_prev = qa, va
+            return
+        if u is None:
+            raise DetectorError("fault_detector: u is None after the first sample; expected the command "
+                                "applied since the previous sample")
+        ua = self._pairs("u", u)
+        dt = (t - self._prev_t_ns) / 1e9
+        acc = (va - self._qdot_prev) / dt
+        y = regressor(0.5 * (qa + self._q_prev), 0.5 * (va + self._qdot_prev), acc, self._kc)
+        if self._filtered:
+            beta = -math.expm1(-self.params.filter_bandwidth * dt)
+            self._yf = self._yf + beta * (y - self._yf)
+            self._uf = self._uf + beta * (ua - self._uf)
+        else:
+            self._yf, self._uf, self._filtered = y, ua, True
+        self._prev_t_ns = t
+        self._q_prev, self._qdot_prev = qa, va
+        assert self._t0_ns is not None
+        if not self._learned:
+            if t - self._t0_ns <= self._learning_ns:
+                self._a = self._a + self._yf[..., :, None] * self._yf[..., None, :]
+                self._c = self._c + self._yf * self._uf[..., None]
+                return
+            self._fit()
+        self._test(t)
+
+    def _fit(self) -> None:
+        """Theta_hat from the learnt normal equations, ridged toward the nominal parameters."""
+        trace = np.trace(self._a, axis1=-2, axis2=-1)
+        rho = np.where(trace > 0.0, self.params.prior_weight * trace / N_PARAMS, 1.0)  # no data: nominal
+        lhs = self._a + rho[..., None, None] * np.eye(N_PARAMS)
+        rhs = self._c + rho[..., None] * self._theta_nom[:, None, :]
+        self._theta_hat = np.asarray(np.linalg.solve(lhs, rhs[..., None])[..., 0], dtype=np.float64)
+        self._learned = True
+
+    def _test(self, t_ns: int) -> None:
+        p = self.params
+        tau_hat = _dot(self._yf, self._theta_hat)
+        uf = self._uf
+        residual = uf - tau_hat
+        magnitude = np.abs(uf)
+        threshold = (1.0 - p.alpha_threshold) * magnitude + p.residual_floor
+        failing = np.abs(residual) > threshold
+        self._count = np.where(failing, self._count + 1, 0)
+        new = failing & (self._count >= self.hold_steps) & ~self._detected
+        self._detected_at_ns = np.where(new, t_ns, self._detected_at_ns)
+        self._detected = self._detected | new
+        self._level = np.where(self._detected, ERROR, np.where(failing, WARN, OK))
+        judged = magnitude > p.residual_floor
+        self._alpha = np.divide(tau_hat, uf, out=np.full_like(uf, np.nan), where=judged)
+        self._residual, self._threshold = residual, threshold
+
+    # --- outputs -------------------------------------------------------------------------------
+
+    @property
+    def level(self) -> IntArray:
+        """(B, 2): 0 OK, 1 WARN, 2 ERROR per actuator."""
+        return self._level.copy()
+
+    @property
+    def detected_at_ns(self) -> IntArray:
+        """(B, 2): the t_ns at which each actuator's fault was detected, -1 while not."""
+        return self._detected_at_ns.copy()
+
+    @property
+    def estimated_alpha(self) -> FloatArray:
+        """(B, 2): the effectiveness the learnt model sees (NaN while learning or where |uf| is small)."""
+        return self._alpha.copy()
+
+    @property
+    def residual(self) -> FloatArray:
+        """(B, 2): the latest residual uf - tau_hat in N m (NaN before the first test)."""
+        return self._residual.copy()
+
+    @property
+    def threshold(self) -> FloatArray:
+        """(B, 2): what the residual was compared with at the latest test, in N m (NaN before)."""
+        return self._threshold.copy()
+
+    @property
+    def theta_hat(self) -> FloatArray:
+        """(B, 2, 5): the base parameters each joint's test uses (nominal until learnt)."""
+        return self._theta_hat.copy()
+
+    @property
+    def learned(self) -> bool:
+        """True once the test runs: learning is over (or there was none)."""
+        return self._learned
+
+    def statuses(self, run: int = 0) -> tuple[ActuatorStatus, ActuatorStatus]:
+        """Both actuators of ``run`` in words: what a diagnostics message or log line says."""
+        if not 0 <= run < self.batch:
+            raise DetectorError(f"fault_detector: run {run} does not exist; expected 0 .. {self.batch - 1}")
+        out = []
+        for i in range(2):
+            level = int(self._level[run, i])
+            at_ns = int(self._detected_at_ns[run, i])
+            at = at_ns / 1e9 if at_ns >= 0 else None
+            alpha = float(self._alpha[run, i])
+            if not self._learned:
+                until = "" if self._t0_ns is None else f" until {(self._t0_ns + self._learning_ns) / 1e9:.3f} s"
+                message = f"learning the healthy arm{until}"
+            elif at is not None:
+                message = f"fault detected at {at:.3f} s"
+            elif level == WARN:
+                message = f"residual beyond threshold for {int(self._count[run, i])} of {self.hold_steps} samples"
+            else:
+                message = "healthy"
+            out.append(ActuatorStatus(level, at, alpha if math.isfinite(alpha) else None, message))
+        return out[0], out[1]
+
+    # --- checkpoint ----------------------------------------------------------------------------
+
+    def _identity(self) -> dict[str, Any]:
+        return {"version": _SNAPSHOT_VERSION, "batch": self.batch, "dt": self.dt, "params": asdict(self.params),
+                "theta_nominal": self._theta_nom.tolist(), "kc": self._kc.tolist()}
+
+    def snapshot(self) -> dict[str, Any]:
+        """The whole state as JSON-able values (NaN as None), for a node to checkpoint and resume."""
+        def floats(a: FloatArray) -> list[list[float | None]]:
+            return [[v if math.isfinite(v) else None for v in row] for row in a.tolist()]  # JSON has no NaN
+
+        return {
+            "identity": self._identity(),
+            "t0_ns": self._t0_ns, "prev_t_ns": self._prev_t_ns, "filtered": self._filtered,
+            "learned": self._learned, "q_prev": self._q_prev.tolist(), "qdot_prev": self._qdot_prev.tolist(),
+            "yf": self._yf.tolist(), "uf": self._uf.tolist(), "a": self._a.tolist(), "c": self._c.tolist(),
+            "theta_hat": self._theta_hat.tolist(), "count": self._count.tolist(),
+            "detected": self._detected.tolist(), "detected_at_ns": self._detected_at_ns.tolist(),
+            "level": self._level.tolist(), "estimated_alpha": floats(self._alpha),
+            "residual": floats(self._residual), "threshold": floats(self._threshold),
+        }
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from a :meth:`snapshot` of a detector of the same shape, models, dt and params.
+
+        Raises :class:`DetectorError` (and changes nothing) for a snapshot of another detector.
+        """
+        mine = self._identity()
+        theirs = state.get("identity")
+        if theirs != mine:
+            diff = ([k for k in mine if not isinstance(theirs, Mapping) or theirs.get(k) != mine[k]]
+                    if isinstance(theirs, Mapping) else ["identity"])
+            raise DetectorError(f"fault_detector: the snapshot is of another detector (differs in "
+                                f"{', '.join(diff)}); restore it into one made with the same models, dt and params")
+        b = self.batch
+
+        def arr(key: str, shape: tuple[int, ...], dtype: Any = float) -> Any:
+            out = np.array(state[key], dtype=dtype)  # None (a NaN in JSON) reads back as NaN
+            if out.shape != shape:
+                raise DetectorError(f"fault_detector: snapshot {key} has shape {out.shape}; expected {shape}")
+            return out
+
+        try:
+            values = {
+                "_q_prev": arr("q_prev", (b, 2)), "_qdot_prev": arr("qdot_prev", (b, 2)),
+                "_yf": arr("yf", (b, 2, N_PARAMS)), "_uf": arr("uf", (b, 2)),
+                "_a": arr("a", (b, 2, N_PARAMS, N_PARAMS)), "_c": arr("c", (b, 2, N_PARAMS)),
+                "_theta_hat": arr("theta_hat", (b, 2, N_PARAMS)),
+                "_count": arr("count", (b, 2), np.int64), "_detected": arr("detected", (b, 2), bool),
+                "_detected_at_ns": arr("detected_at_ns", (b, 2), np.int64), "_level": arr("level", (b, 2), np.int64),
+                "_alpha": arr("estimated_alpha", (b, 2)), "_residual": arr("residual", (b, 2)),
+                "_threshold": arr("threshold", (b, 2)),
+            }
+            t0, prev = state["t0_ns"], state["prev_t_ns"]
+            scalars = {"_t0_ns": None if t0 is None else int(t0), "_prev_t_ns": None if prev is None else int(prev),
+                       "_filtered": bool(state["filtered"]), "_learned": bool(state["learned"])}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DetectorError(f"fault_detector: the snapshot is incomplete or malformed ({exc!r})") from None
+        for key, value in {**values, **scalars}.items():
+            setattr(self, key, value)
+
+
+# --- offline use on a core trace -----------------------------------------------------------------
+
+
+def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams,
+                 dt: float) -> tuple[float | None, float | None]:
+    """Each actuator's detection time in s (None: not detected) over a core run's measured states.
+
+    Row k + 1 is the state after u_k was held over [t_k, t_k+1], so the command handed with
+    sample k + 1 is ``trace.u[k]``.
+    """
+    det = FaultDetector([nominal], params, dt)
+    t_ns = [round(float(t) * 1e9) for t in trace.t]
+    q, v, u = trace.q_measured, trace.qdot_measured, trace.u
+    for k, t in enumerate(t_ns):
+        det.update(t, q[k], v[k], u[k - 1] if k > 0 else None)
+    a1, a2 = (int(v) for v in det.detected_at_ns[0])
+    return (a1 / 1e9 if a1 >= 0 else None, a2 / 1e9 if a2 >= 0 else None)
+
+
+@dataclass(frozen=True)
+class DetectionMetrics:
+    """How a run's detections compare with its fault timeline."""
+
+    detection_delay_s: list[float | None]
+    """Per actuator: detection time minus onset; None when missed, never faulted, or early."""
+    false_alarm: bool
+    """Some actuator was detected before its onset, or detected without ever being faulted."""
+    onset_s: list[float | None]
+    """Per actuator: the first sample time at which it is not healthy; None if never."""
+
+
+def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeline,
+                      t_ns: Sequence[int] | IntArray) -> DetectionMetrics:
+    """Score detections against the timeline evaluated on the run's own samples ``t_ns``.
+
+    An actuator is unhealthy at a sample when the timeline gives it alpha != 1, a bias != 0 or
+    stuck there; its onset is the first such sample.
+    """
+    if len(detected_at) != 2:
+        raise DetectorError(f"detection_metrics: {len(detected_at)} detection times; expected 2, one per actuator")
+    onset: list[float | None] = [None, None]
+    for t in t_ns:
+        ti = int(t)
+        alpha, bias, stuck = timeline.alpha(ti), timeline.bias_at(ti), timeline.stuck_at(ti)
+        for i in range(2):
+            if onset[i] is None and (alpha[i] != 1.0 or bias[i] != 0.0 or stuck[i]):
+                onset[i] = ti / 1e9
+        if onset[0] is not None and onset[1] is not None:
+            break
+    delays: list[float | None] = [None, None]
+    false_alarm = False
+    for i in range(2):
+        at, start = detected_at[i], onset[i]
+        if at is None:
+            continue
+        if start is None or at < start:
+            false_alarm = True
+        else:
+            delays[i] = at - start
+    return DetectionMetrics(delays, false_alarm, onset)
+
+
+__all__ = [
+    "ERROR", "OK", "WARN", "ActuatorStatus", "DetectionMetrics", "DetectorError", "DetectorParams",
+    "FaultDetector", "base_parameters", "detect_trace", "detection_metrics", "regressor",
+]
