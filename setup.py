@@ -36,6 +36,7 @@ setup(
             "ftc_controller = ftc_arm_ros.nodes.ftc_controller:main",
             "fault_injector = ftc_arm_ros.nodes.fault_injector:main",
             "bag_recorder = ftc_arm_ros.nodes.bag_recorder:main",
+            "fault_detector = ftc_arm_ros.nodes.fault_detector:main",
         ],
     },
 )

@@ -79,6 +79,21 @@
     fault_time: 4.0
     profile: step
 
+# Beyond the paper: fault detection and isolation (docs/detection.md). It learns the healthy
+# arm over learning_time, then flags an actuator that delivers less than alpha_threshold of
+# its command for hold_time. Its model is the controller's nominal one.
+/**/fault_detector:
+  ros__parameters:
+    alpha_threshold: 0.85
+    residual_floor: 0.05             # N m
+    hold_time: 0.02                  # s
+    learning_time: 1.0               # s
+    filter_bandwidth: 50.0           # rad/s
+    link_masses: [1.0, 0.8]
+    link_lengths: [0.5, 0.4]
+    gravity: 9.81
+    coriolis: consistent
+
 /**/bag_recorder:
   ros__parameters:
     output: bag

@@ -6,8 +6,9 @@ compares). No rclpy here: the description is plain data.
 
 The start gates are set here, not only in the parameter file, so a run records step 0 with
 any parameter file: the plant waits for the controller (and the recorder) to read
-``joint_states``, and for the fault injector, the recorder (and ``ftc_arm run``'s progress
-watcher) to read the clock (the injector announces the true alpha when it sees the clock
+``joint_states`` (and the fault detector, which reads it and the controller's references
+transient-local, so it needs no gate of its own), and for the fault injector, the recorder
+(and ``ftc_arm run``'s progress watcher) to read the clock (the injector announces the true alpha when it sees the clock
 cross the fault time, and a crossing before it reads the clock is one it never sees); the
 controller waits for the recorder to read its three outputs; the plant waits for the fault
 schedule. Every node remaps ``/clock`` to the relative ``clock``: ``/clock`` at the
@@ -20,7 +21,8 @@ from dataclasses import dataclass
 
 from .core import FtcArmError
 
-NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant")
+NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "fault_detector", "ftc_controller",
+                    "arm_plant")
 """Every node of a run, in the order ``ftc_arm run`` starts them (the gates make any order work)."""
 
 CHECKPOINTED = ("arm_plant", "ftc_controller", "fault_injector")
@@ -92,11 +94,13 @@ def graph_nodes(controller: str | None, record: bool, bag: str, storage: str = "
     launch file has no watcher), and with ``watcher_reads_states`` to read ``joint_states``.
     """
     recorder = ["bag_recorder"] if record else []
-    state_readers = ["ftc_controller", *recorder, *([WATCHER] if watcher and watcher_reads_states else [])]
+    state_readers = ["ftc_controller", "fault_detector", *recorder,
+                     *([WATCHER] if watcher and watcher_reads_states else [])]
     params: dict[str, list[tuple[str, str]]] = {
         "bag_recorder": [("output", bag), ("storage", storage)],
         "fault_injector": [],
         "trajectory_generator": [],
+        "fault_detector": [],
         "ftc_controller": [*([("controller", controller)] if controller is not None else []),
                            ("wait_for_readers", _names(recorder))],
         "arm_plant": [("wait_for_readers", _names(state_readers)),

@@ -21,6 +21,7 @@ from .core import (
     SimulationError,
     default_config_path,
     describe,
+    detection_report,
     load_scenario,
     result_report,
     simulate,
@@ -41,7 +42,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     # a law that diverges is reported; the others still run
     for name in args.controller or [scenario.controller.controller]:
         try:
-            reports.append(result_report(simulate(scenario, name), scenario.fault.fault_time))
+            result = simulate(scenario, name)
+            reports.append({**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)})
         except SimulationError as exc:
             failed += 1
             print(f"ftc_arm sim: error: {exc}", file=sys.stderr)

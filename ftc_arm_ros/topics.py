@@ -27,10 +27,13 @@ ACTUATOR_EFFECTIVENESS = "fault_injector/actuator_effectiveness"
 # The fault timeline [t_f, alpha1, alpha2, *the profile's values], the profile in layout.dim[0].label
 # (core.faults.FaultTimeline.to_message): the plant evaluates it at each step, whatever the delivery delay.
 FAULT_SCHEDULE = "fault_injector/schedule"
+# diagnostic_msgs/DiagnosticArray, latched, on every change of an actuator's level or detection:
+# one status per actuator ("fault_detector: joint1"), key values actuator, detected_at, estimated_alpha.
+DETECTOR_STATUS = "fault_detector/status"
 INJECT_SERVICE = "fault_injector/inject"
 CLEAR_SERVICE = "fault_injector/clear"
 
-DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from arm_plant and ftc_controller, 1 Hz
+DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from arm_plant, ftc_controller and fault_detector, 1 Hz
 
 JOINT_NAMES = ("joint1", "joint2")
 
@@ -45,6 +48,7 @@ RECORDED: dict[str, str] = {
     ALPHA_HAT: "std_msgs/msg/Float64MultiArray",
     ACTUATOR_EFFECTIVENESS: "std_msgs/msg/Float64MultiArray",
     FAULT_SCHEDULE: "std_msgs/msg/Float64MultiArray",
+    DETECTOR_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
 

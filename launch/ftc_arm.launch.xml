@@ -10,6 +10,7 @@
     <choice value="pid_fc"/>
     <choice value="mrac_pid"/>
     <choice value="ftsmc_fc"/>
+    <choice value="ftc_rls"/>
   </arg>
   <arg name="params_file" default="$(find-pkg-share ftc_arm_ros)/config/paper.yaml" description="Parameter file every node reads first (ftc_arm run --config); launch skips a path it cannot find with only a warning, so give an absolute one"/>
   <arg name="record" default="true" description="Start bag_recorder writing the bag; the start gates wait for it only when it runs">
@@ -41,6 +42,11 @@
       <param name="use_sim_time" value="true"/>
       <remap from="/clock" to="clock"/>
     </node>
+    <node pkg="ftc_arm_ros" exec="fault_detector" name="fault_detector" output="screen">
+      <param from="$(var params_file)"/>
+      <param name="use_sim_time" value="true"/>
+      <remap from="/clock" to="clock"/>
+    </node>
     <node pkg="ftc_arm_ros" exec="ftc_controller" name="ftc_controller" output="screen" respawn="$(var respawn)" if="$(var record)">
       <param from="$(var params_file)"/>
       <param name="use_sim_time" value="true"/>
@@ -58,7 +64,7 @@
     <node pkg="ftc_arm_ros" exec="arm_plant" name="arm_plant" output="screen" respawn="$(var respawn)" if="$(var record)">
       <param from="$(var params_file)"/>
       <param name="use_sim_time" value="true"/>
-      <param name="wait_for_readers" value="[ftc_controller, bag_recorder]"/>
+      <param name="wait_for_readers" value="[ftc_controller, fault_detector, bag_recorder]"/>
       <param name="wait_for_clock_readers" value="[fault_injector, bag_recorder]"/>
       <param name="wait_for_fault_injector" value="1"/>
       <remap from="/clock" to="clock"/>
@@ -66,7 +72,7 @@
     <node pkg="ftc_arm_ros" exec="arm_plant" name="arm_plant" output="screen" respawn="$(var respawn)" unless="$(var record)">
       <param from="$(var params_file)"/>
       <param name="use_sim_time" value="true"/>
-      <param name="wait_for_readers" value="[ftc_controller]"/>
+      <param name="wait_for_readers" value="[ftc_controller, fault_detector]"/>
       <param name="wait_for_clock_readers" value="[fault_injector]"/>
       <param name="wait_for_fault_injector" value="1"/>
       <remap from="/clock" to="clock"/>

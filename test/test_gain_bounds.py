@@ -86,7 +86,8 @@ AT_BOUND: list[tuple[str, str, int | None]] = [
     ("pid_ki", "pid_fc", 1), ("pid_ki", "mrac_pid", None), ("pid_kd", "pid_fc", None),
     ("mrac_gamma", "mrac_pid", None), ("mrac_model_frequency", "mrac_pid", None),
     ("smc_lambda", "ftsmc_fc", None), ("smc_k1", "ftsmc_fc", None), ("smc_k2", "ftsmc_fc", None),
-    ("gamma", "ftc_rls", None), ("lambda", "ftc_rls", None), ("ks", "ftc_rls", None), ("integral_gain", "ftc_rls", None),
+    ("gamma", "ftc_rls", None), ("lambda", "ftc_rls", None), ("ks", "ftc_rls", None),
+    ("integral_gain", "ftc_rls", None),
 ]
 """(gain, law, joint) set to the bound (None: both joints, or the scalar). Left out, as the doc
 says: lambda and pid_kd at their bounds with mrac_pid, pid_ki at its bound on joint 1."""

@@ -53,7 +53,7 @@ TOPIC_NOTES: dict[str, TopicNote] = {
         "Sim time, every `clock_period` sim seconds (10 ms in `config/paper.yaml`; 0 = every step). "
         "Every node remaps `/clock` to the relative `clock`, so each namespace has its own clock."),
     topics.JOINT_STATES: TopicNote(
-        "`arm_plant`", "`ftc_controller`", STEP,
+        "`arm_plant`", "`ftc_controller`, `fault_detector`", STEP,
         "The state of step k, stamped t_k = k dt: position, velocity (as measured: with the sensor "
         "noise, if any), and as effort the torque applied over the step that ended at the stamp."),
     topics.GROUND_TRUTH: TopicNote(
@@ -68,7 +68,7 @@ TOPIC_NOTES: dict[str, TopicNote] = {
         "The whole reference, points every `point_period`, published once and again on a "
         "parameter change (from the current sim time on)."),
     topics.REFERENCE: TopicNote(
-        "`ftc_controller`", "", STEP,
+        "`ftc_controller`", "`fault_detector` (the command it answered each state with)", STEP,
         "Per answered step, with the step's stamp: q_d as position, qdot_d as velocity, u as "
         "effort. The analysis aligns the steps on these stamps."),
     topics.ALPHA_HAT: TopicNote(
@@ -93,10 +93,18 @@ TOPIC_NOTES: dict[str, TopicNote] = {
         "`bag_recorder`", "`ftc_arm_run`", STATUS,
         "Messages written per topic, whenever the counts change (at most 10 Hz); an ERROR if a "
         "write fails.", msg_type="diagnostic_msgs/msg/DiagnosticArray"),
+    topics.DETECTOR_STATUS: TopicNote(
+        "`fault_detector`", "", STATUS,
+        "On every change of an actuator's level or detection: one status per actuator "
+        "(`fault_detector: joint1`, `fault_detector: joint2`; OK, WARN while the test fails within its "
+        "hold, ERROR once a fault is declared, latched for the run) with `actuator`, `detected_at` "
+        "(sim s, empty while none) and `estimated_alpha` (docs/detection.md)."),
     topics.DIAGNOSTICS: TopicNote(
-        "`arm_plant`, `ftc_controller`", "`ftc_arm_run`, any monitor", "reliable, volatile, keep last 10",
+        "`arm_plant`, `ftc_controller`, `fault_detector`", "`ftc_arm_run`, any monitor",
+        "reliable, volatile, keep last 10",
         "Status at 1 Hz: commands, watchdog, saturation, dropped inputs (plant); one status per "
-        "actuator from alpha_hat, dropped inputs (controller). Names carry the namespace.",
+        "actuator from alpha_hat, dropped inputs (controller); the detector's per-actuator statuses "
+        "and dropped inputs. Names carry the namespace.",
         msg_type="diagnostic_msgs/msg/DiagnosticArray"),
 }
 """Keyed by the names in ``topics.py``. Publishers found by ``create_publisher`` in ``ftc_arm_ros/nodes``."""
@@ -125,7 +133,8 @@ SERVICE_NOTES: dict[str, ServiceNote] = {
 NODE_ROLES: dict[str, str] = {
     "arm_plant": "the 2-DoF arm: integrates the dynamics with RK4, applies faults and disturbance",
     "trajectory_generator": "the reference q_d(t) as one latched JointTrajectory",
-    "ftc_controller": "the control law (`ftc`, `ctc` or a comparison method) and the alpha_hat estimate",
+    "ftc_controller": "the control law (`ftc`, `ftc_rls`, `ctc` or a comparison method) and the alpha_hat estimate",
+    "fault_detector": "fault detection and isolation: which actuator failed, when, and its effectiveness",
     "fault_injector": "owns the fault: the timeline of the chosen profile, the inject and clear services",
     "bag_recorder": "writes the topics to a rosbag2 folder (mcap or sqlite3), as received (raw bytes)",
 }

@@ -16,6 +16,7 @@ from . import rosyaml
 from .arm import ArmParams, CoriolisForm
 from .comparison import DEFAULT_FTSMC, DEFAULT_MRAC, DEFAULT_PID, FtsmcGains, MracGains, PidGains
 from .controllers import AdaptationGains, CtcGains
+from .detector import DetectorParams
 from .errors import ConfigError
 from .faults import DisturbanceParams, FaultTimeline, timeline_from
 from .params import NODE_PARAMS, ParamSpec, ParamValue, validate
@@ -92,6 +93,14 @@ class RecorderConfig:
 
 
 @dataclass(frozen=True)
+class DetectorConfig:
+    """What fault_detector runs: its thresholds and the nominal arm it learns from."""
+
+    params: DetectorParams = field(default_factory=DetectorParams)
+    arm: ArmParams = field(default_factory=ArmParams)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole run: plant, reference, fault schedule, controller and recorder."""
 
@@ -102,6 +111,7 @@ class Scenario:
     controller: ControllerConfig
     recorder: RecorderConfig
     source: Path | None = None
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
 
     @property
     def steps(self) -> int:
@@ -336,6 +346,19 @@ def trajectory_config_from(v: dict[str, ParamValue]) -> TrajectoryConfig:
                             point_period=cast(float, v["point_period"]))
 
 
+def detector_from(v: dict[str, ParamValue]) -> DetectorConfig:
+    """Typed detector configuration from validated fault_detector values (their combination checked)."""
+    check_arm(v, "fault_detector")
+    return DetectorConfig(
+        params=DetectorParams(
+            alpha_threshold=cast(float, v["alpha_threshold"]), residual_floor=cast(float, v["residual_floor"]),
+            hold_time=cast(float, v["hold_time"]), learning_time=cast(float, v["learning_time"]),
+            filter_bandwidth=cast(float, v["filter_bandwidth"]), prior_weight=cast(float, v["prior_weight"]),
+        ),
+        arm=arm_from(v),
+    )
+
+
 def fault_from(v: dict[str, ParamValue]) -> FaultTimeline:
     """The fault timeline of validated fault_injector values; :class:`ConfigError` if they do not combine."""
     return timeline_from(v)
@@ -354,6 +377,7 @@ def scenario_from_mapping(document: object, source: str = "<config>", ros_typed:
     check_trajectory(traj_values)
     traj = trajectory_config_from(traj_values)
     rec = node_values("bag_recorder", sections.get("bag_recorder", {}), ros_typed=ros_typed)
+    detector = detector_from(node_values("fault_detector", sections.get("fault_detector", {}), ros_typed=ros_typed))
     duration = traj.duration
     if duration < plant.dt:
         raise ConfigError(
@@ -370,6 +394,7 @@ def scenario_from_mapping(document: object, source: str = "<config>", ros_typed:
             storage=cast(str, rec["storage"]),
             topics=cast(tuple[str, ...], rec["topics"]),
         ),
+        detector=detector,
     )
 
 

@@ -217,6 +217,7 @@ class FaultDetector:
         b = self.batch
         self._t0_ns: int | None = None
         self._prev_t_ns: int | None = None
+        self._gap = False
         self._q_prev: FloatArray = np.zeros((b, 2))
         self._qdot_prev: FloatArray = np.zeros((b, 2))
         self._filtered = False
@@ -266,11 +267,14 @@ class FaultDetector:
                                 f"({self._prev_t_ns}); times must increase")
         qa = self._pairs("q", q)
         va = self._pairs("qdot", qdot)
-        if self._prev_t_ns is None:
+        if self._prev_t_ns is None or self._gap:
             if u is not None:
                 self._pairs("u", u)
-            self._t0_ns = self._prev_t_ns = t
+            if self._prev_t_ns is None:
+                self._t0_ns = t
+            self._prev_t_ns = t
             self._q_prev, self._qdot_prev = qa, va
+            self._filtered = self._gap = False
             return
         if u is None:
             raise DetectorError("fault_detector: u is None after the first sample; expected the command "
@@ -380,6 +384,28 @@ class FaultDetector:
                 message = "healthy"
             out.append(ActuatorStatus(level, at, alpha if math.isfinite(alpha) else None, message))
         return out[0], out[1]
+
+    def retune(self, params: DetectorParams) -> None:
+        """New thresholds from the next sample on, keeping the learnt model and every detection.
+
+        Only ``alpha_threshold``, ``residual_floor`` and ``hold_time`` may change: the others
+        shape what was learnt (a node declares them read-only).
+        """
+        fixed = [k for k in ("learning_time", "filter_bandwidth", "prior_weight")
+                 if getattr(params, k) != getattr(self.params, k)]
+        if fixed:
+            raise DetectorError(f"fault_detector.{fixed[0]}: cannot change while running (it shapes the learnt "
+                                "model); restart the detector with the new value")
+        self.params = params
+        self.hold_steps = max(1, math.ceil(params.hold_time / self.dt - 1e-9))
+
+    def skip(self) -> None:
+        """Forget the previous sample: the next one starts a new interval (a command was lost).
+
+        The learnt model, the filter's absence of memory and the detections stay; learning goes
+        on counting from the run's first sample.
+        """
+        self._gap = True
 
     # --- checkpoint ----------------------------------------------------------------------------
 

@@ -8,11 +8,13 @@ other with the same words.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Literal
 
 from ..topics import NamespaceError, normalize_namespace
+from .detector import DetectorParams
 from .errors import ConfigError
 from .faults import PROFILES
 
@@ -327,7 +329,8 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               low=1.0, high=1000.0, required=False),
     _pair("integral_gain", (10000.0, 1000.0),
           "ftc_rls: K_I of the disturbance estimate d_hat_dot = K_I s per joint, N m/rad; at most 10000: "
-          f"joint 2's sampled integral loop diverges from about 25000 on the paper scenario at dt = 1 ms ({GAIN_BOUNDS})",
+          f"joint 2's sampled integral loop diverges from about 25000 on the paper scenario at dt = 1 ms "
+          f"({GAIN_BOUNDS})",
           low=0.0, high=10000.0, required=False),
     _pair("torque_limit", (0.0, 0.0),
           "Command limit per joint in N m (0 = none): ftc, ftc_rls and mrac_pid clip their command to it "
@@ -398,10 +401,36 @@ RECORDER_PARAMS: tuple[ParamSpec, ...] = (
               required=False),
 )
 
+_DETECTOR = DetectorParams()
+
+DETECTOR_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("alpha_threshold", "double", _DETECTOR.alpha_threshold,
+              "An actuator that delivers less than this fraction of its command (or more than 2 minus it), "
+              "by the learnt healthy model, fails the test",
+              low=0.0, high=1.0, low_open=True, high_open=True, required=False),
+    ParamSpec("residual_floor", "double", _DETECTOR.residual_floor,
+              "Torque residual in N m that never fails the test (disturbance, noise, a command near zero)",
+              low=0.0, required=False),
+    ParamSpec("hold_time", "double", _DETECTOR.hold_time,
+              "Seconds the test must fail without a break before a fault is declared (WARN until then)",
+              low=0.0, high=1e3, required=False),
+    ParamSpec("learning_time", "double", _DETECTOR.learning_time,
+              "Seconds from the first state over which the healthy arm is fitted (0 = trust the nominal "
+              "model); no fault is declared before it ends", low=0.0, high=1e3, read_only=True, required=False),
+    ParamSpec("filter_bandwidth", "double", _DETECTOR.filter_bandwidth,
+              "Bandwidth of the low-pass on both sides of the torque balance, rad/s", low=0.0, low_open=True,
+              high=1e4, read_only=True, required=False),
+    ParamSpec("prior_weight", "double", _DETECTOR.prior_weight,
+              "Ridge weight pulling the fitted arm toward the nominal one, relative to the data",
+              low=0.0, low_open=True, read_only=True, required=False),
+    *(dataclasses.replace(s, read_only=True, required=False) for s in ARM_MODEL_PARAMS),
+)
+
 NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
     "arm_plant": PLANT_PARAMS,
     "ftc_controller": CONTROLLER_PARAMS,
     "trajectory_generator": TRAJECTORY_PARAMS,
     "fault_injector": FAULT_PARAMS,
     "bag_recorder": RECORDER_PARAMS,
+    "fault_detector": DETECTOR_PARAMS,
 }

@@ -156,3 +156,16 @@ def result_report(result: SimulationResult, fault_time: float) -> dict[str, Any]
         result.controller, tr.t, tr.q, tr.q_ref, tr.qdot, tr.qdot_ref, tr.alpha_hat, tr.alpha,
         fault_time, result.exec_time_s,
     )
+
+
+def detection_report(result: SimulationResult, scenario: Scenario) -> dict[str, Any]:
+    """The detection keys of the metrics JSON: ``detection_delay_s`` per actuator, ``false_alarm``.
+
+    The scenario's detector runs over the trace and is scored against its fault timeline.
+    """
+    from .detector import detect_trace, detection_metrics
+
+    tr = result.trace
+    detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
+    scored = detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t])
+    return {"detection_delay_s": scored.detection_delay_s, "false_alarm": scored.false_alarm}

@@ -92,7 +92,8 @@ DISCOVERY_PERIOD_S = 0.2
 """Steady seconds between look-ups of topics that have no publisher yet."""
 
 # Published latched (LATCHED_QOS): a late subscriber must still get the current value.
-LATCHED_TOPICS = frozenset({topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE, topics.JOINT_TRAJECTORY})
+LATCHED_TOPICS = frozenset({topics.ACTUATOR_EFFECTIVENESS, topics.FAULT_SCHEDULE, topics.JOINT_TRAJECTORY,
+                            topics.DETECTOR_STATUS})
 _STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 # A Header starts with its stamp; Clock's only field is a Time: both put sec, nanosec first.
 _STAMP_FIRST = frozenset({"std_msgs/msg/Header", "builtin_interfaces/msg/Time"})
