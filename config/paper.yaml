@@ -68,7 +68,7 @@
     rls_weight: 1.0
     rls_forgetting_time: 2.0
     rls_bias_variance: 1.0
-    rls_reset_ratio: 0.1
+    rls_reset_ratio: 0.05
     rls_reset_floor: 0.05
     rls_reset_steps: 2
     integral_gain: [10000.0, 1000.0]

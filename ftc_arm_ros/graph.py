@@ -450,12 +450,12 @@ def run_composed(
     ``controller`` the control law (None: the parameter file's); ``namespace`` the arm's.
     ``overrides`` (``node:name:=value``) come last and win.
     """
-    from .nodes import ArmPlant, BagRecorder, FaultInjector, FtcControllerNode, TrajectoryGenerator
+    from .nodes import ArmPlant, BagRecorder, FaultDetectorNode, FaultInjector, FtcControllerNode, TrajectoryGenerator
     from .nodes.param_files import check_node
 
     factories: dict[str, Callable[..., Node]] = {
         "bag_recorder": BagRecorder, "fault_injector": FaultInjector, "trajectory_generator": TrajectoryGenerator,
-        "ftc_controller": FtcControllerNode, "arm_plant": ArmPlant}
+        "ftc_controller": FtcControllerNode, "arm_plant": ArmPlant, "fault_detector": FaultDetectorNode}
     nodes = run_nodes(progress, controller, record_to, storage)
     extra = split_overrides(list(overrides))
     look = others_on_domain(dict(os.environ) if env is None else env)

@@ -9,14 +9,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ftc_arm_ros.core import batch
+from ftc_arm_ros.core import batch, simulation
 from ftc_arm_ros.core.batch import BatchResult, BatchTimeline, simulate_batch
-from ftc_arm_ros.core.config import Scenario
+from ftc_arm_ros.core.config import ControllerConfig, Scenario
+from ftc_arm_ros.core.controllers import ControlLaw
 from ftc_arm_ros.core.errors import ConfigError, MetricsError, SimulationError
 from ftc_arm_ros.core.faults import PROFILES, Disturbance, DisturbanceParams, FaultTimeline, timeline_from
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.plant import SensorNoise, SensorNoiseParams
-from ftc_arm_ros.core.simulation import result_report, simulate
+from ftc_arm_ros.core.rls_ftc import RlsFtcController
+from ftc_arm_ros.core.simulation import make_controller, result_report, simulate
 from ftc_arm_ros.core.stamps import to_ns
 
 from .conftest import scenario_with
@@ -93,14 +95,31 @@ def random_overrides(rng: np.random.Generator, profile: str, noisy: bool) -> dic
     return out
 
 
+def random_rls(rng: np.random.Generator) -> dict[str, Any]:
+    """ftc_rls's own settings at random: filter, weight, memory, bias fitted or not, reset threshold, K_I."""
+    return {
+        "ftc_controller__rls_bandwidth": float(rng.uniform(50.0, 2000.0)),
+        "ftc_controller__rls_weight": float(10.0 ** rng.uniform(-1.0, 1.0)),
+        "ftc_controller__rls_forgetting_time": float(rng.uniform(0.1, 5.0)),
+        "ftc_controller__rls_bias_variance": 0.0 if rng.uniform() < 0.25 else float(rng.uniform(0.1, 5.0)),
+        "ftc_controller__rls_reset_ratio": float(rng.uniform(0.01, 0.3)),
+        "ftc_controller__rls_reset_floor": float(rng.uniform(0.0, 0.2)),
+        "ftc_controller__rls_reset_steps": int(rng.integers(1, 6)),
+        "ftc_controller__integral_gain": [float(rng.uniform(1000.0, 10000.0)), float(rng.uniform(100.0, 3000.0))],
+    }
+
+
 def sample() -> list[Scenario]:
-    """Every profile with and without noise, random otherwise; one run without a fault, one at dt 2 ms."""
-    rng = np.random.default_rng(SEED)
-    scenarios = [scenario_with(**random_overrides(rng, p, noisy)) for noisy in (False, True) for p in PROFILES]
-    scenarios.append(scenario_with(**{**random_overrides(rng, "step", True), "fault_injector__fault_time": -1.0}))
-    scenarios.append(scenario_with(**{**random_overrides(rng, "ramp", False), "arm_plant__dt": 0.002,
-                                      "trajectory_generator__duration": 0.7}))
-    return scenarios
+    """Every profile with and without noise, random otherwise; one run without a fault, one at dt 2 ms.
+
+    ftc_rls's settings come from a generator of their own, so the other laws' sample is unchanged.
+    """
+    rng, rls = np.random.default_rng(SEED), np.random.default_rng(SEED + 1)
+    overrides = [random_overrides(rng, p, noisy) for noisy in (False, True) for p in PROFILES]
+    overrides.append({**random_overrides(rng, "step", True), "fault_injector__fault_time": -1.0})
+    overrides.append({**random_overrides(rng, "ramp", False), "arm_plant__dt": 0.002,
+                      "trajectory_generator__duration": 0.7})
+    return [scenario_with(**o, **random_rls(rls)) for o in overrides]
 
 
 SAMPLE = sample()
@@ -168,6 +187,25 @@ def test_the_sample_covers_every_profile_noise_and_model_error() -> None:
     assert len({(s.plant.dt, s.steps) for s in SAMPLE}) == 2
 
 
+def test_the_sample_exercises_the_rls_resets_and_its_anti_windup(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The ftc_rls branches the equality rests on are taken: covariance resets, a clipped command, b fitted or not."""
+    laws: list[RlsFtcController] = []
+
+    def keep(config: ControllerConfig, name: str | None = None) -> ControlLaw:
+        law = make_controller(config, name)
+        assert isinstance(law, RlsFtcController)
+        laws.append(law)
+        return law
+
+    monkeypatch.setattr(simulation, "make_controller", keep)
+    for s in SAMPLE:
+        scalar(s, "ftc_rls")
+    assert sum(law.resets[0] + law.resets[1] > 0 for law in laws) >= 10
+    assert any(law.frozen_steps[1] > 0 for law in laws)
+    assert {s.controller.rls.bias_variance > 0.0 for s in SAMPLE} == {True, False}
+    assert len({s.controller.rls.reset_steps for s in SAMPLE}) >= 3
+
+
 def test_a_stopped_run_is_marked_where_the_scalar_core_stops_and_the_others_carry_on() -> None:
     short = {"trajectory_generator__duration": 1.0, "fault_injector__fault_time": 0.3}
     runaway = scenario_with(**short, arm_plant__link_masses=[0.02, 0.02], arm_plant__max_command=1e308)
@@ -176,7 +214,7 @@ def test_a_stopped_run_is_marked_where_the_scalar_core_stops_and_the_others_carr
                                                   fault_injector__profile="bias", fault_injector__bias=[0.3, -0.2])]
     runs = [fine[0], runaway, fine[1], refused]
     reasons = []
-    for controller in ("ctc", "ftc"):
+    for controller in ("ctc", "ftc", "ftc_rls"):
         results = simulate_batch(runs, controller)
         reasons.append(results[1].reason)
         wants = [scalar(s, controller) for s in runs]

@@ -4,9 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
+from ..core.arm import ArmModel, ArmParams
+from ..core.detector import DetectorParams, detect_series, detection_metrics
+from ..core.faults import NO_FAULT
 from ..core.metrics import report
 from .bag import BagData
-from .runs import series_from_bag
+from .runs import RunSeries, series_from_bag
 
 
 def bag_report(data: BagData, controller: str, fault_time: float) -> dict[str, Any]:
@@ -19,5 +24,23 @@ def bag_report(data: BagData, controller: str, fault_time: float) -> dict[str, A
     """
     run = series_from_bag(data, controller, fault_time, estimates=True)
     assert run.alpha_hat is not None and run.alpha_true is not None  # estimates=True
-    return report(controller, run.t, run.q, run.q_d, run.qdot, run.qdot_d,
-                  run.alpha_hat, run.alpha_true, fault_time, None)
+    out = report(controller, run.t, run.q, run.q_d, run.qdot, run.qdot_d,
+                 run.alpha_hat, run.alpha_true, fault_time, None)
+    return {**out, **bag_detection(data, run)}
+
+
+def bag_detection(data: BagData, run: RunSeries) -> dict[str, Any]:
+    """``detection_delay_s`` and ``false_alarm`` of a bag, as ``ftc_arm sim`` computes them.
+
+    The core detector (default tuning, Table 1 model) runs over the states the controller saw and
+    the commands it sent, scored against the bag's first fault schedule. A bag of ``ftc_arm run``
+    also holds the node's own statuses; the two agree when the node ran with the default tuning.
+    """
+    t_ns = np.rint(run.t * 1e9).astype(np.int64)
+    q = run.q if run.q_measured is None else run.q_measured
+    qdot = run.qdot if run.qdot_measured is None else run.qdot_measured
+    dt = float(np.median(np.diff(run.t)))
+    detected = detect_series(t_ns.tolist(), q, qdot, run.u, ArmModel(ArmParams()), DetectorParams(), dt)
+    timeline = data.schedules.timelines[0] if len(data.schedules) else NO_FAULT
+    scored = detection_metrics(detected, timeline, t_ns.tolist())
+    return {"detection_delay_s": scored.detection_delay_s, "false_alarm": scored.false_alarm}

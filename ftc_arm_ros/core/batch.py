@@ -9,12 +9,14 @@ pair of joints), and one Python loop over the steps moves all runs at once with 
 Equality guarantee. Each run's :attr:`BatchResult.report` equals
 ``result_report(simulate(scenario, controller), scenario.fault.fault_time)`` for every key
 but ``exec_time_s`` (here the call's wall time divided by B) to a relative 1e-9
-(test/test_batch.py checks it on a seeded random sample: the five laws, the six fault profiles,
-model error, sensor and disturbance noise, torque limits, two step sizes). In practice it is
+(test/test_batch.py checks it on a seeded random sample: the six laws, ftc_rls's settings among
+them, the six fault profiles, model error, sensor and disturbance noise, torque limits, two step
+sizes). In practice it is
 closer: the arm model, RK4, the fault timeline, the reference, the disturbance, the noise and
 every law repeat the scalar arithmetic operation for operation, with the scalar's grouping
 (numpy's float64 ufuncs are the IEEE operations Python's floats use, and on this platform
-np.sin, np.cos and np.power give the bits of math.sin, math.cos and ``**``), so the states are
+np.sin, np.cos and np.power give the bits of math.sin, math.cos and ``**``; ftc_rls's exp and
+expm1 of dt are math's own, per run), so the states are
 the scalar ones bit for bit, and so are the peaks and settling times; only the means (RMSE,
 MAE) move in their last bits, summed segment by segment rather than in numpy's order.
 
@@ -39,16 +41,21 @@ Restrictions. Runs of one call may differ in any parameter the schema allows, ``
 ``duration`` included: runs are grouped by (dt, number of steps) and each group runs on its own.
 One control law per call. A run whose metrics the scalar core cannot compute (a fault after the
 end of the run: no post-fault window) gets ``report`` None and the MetricsError's message as
-``reason``. A ramp longer than 2^53 ns (104 days) would round its fraction differently. The
+``reason``. A ramp longer than 2^53 ns (104 days) would round its fraction differently. Where
+ftc_rls's scalar fit divides by zero (a forgetting factor exp(-dt / T) that underflows, T below
+dt / 745; a weight below 1e-320; a zero denominator of its gain) the scalar run stops there on
+"float division by zero", the batch one goes on in inf and NaN (and stops later, if at all). The
 states are bit for bit the scalar ones only where numpy's sin/cos/pow are the platform libm's
 (here, x86-64 without AVX-512; numpy's own AVX-512 ones differ by an ulp now and then).
 
 Speed (10-s paper run, same process, side by side, a loaded 2-core machine): per run about 30-55x
 cheaper than ``simulate`` for a batch of 1,000 (ftc 31-38x), 40-45x for 2,000, and only 8-11x
 for 100, where numpy's per-call overhead dominates. Of the rest, half is libm's sin and cos: 16
-evaluations per run and step for RK4 (4 more for the model-based laws when the sensor is noisy),
-about 15 ns each. Going further needs a compiled kernel with a vectorised libm (numba with SVML,
-a C extension with SLEEF), at ulp-level rather than bit-level equality.
+evaluations per run and step for RK4 (4 more for the model-based laws when the sensor is noisy,
+4 more for ftc_rls's torque balance at the midpoint state), about 15 ns each. ftc_rls costs about
+1.3x ftc per run at 1,000 (its fit and that balance). Going further needs a compiled kernel with
+a vectorised libm (numba with SVML, a C extension with SLEEF), at ulp-level rather than bit-level
+equality.
 """
 
 from __future__ import annotations
@@ -734,10 +741,13 @@ class BatchFtsmcFc:
 class BatchFtcRls(BatchCtc):
     """:class:`~ftc_arm_ros.core.rls_ftc.RlsFtcController`: the reset least-squares fit, the integral, anti-windup.
 
-    Both joints at once as (2, B) pairs (the scalar's two ``_fit`` calls do not interact).
-    The history the scalar keeps as None (no previous sample yet, filter not started) is the
-    same for every run of a group, so it is one flag for all. The counters ``resets`` and
-    ``frozen_steps`` change nothing downstream and no batch law reports its counters: not kept.
+    Both joints at once (the scalar's two ``_fit`` calls do not interact), and what the scalar
+    updates alike stacked on a leading axis, since numpy's call overhead is the cost: the
+    estimate [alpha, b] as (2, 2, B), the covariance [P_aa, P_ab, P_bb] as (3, 2, B), the
+    filtered [y, u] as (4, B). The history the scalar keeps as None (no previous sample yet,
+    filter not started) is the same for every run of a group, so it is one flag for all. The
+    counters ``resets`` and ``frozen_steps`` change nothing downstream and no batch law reports
+    its counters: not kept.
     """
 
     name = "ftc_rls"
@@ -756,25 +766,24 @@ class BatchFtcRls(BatchCtc):
         self.reset_steps = np.array([r.reset_steps for r in rls], dtype=np.int64)
         self._rls = rls
         size = len(configs)
-        # the start covariance (P_aa, P_ab, P_bb) of both joints: diag(gamma_i, bias_variance)
-        self.paa0 = _pairs([c.adaptation.gamma for c in configs])
-        self.pbb0 = np.vstack([_column([r.bias_variance for r in rls])] * 2)
-        self.fits_bias = bool((self.pbb0 > 0.0).all())  # else b's cap ratio is 0 where its variance is
+        # the start covariance of both joints: diag(gamma_i, bias_variance)
+        variance = np.vstack([_column([r.bias_variance for r in rls])] * 2)
+        self.cov0 = np.stack([_pairs([c.adaptation.gamma for c in configs]), np.zeros((2, size)), variance])
+        self.cov0_diag = self.cov0[0::2].copy()  # what the cap divides P_aa and P_bb by
+        self.fits_bias = bool((variance > 0.0).all())  # else b's cap ratio is 0 where its variance is
         self._per_dt: dict[float, tuple[FloatArray, FloatArray, FloatArray]] = {}
-        self._alpha = self.initial.copy()
-        self._bias = np.zeros((2, size))
-        self._paa, self._pab, self._pbb = self.paa0.copy(), np.zeros((2, size)), self.pbb0.copy()
+        self._theta: FloatArray = np.stack([self.initial, np.zeros((2, size))])  # alpha_hat (projected), b_hat
+        self._cov = self.cov0.copy()
         self._dhat = np.zeros((2, size))
         self._over = np.zeros((2, size), dtype=np.int64)
         self._prev: FloatArray | None = None  # (4, B): the last measured q, qdot
         self._u_prev = np.zeros((2, size))
-        self._y_f: FloatArray | None = None
-        self._u_f = np.zeros((2, size))
+        self._filtered: FloatArray | None = None  # (4, B): y_f, u_f
 
     @property
     def alpha_hat(self) -> FloatArray:
         """Current estimate (2, B)."""
-        return self._alpha
+        return cast(FloatArray, self._theta[0])
 
     def _step_constants(self, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The filter's beta, the forgetting factor and 1 / (weight dt) of each run, by math's expm1 and exp.
@@ -785,90 +794,87 @@ class BatchFtcRls(BatchCtc):
         """
         got = self._per_dt.get(dt)
         if got is None:
+            wdt = [r.weight * dt for r in self._rls]
             got = (_column([-math.expm1(-r.bandwidth * dt) for r in self._rls]),
                    _column([math.exp(-dt / r.forgetting_time) for r in self._rls]),
-                   _column([1.0 / (r.weight * dt) for r in self._rls]))
+                   _column([1.0 / w if w > 0.0 else math.inf for w in wdt]))  # 0: the scalar stops (docstring)
             self._per_dt[dt] = got
         return got
 
-    def _observe(self, dt: float, q: FloatArray, v: FloatArray, beta: FloatArray) -> None:
+    def _observe(self, dt: float, x: FloatArray, beta: FloatArray) -> None:
         """Filter the torque the nominal arm received over the last step (at the midpoint state) and its command."""
         if self._prev is None:
             return
-        pq, pv = self._prev[0:2], self._prev[2:4]
-        acc = (v - pv) / dt
-        qm = q + pq
-        qm *= 0.5
-        vm = v + pv
-        vm *= 0.5
-        m = self.model.terms(trig_of(qm), vm)
-        y = m.times(acc)
+        mid = x + self._prev
+        mid *= 0.5  # 0.5 (q + q_prev), 0.5 (qdot + qdot_prev)
+        acc = (x[2:4] - self._prev[2:4]) / dt
+        m = self.model.terms(trig_of(mid[0:2]), mid[2:4])
+        raw = np.empty((4, x.shape[1]))
+        y = raw[0:2]
+        np.multiply(m.diag, acc, out=y)
+        y += m.m12 * acc[::-1]  # M acc, as Terms.times
         y += m.cq
-        y += m.g  # M acc + C qdot + G at the midpoint
-        if self._y_f is None:
-            self._y_f, self._u_f = y, self._u_prev.copy()
+        y += m.g  # ... + C qdot + G at the midpoint
+        raw[2:4] = self._u_prev
+        if self._filtered is None:
+            self._filtered = raw
             return
-        y -= self._y_f
-        y *= beta
-        y += self._y_f  # yf + beta (y - yf)
-        self._y_f = y
-        du = self._u_prev - self._u_f
-        du *= beta
-        du += self._u_f
-        self._u_f = du
+        raw -= self._filtered
+        raw *= beta
+        raw += self._filtered  # f + beta (raw - f)
+        self._filtered = raw
 
-    def _fit(self, dt: float, forget: FloatArray, inv_wdt: FloatArray) -> None:
+    def _fit(self, forget: FloatArray, inv_wdt: FloatArray) -> None:
         """One least-squares update of [alpha, b] of both joints, with the reset, the cap of P and the projection."""
-        assert self._y_f is not None
-        phi = self._u_f
-        a, b = self._alpha, self._bias
-        paa, pab, pbb = self._paa, self._pab, self._pbb
-        error = self._y_f - a * phi
-        error -= b
+        assert self._filtered is not None
+        y, phi = self._filtered[0:2], self._filtered[2:4]
+        theta, cov = self._theta, self._cov
+        error = y - theta[0] * phi
+        error -= theta[1]  # y - a phi - b
         big = np.abs(error) > self.ratio * np.abs(phi) + self.floor
         over = np.where(big, self._over + 1, 0)
         self._over = over
         hit = over == self.reset_steps
         if hit.any():  # reset_steps samples in a row beyond the threshold: back to the start covariance
-            paa, pab, pbb = np.where(hit, self.paa0, paa), np.where(hit, 0.0, pab), np.where(hit, self.pbb0, pbb)
-        pw_a = paa * phi
-        pw_a += pab
-        pw_b = pab * phi
-        pw_b += pbb
-        den = phi * pw_a
-        den += inv_wdt  # (1 / (weight dt) + phi pw_a) ...
-        den += pw_b  # ... + pw_b
-        gain = 1.0 / den
-        k_a, k_b = pw_a * gain, pw_b * gain
-        a = a + k_a * error
-        b = b + k_b * error
-        paa = (paa - k_a * pw_a) / forget
-        pab = (pab - k_a * pw_b) / forget
-        pbb = (pbb - k_b * pw_b) / forget
-        ra = paa / self.paa0
-        rb = pbb / self.pbb0 if self.fits_bias else np.where(self.pbb0 > 0.0, pbb / self.pbb0, 0.0)
-        cap = np.where(rb > ra, rb, ra)  # Python's max(ra, rb), NaN included
+            cov = np.where(hit, self.cov0, cov)
+        pw = cov[0:2] * phi
+        pw += cov[1:3]  # P_aa phi + P_ab, P_ab phi + P_bb
+        den = phi * pw[0]
+        den += inv_wdt
+        den += pw[1]  # 1 / (weight dt) + phi pw_a + pw_b
+        k = pw * (1.0 / den)  # pw_a gain, pw_b gain
+        theta = theta + k * error  # a + k_a e, b + k_b e
+        kp = np.empty_like(cov)
+        np.multiply(k[0], pw, out=kp[0:2])  # k_a pw_a, k_a pw_b
+        np.multiply(k[1], pw[1], out=kp[2])  # k_b pw_b
+        cov = cov - kp
+        cov /= forget
+        if self.fits_bias:
+            ratio = cov[0::2] / self.cov0_diag
+        else:
+            ratio = np.where(self.cov0_diag > 0.0, cov[0::2] / self.cov0_diag, 0.0)
+        cap = np.where(ratio[1] > ratio[0], ratio[1], ratio[0])  # Python's max(ra, rb), NaN included
         wound = cap > 1.0
         if wound.any():  # no excitation: forgetting alone would wind P up without bound
-            paa, pab, pbb = np.where(wound, paa / cap, paa), np.where(wound, pab / cap, pab), \
-                np.where(wound, pbb / cap, pbb)
-        self._paa, self._pab, self._pbb = paa, pab, pbb
-        self._alpha = np.minimum(np.maximum(a, self.lo), self.hi)
-        self._bias = b
+            cov = np.where(wound, cov / cap, cov)
+        self._cov = cov
+        np.minimum(np.maximum(theta[0], self.lo), self.hi, out=theta[0])
+        self._theta = theta
 
     def command(self, q: FloatArray, v: FloatArray, ref: Sample, tr: Trig | None) -> FloatArray:
         """Fit alpha_hat on the step that just ended, integrate d_hat, then u = (tau_des - d_hat) / alpha_hat."""
         assert tr is not None
         tau, s = self.desired_torque(q, v, ref, tr)
         dt = ref.dt
+        x = np.concatenate([q, v])
         if dt > 0.0:
             beta, forget, inv_wdt = self._step_constants(dt)
-            self._observe(dt, q, v, beta)
-            if self._y_f is not None:
-                self._fit(dt, forget, inv_wdt)
+            self._observe(dt, x, beta)
+            if self._filtered is not None:
+                self._fit(forget, inv_wdt)
         old = self._dhat
         new = old + dt * self.ki * s  # d + (dt K_I) s
-        alpha = self._alpha
+        alpha = self._theta[0]
         u: FloatArray = (tau - new) / alpha
         if self.limited:  # _limited: beyond the limit, clip and hold d_hat
             over = np.abs(u) > self.limit
@@ -876,23 +882,22 @@ class BatchFtcRls(BatchCtc):
                 new = np.where(over, old, new)
                 u = np.where(over, np.copysign(np.minimum(np.abs((tau - old) / alpha), self.limit), u), u)
         self._dhat = new
-        self._prev = np.concatenate([q, v])
+        self._prev = x
         self._u_prev = u
         return u
 
     def reset(self, lanes: BoolArray) -> None:
         """Back to the start estimate and covariance, no integral; the history made finite (its values are ignored)."""
-        self._alpha[:, lanes] = self.initial[:, lanes]
-        self._bias[:, lanes] = 0.0
-        self._paa[:, lanes], self._pab[:, lanes], self._pbb[:, lanes] = self.paa0[:, lanes], 0.0, self.pbb0[:, lanes]
+        self._theta[0][:, lanes] = self.initial[:, lanes]
+        self._theta[1][:, lanes] = 0.0
+        self._cov[:, :, lanes] = self.cov0[:, :, lanes]
         self._dhat[:, lanes] = 0.0
         self._over[:, lanes] = 0
         self._u_prev = np.where(lanes, 0.0, self._u_prev)  # not in place: it is the command just returned
-        self._u_f[:, lanes] = 0.0
         if self._prev is not None:
             self._prev[:, lanes] = 0.0
-        if self._y_f is not None:
-            self._y_f[:, lanes] = 0.0
+        if self._filtered is not None:
+            self._filtered[:, lanes] = 0.0
 
 
 LAWS: dict[str, type[BatchCtc] | type[BatchPidFc] | type[BatchFtsmcFc]] = {

@@ -309,15 +309,15 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               low=0.0, low_open=True, high=1.0e4, required=False),
     ParamSpec("rls_weight", "double", 1.0,
               "ftc_rls: weight of one second of prediction error in the fit, 1/((N m)^2 s)",
-              low=0.0, low_open=True, required=False),
+              low=1e-6, required=False),
     ParamSpec("rls_forgetting_time", "double", 2.0,
               "ftc_rls: memory of the fit between changes (exponential forgetting), s",
-              low=0.0, low_open=True, required=False),
+              low=0.01, required=False),
     ParamSpec("rls_bias_variance", "double", 1.0,
               "ftc_rls: start and reset variance of the fitted additive torque b, (N m)^2 (0 = fit alpha alone); "
               "the start variance of alpha_hat is gamma",
               low=0.0, required=False),
-    ParamSpec("rls_reset_ratio", "double", 0.1,
+    ParamSpec("rls_reset_ratio", "double", 0.05,
               "ftc_rls: the fit's covariance is reset when its prediction error exceeds this fraction of "
               "the command (plus rls_reset_floor)",
               low=0.0, high=1.0, low_open=True, high_open=True, required=False),

@@ -69,7 +69,7 @@ class RlsGains:
     """s: the fit's memory between changes."""
     bias_variance: float = 1.0
     """Start (and reset) variance of b_hat, (N m)^2; 0 fits alpha alone."""
-    reset_ratio: float = 0.1
+    reset_ratio: float = 0.05
     reset_floor: float = 0.05
     reset_steps: int = 2
     integral_gain: Pair = (10000.0, 1000.0)

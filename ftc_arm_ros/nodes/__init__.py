@@ -1,6 +1,6 @@
 """rclpy nodes, one per file, each a thin translation between messages and the core.
 
-The names below are its public API (the five nodes, the QoS every reader must match, the
+The names below are its public API (the six nodes, the QoS every reader must match, the
 plant's status and the parent-death variable of ``ftc_arm run``). They load on first use, so
 that one of them (say the QoS profiles, for ``ftc_arm fault``) does not import every node.
 """
@@ -15,6 +15,7 @@ if TYPE_CHECKING:
     from .arm_plant import ArmPlant
     from .bag_recorder import BagRecorder
     from .errors import RecordingError
+    from .fault_detector import FaultDetectorNode
     from .fault_injector import FaultInjector
     from .ftc_controller import FtcControllerNode
     from .lifecycle import PARENT_PID_ENV, run_node
@@ -24,6 +25,7 @@ if TYPE_CHECKING:
 
 _HOME = {
     "ArmPlant": "arm_plant", "BagRecorder": "bag_recorder", "FaultInjector": "fault_injector",
+    "FaultDetectorNode": "fault_detector",
     "FtcControllerNode": "ftc_controller", "TrajectoryGenerator": "trajectory_generator",
     "RecordingError": "errors", "PARENT_PID_ENV": "lifecycle", "run_node": "lifecycle",
     "PlantStatus": "plant_status",
@@ -40,6 +42,7 @@ __all__ = [
     "STEP_READER_QOS",
     "ArmPlant",
     "BagRecorder",
+    "FaultDetectorNode",
     "FaultInjector",
     "FtcControllerNode",
     "PlantStatus",
