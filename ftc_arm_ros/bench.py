@@ -273,12 +273,12 @@ def table3(
     graph: bool = True,
     progress: TextIO | None = sys.stderr,
 ) -> dict[str, Any]:
-    """All five methods on the paper scenario: offline and through the composed graph, one run.
+    """Every method on the paper scenario: offline and through the composed graph, one run.
 
     Offline: the Table 3 metrics, the median loop time over ``repeat`` interleaved runs and its
     ratio to ctc, and the chattering figure (total variation of u per second). Through the
     graph (``graph``): one recorded composed run per method, its metrics from the bag and the
-    largest relative difference to the offline ones. Writes Fig. 5 with all five into
+    largest relative difference to the offline ones. Writes Fig. 5 with all of them into
     ``out_dir``.
     """
     import tempfile
@@ -336,9 +336,10 @@ def format_table3(result: dict[str, Any]) -> str:
         g = m.get("graph")
         graph_cols = (f"{g['rmse_q']:>15.4g}{g['max_rel_diff']:>15.1e}{g['real_time_factor']:>11.2f}"
                       if g else f"{'-':>15}{'-':>15}{'-':>11}")
+        paper_ratio = f"{TABLE3[name].exec_time_s / paper_ctc:>13.2f}" if name in TABLE3 else f"{'-':>13}"
         lines.append(f"{name:<10}{m['report']['exec_time_s']:>10.4f}{m['ratio_to_ctc']:>11.2f}"
-                     f"{TABLE3[name].exec_time_s / paper_ctc:>13.2f}{m['chattering_nm_per_s']:>13.2f}{graph_cols}")
-    lines.append(f"\nFig. 5 with all five methods: {result['fig5']}")
+                     f"{paper_ratio}{m['chattering_nm_per_s']:>13.2f}{graph_cols}")
+    lines.append(f"\nFig. 5 with every method (the paper's five and ftc_rls): {result['fig5']}")
     return "\n".join(lines)
 
 

@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from ftc_arm_ros.analysis.paper import TABLE3
+from ftc_arm_ros.bringup import NODE_EXECUTABLES
 from ftc_arm_ros.cli import main
 
 from .conftest import PAPER_YAML, params
@@ -22,6 +23,7 @@ from .conftest import PAPER_YAML, params
 METRIC_KEYS = {
     "controller", "rmse_q", "rmse_qdot", "peak_q", "ss_mae_q", "exec_time_s", "alpha_settling_s",
     "alpha_mae", "alpha_rel_mae_pct", "rmse_q_joint", "rmse_qdot_joint", "peak_q_joint", "ss_mae_q_joint",
+    "detection_delay_s", "false_alarm",
 }
 
 
@@ -98,8 +100,7 @@ def test_bench_graph_measures_both_layouts_and_every_process(tmp_path: Path) -> 
     assert set(rows) == {"separate", "respawn", "pinned", "composed"}
     assert all(r["real_time_factor"] > 0 and r["recording"] for r in rows.values()), rows
     for layout in ("separate", "respawn", "pinned"):
-        assert set(rows[layout]["cpu_percent"]) == {
-            "ftc_arm", "bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"}
+        assert set(rows[layout]["cpu_percent"]) == {"ftc_arm", *NODE_EXECUTABLES}
     assert set(rows["composed"]["cpu_percent"]) == {"composed"}
     assert rows["composed"]["cpu_percent"]["composed"] > 0
     assert res["offline_core"]["median_s"] > 0
@@ -112,7 +113,7 @@ def test_bench_table3_has_all_five_methods_ratios_and_fig5(tmp_path: Path, capsy
     assert main(["bench", "--table3", "--offline-only", "--repeat", "5", "--plots", str(tmp_path), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)["table3"]
     methods = res["methods"]
-    assert list(methods) == ["ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc"]
+    assert list(methods) == ["ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc", "ftc_rls"]
     assert all(m["report"]["exec_time_s"] > 0 and m["chattering_nm_per_s"] > 0 for m in methods.values())
     ctc_s = methods["ctc"]["report"]["exec_time_s"]
     for name, m in methods.items():  # each ratio from the two exec times the JSON gives

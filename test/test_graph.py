@@ -10,6 +10,7 @@ import pytest
 
 from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.analysis.report import bag_report
+from ftc_arm_ros.bringup import NODE_EXECUTABLES
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.simulation import result_report, simulate
 from ftc_arm_ros.graph import Progress, isolated_env, run_composed, run_processes
@@ -78,6 +79,6 @@ def test_separate_processes_reproduce_the_core(tmp_path: Path) -> None:
     env = isolated_env(int(os.environ["ROS_DOMAIN_ID"]))
     stats = run_processes(PAPER_YAML, _overrides("ftc"), Progress(duration=SHORT, out=None),
                           tmp_path / "bag", tmp_path / "logs", env)
-    assert stats.codes == dict.fromkeys(
-        ("bag_recorder", "fault_injector", "trajectory_generator", "ftc_controller", "arm_plant"), 0)
+    assert stats.codes == dict.fromkeys(NODE_EXECUTABLES, 0)
+    assert "fault_detector" in NODE_EXECUTABLES
     _assert_bag_matches_core(tmp_path / "bag", "ftc")

@@ -357,6 +357,7 @@ CASES: list[tuple[dict[str, str], RunChoice]] = [
      RunChoice(controller="mrac_pid", record=False, namespace="fleet/arm3")),
     ({"controller": "ftsmc_fc", "record": "true", "namespace": "/", "respawn": "false", "bag": "b2"},
      RunChoice(controller="ftsmc_fc", bag="b2")),
+    ({"controller": "ftc_rls", "namespace": "/arm4"}, RunChoice(controller="ftc_rls", namespace="/arm4")),
 ]
 
 

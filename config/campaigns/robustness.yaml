@@ -3,7 +3,7 @@
 # against the controller's nominal Table 1 values) and sensor noise.
 #   ftc_arm sweep config/campaigns/robustness.yaml --out runs/robustness
 base: ../paper.yaml
-controllers: [ftc, ctc, pid_fc, mrac_pid, ftsmc_fc]
+controllers: [ftc, ctc, pid_fc, mrac_pid, ftsmc_fc, ftc_rls]
 grid:
   fault_injector.fault_time: [2.0, 3.0, 4.0, 5.0, 6.0]
   fault_injector.alpha_fault: [[0.3, 0.3], [0.4, 0.5], [0.5, 0.7], [0.7, 0.8], [0.9, 0.9]]
