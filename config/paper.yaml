@@ -86,8 +86,8 @@
   ros__parameters:
     alpha_threshold: 0.85
     residual_floor: 0.05             # N m
-    hold_time: 0.02                  # s
-    learning_time: 1.0               # s
+    hold_time: 0.03                  # s
+    learning_time: 2.0               # s
     filter_bandwidth: 50.0           # rad/s
     link_masses: [1.0, 0.8]
     link_lengths: [0.5, 0.4]

@@ -34,8 +34,8 @@ pytestmark = pytest.mark.graph
 
 @functools.cache
 def short_run() -> tuple[Scenario, SimulationResult]:
-    """A 2-s paper run with the fault on actuator 1 only at 1.5 s (after 1 s of learning)."""
-    scenario = scenario_with(trajectory_generator__duration=2.0, fault_injector__fault_time=1.5,
+    """A 3-s paper run with the fault on actuator 1 only at 2.5 s (after the 2 s of learning)."""
+    scenario = scenario_with(trajectory_generator__duration=3.0, fault_injector__fault_time=2.5,
                              fault_injector__alpha_fault=[0.5, 1.0])
     return scenario, simulate(scenario, "ftc")
 

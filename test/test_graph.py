@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -11,8 +12,10 @@ import pytest
 from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.analysis.report import bag_report
 from ftc_arm_ros.bringup import NODE_EXECUTABLES
+from ftc_arm_ros.core.arm import ArmModel
+from ftc_arm_ros.core.detector import detect_trace
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
-from ftc_arm_ros.core.simulation import result_report, simulate
+from ftc_arm_ros.core.simulation import detection_report, result_report, simulate
 from ftc_arm_ros.graph import Progress, isolated_env, run_composed, run_processes
 
 from .conftest import PAPER_YAML, scenario_with
@@ -42,6 +45,16 @@ def _assert_bag_matches_core(bag: Path, controller: str) -> None:
     ours, core = bag_report(data, controller, sc.fault.fault_time), result_report(sim, sc.fault.fault_time)
     for key in ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q"):
         assert ours[key] == pytest.approx(core[key], rel=1e-9)
+    np.testing.assert_allclose(data.alpha_hat.values, sim.trace.alpha_hat, rtol=1e-6, atol=1e-9)  # as u
+    # fault_detector's own declarations, the same rule replayed on the bag, and the core's
+    truth = detect_trace(sim.trace, ArmModel(sc.detector.arm), sc.detector.params, sc.plant.dt)
+    assert truth[0] is not None and truth[1] is not None  # the paper fault, on both actuators
+    assert data.detections is not None
+    assert data.detections == pytest.approx(truth, abs=1e-9)
+    replayed = bag_report(dataclasses.replace(data, detections=None), controller, sc.fault.fault_time)
+    assert replayed["detection_delay_s"] == pytest.approx(ours["detection_delay_s"], abs=1e-9)
+    assert ours["detection_delay_s"] == pytest.approx(detection_report(sim, sc)["detection_delay_s"], abs=1e-9)
+    assert ours["false_alarm"] is False
 
 
 @pytest.mark.parametrize("controller", CONTROLLER_NAMES)

@@ -68,6 +68,7 @@ _EXPECTED_TYPE = {
     topics.ACTUATOR_EFFECTIVENESS: FLOAT_ARRAY,
     topics.COMMANDS: FLOAT_ARRAY,
     topics.FAULT_SCHEDULE: FLOAT_ARRAY,
+    topics.DETECTOR_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 _JOINT_TOPICS = (topics.JOINT_STATES, topics.GROUND_TRUTH, topics.REFERENCE)
 _UNSTAMPED = (topics.ALPHA_HAT, topics.ACTUATOR_EFFECTIVENESS, topics.COMMANDS)
@@ -164,6 +165,9 @@ class BagData:
     ground_truth: JointStates | None = None
     """/arm_plant/ground_truth, the true state while sensor noise was on (then /joint_states is
     what was measured); None if the bag has no message on it."""
+    detections: tuple[float | None, float | None] | None = None
+    """What fault_detector declared, per actuator (its ``detected_at`` in sim s, None: not
+    detected), from its last status in the bag; None if the bag has no fault_detector status."""
 
     @property
     def schedule(self) -> Series:
@@ -390,6 +394,7 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
     joints = {t: _JointCollector(f"{bag}: topic {topics.qualify(t, ns)}") for t in _JOINT_TOPICS}
     arrays = {t: _ArrayCollector(f"{bag}: topic {topics.qualify(t, ns)}") for t in _UNSTAMPED}
     schedules = _ScheduleCollector(f"{bag}: topic {topics.qualify(topics.FAULT_SCHEDULE, ns)}")
+    detections: tuple[float | None, float | None] | None = None
     deserialize = reader.deserialize
     latest = 0  # the recorder's rule: the largest sim time seen so far in bag order
     bag_is_sim_time = True
@@ -409,6 +414,8 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
                 bag_is_sim_time = False
         elif topic == topics.FAULT_SCHEDULE:
             schedules.add(msg, t_ns, latest, seq)
+        elif topic == topics.DETECTOR_STATUS:
+            detections = _detections(msg, detections)
         else:
             arrays[topic].add(msg, t_ns, latest, seq)
     for topic in needed:
@@ -430,4 +437,20 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
         schedules=schedules.schedules(derived),
         derived_times=derived,
         ground_truth=JointStates(*truth.arrays()) if truth.t_ns else None,
+        detections=detections,
     )
+
+
+def _detections(msg: Any, before: tuple[float | None, float | None] | None) -> tuple[float | None, float | None]:
+    """The per-actuator ``detected_at`` of a fault_detector status (an unreadable value reads as before)."""
+    out: list[float | None] = list(before) if before is not None else [None, None]
+    for status in msg.status:
+        values = {kv.key: kv.value for kv in status.values}
+        actuator = values.get("actuator")
+        if actuator not in topics.JOINT_NAMES:
+            continue
+        i = topics.JOINT_NAMES.index(actuator)
+        text = values.get("detected_at", "")
+        with suppress(ValueError):
+            out[i] = float(text) if text else None
+    return out[0], out[1]

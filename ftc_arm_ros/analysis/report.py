@@ -30,17 +30,20 @@ def bag_report(data: BagData, controller: str, fault_time: float) -> dict[str, A
 
 
 def bag_detection(data: BagData, run: RunSeries) -> dict[str, Any]:
-    """``detection_delay_s`` and ``false_alarm`` of a bag, as ``ftc_arm sim`` computes them.
+    """``detection_delay_s`` and ``false_alarm`` of a bag, scored against its first fault schedule.
 
-    The core detector (default tuning, Table 1 model) runs over the states the controller saw and
-    the commands it sent, scored against the bag's first fault schedule. A bag of ``ftc_arm run``
-    also holds the node's own statuses; the two agree when the node ran with the default tuning.
+    The detections are fault_detector's own (its last status in the bag). A bag without them
+    (``ros2 bag record`` of a graph without the detector) gets the core detector's, default
+    tuning and Table 1 model, over the states the controller saw and the commands it sent.
     """
     t_ns = np.rint(run.t * 1e9).astype(np.int64)
     q = run.q if run.q_measured is None else run.q_measured
     qdot = run.qdot if run.qdot_measured is None else run.qdot_measured
-    dt = float(np.median(np.diff(run.t)))
-    detected = detect_series(t_ns.tolist(), q, qdot, run.u, ArmModel(ArmParams()), DetectorParams(), dt)
+    if data.detections is not None:
+        detected = data.detections
+    else:
+        dt = float(np.median(np.diff(run.t)))
+        detected = detect_series(t_ns.tolist(), q, qdot, run.u, ArmModel(ArmParams()), DetectorParams(), dt)
     timeline = data.schedules.timelines[0] if len(data.schedules) else NO_FAULT
     scored = detection_metrics(detected, timeline, t_ns.tolist())
     return {"detection_delay_s": scored.detection_delay_s, "false_alarm": scored.false_alarm}
