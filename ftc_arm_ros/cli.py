@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from . import bench, topics
-from .analysis import table2, table3
+from .analysis import detection_table, table2, table3
 from .core import (
     CONTROLLER_NAMES,
     ESTIMATING_CONTROLLERS,
@@ -61,6 +61,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         if rep["controller"] in ESTIMATING_CONTROLLERS:
             print()
             print(table2(rep))
+    detections = detection_table(reports)
+    if detections is not None:
+        print()
+        print(detections)
     return 1 if failed else 0
 
 
@@ -185,6 +189,10 @@ def _print_tables(reports: Sequence[dict[str, object]]) -> None:
         if rep["controller"] in ESTIMATING_CONTROLLERS:
             print()
             print(table2(rep))
+    detections = detection_table(reports)
+    if detections is not None:
+        print()
+        print(detections)
 
 
 def _cmd_metrics(args: argparse.Namespace) -> int:

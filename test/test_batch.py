@@ -1,24 +1,26 @@
-"""The batch engine against the scalar core: the same reports, the same stops, the same noise."""
+"""The batch engine against the scalar core: the same reports and detections, the same stops, the same noise."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
 
 from ftc_arm_ros.core import batch, simulation
+from ftc_arm_ros.core.arm import ArmModel
 from ftc_arm_ros.core.batch import BatchResult, BatchTimeline, simulate_batch
 from ftc_arm_ros.core.config import ControllerConfig, Scenario
 from ftc_arm_ros.core.controllers import ControlLaw
+from ftc_arm_ros.core.detector import detect_trace, detection_metrics
 from ftc_arm_ros.core.errors import ConfigError, MetricsError, SimulationError
 from ftc_arm_ros.core.faults import PROFILES, Disturbance, DisturbanceParams, FaultTimeline, timeline_from
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.plant import SensorNoise, SensorNoiseParams
 from ftc_arm_ros.core.rls_ftc import RlsFtcController
-from ftc_arm_ros.core.simulation import make_controller, result_report, simulate
+from ftc_arm_ros.core.simulation import detection_report, make_controller, result_report, simulate
 from ftc_arm_ros.core.stamps import to_ns
 
 from .conftest import scenario_with
@@ -109,27 +111,64 @@ def random_rls(rng: np.random.Generator) -> dict[str, Any]:
     }
 
 
+TUNINGS: list[dict[str, float]] = [
+    {"learning_time": 0.15},
+    {"learning_time": 0.0, "alpha_threshold": 0.7},  # the nominal model as it is: model error may alarm
+    {"learning_time": 0.25, "alpha_threshold": 0.8, "hold_time": 0.01, "filter_bandwidth": 80.0,
+     "residual_floor": 0.03},
+]
+"""Detector tunings short enough to test within the sample's 1-s runs (the default learns for 1 s)."""
+
+
+def random_detector(rng: np.random.Generator, run: dict[str, Any]) -> dict[str, Any]:
+    """fault_detector overrides: one of TUNINGS, and a nominal arm off the plant's (model error)."""
+    out: dict[str, Any] = {f"fault_detector__{k}": v for k, v in TUNINGS[int(rng.integers(len(TUNINGS)))].items()}
+    out["fault_detector__link_masses"] = [m * f for m, f in zip(run["arm_plant__link_masses"], _u(rng, 0.85, 1.15),
+                                                                strict=True)]
+    out["fault_detector__link_lengths"] = [m * f for m, f in zip(run["arm_plant__link_lengths"],
+                                                                 _u(rng, 0.95, 1.05), strict=True)]
+    return out
+
+
 def sample() -> list[Scenario]:
     """Every profile with and without noise, random otherwise; one run without a fault, one at dt 2 ms.
 
-    ftc_rls's settings come from a generator of their own, so the other laws' sample is unchanged.
+    ftc_rls's and the detector's settings come from generators of their own, so the other laws'
+    sample is unchanged.
     """
-    rng, rls = np.random.default_rng(SEED), np.random.default_rng(SEED + 1)
+    rng, rls, det = np.random.default_rng(SEED), np.random.default_rng(SEED + 1), np.random.default_rng(SEED + 2)
     overrides = [random_overrides(rng, p, noisy) for noisy in (False, True) for p in PROFILES]
     overrides.append({**random_overrides(rng, "step", True), "fault_injector__fault_time": -1.0})
     overrides.append({**random_overrides(rng, "ramp", False), "arm_plant__dt": 0.002,
                       "trajectory_generator__duration": 0.7})
-    return [scenario_with(**o, **random_rls(rls)) for o in overrides]
+    return [scenario_with(**o, **random_rls(rls), **random_detector(det, o)) for o in overrides]
 
 
 SAMPLE = sample()
 
 
-def scalar(scenario: Scenario, controller: str) -> dict[str, Any] | SimulationError:
+class Want(NamedTuple):
+    """What the scalar core gives for a run: the metrics and detection keys, the detection and onset times."""
+
+    report: dict[str, Any]
+    detected_at_s: list[float | None]
+    fault_onset_s: list[float | None]
+
+
+def scalar(scenario: Scenario, controller: str) -> Want | SimulationError:
+    """``result_report`` and ``detection_report`` of the scalar run, the times from ``detect_trace`` itself."""
     try:
-        return result_report(simulate(scenario, controller), scenario.fault.fault_time)
+        result = simulate(scenario, controller)
     except SimulationError as exc:
         return exc
+    report = {**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)}
+    tr = result.trace
+    detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
+    onset = detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t]).onset_s
+    return Want(report, list(detected), onset)
+
+
+DETECTION_KEYS = ("detection_delay_s", "false_alarm")
 
 
 def assert_same_report(got: dict[str, Any], want: dict[str, Any]) -> None:
@@ -137,7 +176,9 @@ def assert_same_report(got: dict[str, Any], want: dict[str, Any]) -> None:
     for key, value in want.items():
         if key == "exec_time_s":
             continue
-        if isinstance(value, list):
+        if key in DETECTION_KEYS:  # step times, subtracted as the scalar does: the same floats
+            assert got[key] == value, key
+        elif isinstance(value, list):
             assert len(got[key]) == len(value), key
             for g, w in zip(got[key], value, strict=True):
                 assert (g is None) == (w is None), key
@@ -149,15 +190,16 @@ def assert_same_report(got: dict[str, Any], want: dict[str, Any]) -> None:
             assert got[key] == value, key
 
 
-def assert_same(got: BatchResult, want: dict[str, Any] | SimulationError, controller: str) -> None:
+def assert_same(got: BatchResult, want: Want | SimulationError, controller: str) -> None:
     assert got.controller == controller
     if isinstance(want, SimulationError):
         assert (got.diverged, got.stopped_at_s, got.unsafe, got.reason) == (True, want.at, want.unsafe, str(want))
-        assert got.report is None
+        assert (got.report, got.detected_at_s, got.fault_onset_s) == (None, None, None)  # a stopped run: no detection
     else:
         assert (got.diverged, got.stopped_at_s, got.reason) == (False, None, "")
         assert got.report is not None
-        assert_same_report(got.report, want)
+        assert_same_report(got.report, want.report)
+        assert (got.detected_at_s, got.fault_onset_s) == (want.detected_at_s, want.fault_onset_s)
 
 
 @pytest.fixture
@@ -178,13 +220,16 @@ def test_every_run_reports_what_the_scalar_core_reports(controller: str, small_s
     assert len(finished) >= 5  # the sample exercises the metrics, not only the stops
     exec_times = {rep["exec_time_s"] for rep in finished}  # the call's wall time over B, the same for all
     assert len(exec_times) == 1 and exec_times.pop() > 0.0
+    assert sum(d is not None for rep in finished for d in rep["detection_delay_s"]) >= 5  # and the detector
 
 
 def test_the_sample_covers_every_profile_noise_and_model_error() -> None:
     assert {s.fault.profile for s in SAMPLE} == set(PROFILES)
     assert {s.plant.sensor_noise.noisy for s in SAMPLE} == {True, False}
     assert all(s.controller.arm != s.plant.arm for s in SAMPLE)
+    assert all(s.detector.arm != s.plant.arm for s in SAMPLE)
     assert len({(s.plant.dt, s.steps) for s in SAMPLE}) == 2
+    assert len({s.detector.params for s in SAMPLE}) == len(TUNINGS)
 
 
 def test_the_sample_exercises_the_rls_resets_and_its_anti_windup(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -207,7 +252,9 @@ def test_the_sample_exercises_the_rls_resets_and_its_anti_windup(monkeypatch: py
 
 
 def test_a_stopped_run_is_marked_where_the_scalar_core_stops_and_the_others_carry_on() -> None:
-    short = {"trajectory_generator__duration": 1.0, "fault_injector__fault_time": 0.3}
+    # the detector fits its model at 0.2 s, with the runaway's lane frozen (and non-finite) by then
+    short = {"trajectory_generator__duration": 1.0, "fault_injector__fault_time": 0.3,
+             "fault_detector__learning_time": 0.2}
     runaway = scenario_with(**short, arm_plant__link_masses=[0.02, 0.02], arm_plant__max_command=1e308)
     refused = scenario_with(**short, arm_plant__max_command=12.0)
     fine = [scenario_with(**short), scenario_with(**short, arm_plant__position_noise_std=[1e-4, 1e-4],
@@ -223,6 +270,7 @@ def test_a_stopped_run_is_marked_where_the_scalar_core_stops_and_the_others_carr
         assert not isinstance(wants[0], SimulationError) and not isinstance(wants[2], SimulationError)
         for got, want in zip(results, wants, strict=True):
             assert_same(got, want, controller)
+        assert all(r.report is not None and None not in r.report["detection_delay_s"] for r in (results[0], results[2]))
     assert "(command" not in reasons[0] and "(command [" in reasons[1]  # the state went non-finite, then the command
 
 
@@ -234,6 +282,88 @@ def test_a_run_without_a_post_fault_window_has_the_metrics_error_as_reason() -> 
                          "ctc")
     assert (got[0].report, got[0].diverged, got[0].reason) == (None, False, str(exc.value))
     assert got[1].report is not None
+
+
+# --- fault detection -------------------------------------------------------------------------
+
+NOISY = {"arm_plant__position_noise_std": [1e-4, 1e-4], "arm_plant__velocity_noise_std": [1e-3, 1e-3],
+         "arm_plant__disturbance_noise_std": [0.02, 0.02]}
+
+
+def test_fault_free_runs_with_noise_and_model_error_detect_what_the_scalar_detector_does() -> None:
+    """No fault: a detection is a false alarm. Learnt, the detector has none; on the nominal model, one run has."""
+    runs = []
+    for i, (masses, lengths, learning) in enumerate([([1.2, 0.8], [0.55, 0.45], 0.3), ([0.8, 1.0], [0.45, 0.5], 0.3),
+                                                     ([1.2, 0.8], [0.55, 0.45], 0.0), ([0.8, 1.0], [0.45, 0.5], 0.0)]):
+        runs.append(scenario_with(**NOISY, trajectory_generator__duration=2.0, fault_injector__fault_time=-1.0,
+                                  arm_plant__link_masses=masses, arm_plant__link_lengths=lengths,
+                                  arm_plant__noise_seed=i, arm_plant__disturbance_seed=i,
+                                  fault_detector__learning_time=learning))
+    assert all(s.plant.arm != s.detector.arm and s.plant.sensor_noise.noisy for s in runs)
+    for controller in ("ftc", "ctc"):
+        results = simulate_batch(runs, controller)
+        for got, want in zip(results, [scalar(s, controller) for s in runs], strict=True):
+            assert_same(got, want, controller)
+        reports = [r.report for r in results]
+        assert all(r is not None and r["detection_delay_s"] == [None, None] for r in reports)
+        assert [r["false_alarm"] for r in reports if r is not None] == [False, False, False, True]
+        assert results[3].fault_onset_s == [None, None]
+        at = results[3].detected_at_s or []
+        assert at[0] is None and at[1] is not None and at[1] < 0.1  # from the first test on: the model is off
+
+
+def test_in_one_batch_some_runs_detect_and_some_do_not() -> None:
+    """Both actuators, one, a fault too small to see (missed), none, a bias, a fault while learning: one group."""
+    base = {**NOISY, "trajectory_generator__duration": 1.5, "fault_injector__fault_time": 0.6,
+            "fault_detector__learning_time": 0.3, "arm_plant__link_masses": [1.1, 0.9]}
+    runs = [scenario_with(**base, fault_injector__alpha_fault=a, arm_plant__noise_seed=i)
+            for i, a in enumerate([[0.5, 0.7], [0.95, 1.0], [1.0, 0.4], [1.0, 1.0]])]
+    runs.append(scenario_with(**base, fault_injector__profile="bias", fault_injector__alpha_fault=[1.0, 1.0],
+                              fault_injector__bias=[2.0, 0.0]))
+    runs.append(scenario_with(**{**base, "fault_injector__fault_time": 0.2}, fault_injector__alpha_fault=[0.5, 0.7]))
+    for controller in ("ftc", "ctc", "pid_fc"):
+        results = simulate_batch(runs, controller)
+        for got, want in zip(results, [scalar(s, controller) for s in runs], strict=True):
+            assert_same(got, want, controller)
+        detected = [[t is not None for t in r.detected_at_s or []] for r in results]
+        assert detected == [[True, True], [False, False], [False, True], [False, False], [True, False], [True, True]]
+        assert [r.fault_onset_s for r in results] == [[0.6, 0.6], [0.6, None], [None, 0.6], [None, None],
+                                                      [0.6, None], [0.2, 0.2]]
+        for r in results:
+            assert r.report is not None and not r.report["false_alarm"]
+            assert r.detected_at_s is not None and r.fault_onset_s is not None
+            for delay, at, onset in zip(r.report["detection_delay_s"], r.detected_at_s, r.fault_onset_s, strict=True):
+                assert delay == (None if at is None or onset is None else at - onset)
+        first = (results[5].detected_at_s or [None])[0]
+        assert first is not None and 0.3 < first < 0.4  # a fault while learning: found once the test starts
+
+
+def test_one_detector_per_tuning_in_a_group_and_chunks_change_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    parts: list[list[int]] = []
+
+    class Spy(batch._Detection):
+        def __init__(self, scenarios: Any, dt: float) -> None:
+            super().__init__(scenarios, dt)
+            parts.append([self.size if runs is None else runs.size for _, runs in self.parts])
+
+    monkeypatch.setattr(batch, "_Detection", Spy)
+    whole, chunked = simulate_batch(SAMPLE, "ctc"), simulate_batch(SAMPLE, "ctc", chunk=5)
+    assert [len(p) for p in parts[:2]] == [len(TUNINGS), 1]  # the 13 runs at 1 ms: three tunings; the one at 2 ms
+    assert max(max(p) for p in parts) > 1 and any(len(p) > 1 for p in parts[2:])
+    for a, b in zip(whole, chunked, strict=True):
+        assert (a.detected_at_s, a.fault_onset_s) == (b.detected_at_s, b.fault_onset_s)
+        assert (a.report is None) == (b.report is None)
+        if a.report is not None and b.report is not None:
+            assert [a.report[k] for k in DETECTION_KEYS] == [b.report[k] for k in DETECTION_KEYS]
+
+
+def test_a_detector_that_cannot_run_at_the_runs_dt_is_refused_as_by_the_scalar_core() -> None:
+    coarse = scenario_with(trajectory_generator__duration=0.5, fault_detector__filter_bandwidth=4000.0)  # > pi / dt
+    with pytest.raises(ConfigError) as exc:
+        detection_report(simulate(coarse, "ctc"), coarse)
+    with pytest.raises(ConfigError) as got:
+        simulate_batch([scenario_with(trajectory_generator__duration=0.5), coarse], "ctc")
+    assert str(got.value) == str(exc.value) and "Nyquist" in str(got.value)
 
 
 def test_an_unknown_controller_or_chunk_is_refused() -> None:

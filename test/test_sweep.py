@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -16,10 +17,12 @@ import yaml
 
 from ftc_arm_ros.cli import main
 from ftc_arm_ros.core import rosyaml
+from ftc_arm_ros.core.arm import ArmModel
 from ftc_arm_ros.core.batch import BatchResult, simulate_batch
 from ftc_arm_ros.core.config import Scenario, load_scenario, scenario_from_mapping
+from ftc_arm_ros.core.detector import detect_trace, detection_metrics
 from ftc_arm_ros.core.errors import SimulationError
-from ftc_arm_ros.core.simulation import result_report, simulate
+from ftc_arm_ros.core.simulation import detection_report, result_report, simulate
 from ftc_arm_ros.sweep import (
     CampaignError,
     ResumeError,
@@ -41,10 +44,14 @@ EXACT_EXCEPT = {"exec_time_s"}
 """The one column that is a measurement (wall time), not a result."""
 
 
-def short_base(tmp_path: Path, duration: float = 0.5, fault_time: float = 0.2) -> Path:
-    """The paper scenario, short: a run costs milliseconds."""
+def short_base(tmp_path: Path, duration: float = 0.5, fault_time: float = 0.2,
+               learning_time: float | None = None) -> Path:
+    """The paper scenario, short: a run costs milliseconds (``learning_time``: the detector's, else 1 s)."""
     text = PAPER_YAML.read_text().replace("duration: 10.0", f"duration: {duration!r}")
     text = text.replace("fault_time: 4.0", f"fault_time: {fault_time!r}")
+    if learning_time is not None:
+        text, found = re.subn(r"learning_time: [0-9.]+ ", f"learning_time: {learning_time!r} ", text)
+        assert found == 1
     path = tmp_path / "base.yaml"
     path.write_text(text)
     return path
@@ -52,7 +59,7 @@ def short_base(tmp_path: Path, duration: float = 0.5, fault_time: float = 0.2) -
 
 def write_campaign(tmp_path: Path, body: dict[str, Any], name: str = "campaign.yaml") -> Path:
     if "base" not in body:
-        short_base(tmp_path)
+        short_base(tmp_path, learning_time=0.1)  # the detector tests from 0.1 s, before the faults
         body = {"base": "base.yaml", **body}
     path = tmp_path / name
     path.write_text(yaml.safe_dump(body, sort_keys=False))
@@ -193,9 +200,22 @@ def independent_scenario(base: Path, row: dict[str, str]) -> Scenario:
     return scenario_from_mapping(doc, row["run_id"], ros_typed=True)
 
 
-def expected_cells(report: dict[str, Any]) -> dict[str, float | None]:
-    out: dict[str, float | None] = {}
-    for column in metric_columns():
+DETECTION_COLUMNS = ["detected_at_s_1", "detected_at_s_2", "fault_onset_s_1", "fault_onset_s_2"]
+
+
+def scalar_run(scenario: Scenario, controller: str) -> dict[str, Any]:
+    """The scalar core's report of a run: ``result_report``, ``detection_report`` and the detector's times."""
+    result = simulate(scenario, controller)
+    tr = result.trace
+    detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
+    onset = detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t]).onset_s
+    return {**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario),
+            "detected_at_s": list(detected), "fault_onset_s": onset}
+
+
+def expected_cells(report: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for column in [*metric_columns(), *DETECTION_COLUMNS]:
         key, _, joint = column.rpartition("_")
         if joint in ("1", "2") and isinstance(report.get(key), list):
             out[column] = report[key][int(joint) - 1]
@@ -216,26 +236,37 @@ def test_rows_equal_the_scalar_core_on_the_same_configuration(tmp_path: Path, en
     rows = read_rows(tmp_path / "out" / "results.csv")
     assert len(rows) == 16 and len({r["run_id"] for r in rows}) == 16
     diverged = 0
+    detections = {"delay": 0, "missed": 0, "false_alarm": 0}
     for row in rows:
         scenario = independent_scenario(tmp_path / "base.yaml", row)
         try:
-            report = result_report(simulate(scenario, row["controller"]), scenario.fault.fault_time)
+            report = scalar_run(scenario, row["controller"])
         except SimulationError as exc:  # a diverged run: the same stop, and the same words as the scalar core's
             assert (row["diverged"], float(row["stopped_at_s"]), row["rmse_q"]) == ("true", exc.at, "")
             assert row["reason"] == str(exc) if engine == "scalar" else row["reason"].split(";")[0] == \
                 str(exc).split(";")[0]
+            assert [row[c] for c in ("detection_delay_s_1", "false_alarm", *DETECTION_COLUMNS)] == [""] * 6
             diverged += 1
             continue
         for column, want in expected_cells(report).items():
             if column in EXACT_EXCEPT:
                 continue
+            if column == "false_alarm":  # a boolean, as diverged is written
+                assert row[column] == ("true" if want else "false"), row["run_id"]
+                continue
             got = cell_value(row[column])
-            if engine == "scalar" or want is None or got is None:  # the reference engine: bit for bit
+            if engine == "scalar" or want is None or got is None or column.startswith("detect") or \
+                    column.startswith("fault_onset"):  # the reference engine, and detection times: bit for bit
                 assert got == want, (row["run_id"], column)
             else:  # core/batch.py's guarantee: to a relative 1e-9
                 assert got == pytest.approx(want, rel=1e-9, abs=1e-15), (row["run_id"], column)
         assert (row["diverged"], row["stopped_at_s"], row["reason"]) == ("false", "", "")
+        detections["delay"] += sum(d is not None for d in report["detection_delay_s"])
+        detections["missed"] += sum(o is not None and a is None
+                                    for o, a in zip(report["fault_onset_s"], report["detected_at_s"], strict=True))
+        detections["false_alarm"] += report["false_alarm"]
     assert 0 < diverged < len(rows)  # SMALL has one (ftc at alpha 0.3 from 0.2 s, heavy arm: a command > 1000 N m)
+    assert detections["delay"] > 0, detections  # the detector found faults: the rows compare its times
 
 
 def test_summary_statistics_are_numpys_over_the_csv_and_a_diverged_run_fails(tmp_path: Path) -> None:
@@ -263,6 +294,42 @@ def test_summary_statistics_are_numpys_over_the_csv_and_a_diverged_run_fails(tmp
             assert got["worst"] == float(np.max(values))
             assert got["n"] == 3
     assert summary["controllers"]["ctc"]["metrics"]["alpha_settling_s_1"]["missing"] == 3  # ctc never settles
+    for stats in summary["controllers"].values():  # a flag is a rate (below), not a statistic
+        assert "false_alarm" not in stats["metrics"] and stats["detection"]["runs"] == 3
+
+
+def test_summary_detection_rates_are_counted_from_the_rows(tmp_path: Path) -> None:
+    """A fault too small to see is missed; the nominal model with a model error alarms early (onset at 0.2 s)."""
+    body = {"controllers": ["ftc", "ctc"],
+            "grid": {"fault_injector.alpha_fault": [[0.5, 0.7], [0.95, 1.0]],
+                     "fault_detector.learning_time": [0.1, 0.0],
+                     "fault_detector.link_masses": [[1.0, 0.8], [1.3, 0.6]]}}
+    result = run_sweep(load_campaign(write_campaign(tmp_path, body)), tmp_path / "out", batch_size=5,
+                       progress=None, plots=False)
+    rows = read_rows(tmp_path / "out" / "results.csv")
+    for controller, stats in result.summary["controllers"].items():
+        mine = [r for r in rows if r["controller"] == controller and r["diverged"] == "false" and not r["reason"]]
+        det = stats["detection"]
+        alarms = [r["false_alarm"] == "true" for r in mine]
+        assert {r["false_alarm"] for r in mine} == {"true", "false"}  # both outcomes, written as booleans
+        assert (det["runs"], det["false_alarms"], det["false_alarm_rate"]) == (8, sum(alarms), sum(alarms) / 8)
+        faulted = [[r for r in mine if r[f"fault_onset_s_{j}"]] for j in (1, 2)]
+        missed = [[r for r in f if not r[f"detected_at_s_{j}"]] for j, f in zip((1, 2), faulted, strict=True)]
+        assert det["faulted"] == [len(f) for f in faulted] == [8, 4]
+        assert det["missed"] == [len(m) for m in missed] and det["missed"][0] > 0  # alpha 0.95: not seen
+        assert det["missed_rate"] == sum(map(len, missed)) / sum(map(len, faulted))
+        assert det["missed_rate_joint"] == [len(m) / len(f) for m, f in zip(missed, faulted, strict=True)]
+        # an early detection (before the onset) is a false alarm with no delay, not a miss
+        early = [r for r in mine if r["detected_at_s_2"] and r["fault_onset_s_2"]
+                 and float(r["detected_at_s_2"]) < float(r["fault_onset_s_2"])]
+        assert early and all(r["false_alarm"] == "true" and not r["detection_delay_s_2"] for r in early)
+        for j in (1, 2):
+            delays = np.array([float(r[f"detection_delay_s_{j}"]) for r in mine if r[f"detection_delay_s_{j}"]])
+            got = det["detection_delay_s"][j - 1]
+            assert got == stats["metrics"][f"detection_delay_s_{j}"]
+            assert (got["median"], got["p95"], got["worst"], got["n"], got["missing"]) == (
+                float(np.median(delays)), float(np.percentile(delays, 95)), float(np.max(delays)), delays.size,
+                8 - delays.size)
 
 
 def test_a_per_run_refusal_is_a_row_not_a_crash(tmp_path: Path) -> None:
@@ -287,6 +354,15 @@ def test_a_per_run_refusal_is_a_row_not_a_crash(tmp_path: Path) -> None:
     assert rows["r000000-ftc"]["reason"] == ""
     assert rows["r000001-ftc"]["reason"] == ("refused: fault_injector.fault_time: 0.7 s is after the end of the "
                                              "run (0.5 s): the metrics have no post-fault window")
+    # a detector that cannot run at the run's dt (ftc_arm sim refuses it): refused per run, not a crash
+    body = {"base": "base.yaml", "controllers": ["ftc"], "grid": {"fault_detector.filter_bandwidth": [50.0, 4000.0]}}
+    run_sweep(load_campaign(write_campaign(tmp_path, body, "nyquist.yaml")), tmp_path / "nyquist", progress=None,
+              plots=False)
+    rows = {r["run_id"]: r for r in read_rows(tmp_path / "nyquist" / "results.csv")}
+    assert rows["r000000-ftc"]["reason"] == "" and rows["r000000-ftc"]["false_alarm"] == "false"
+    refused = rows["r000001-ftc"]
+    assert refused["reason"].startswith("refused: fault_detector.filter_bandwidth: 4000 rad/s is above the Nyquist")
+    assert (refused["false_alarm"], refused["detection_delay_s_1"], refused["fault_onset_s_1"]) == ("", "", "")
 
 
 def test_figures_for_a_two_parameter_grid(tmp_path: Path) -> None:
@@ -409,6 +485,7 @@ def test_the_sweep_command_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixt
     head = read_rows(out / "results.csv")[0]
     assert list(head)[:6] == ["run_id", "controller", "fault_injector.fault_time", "arm_plant.link_masses_1",
                               "arm_plant.link_masses_2", "rmse_q"]
-    assert list(head)[-3:] == ["diverged", "stopped_at_s", "reason"]
+    assert list(head)[-10:] == ["detection_delay_s_1", "detection_delay_s_2", "false_alarm", *DETECTION_COLUMNS,
+                                "diverged", "stopped_at_s", "reason"]
     resolved = json.loads((out / "campaign.json").read_text())
     assert resolved["fingerprint"] == load_campaign(path).fingerprint and resolved["runs"] == 8

@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from .errors import BagError, PlotError
     from .recover import Recovery, needs_recovery, recover_bag
     from .runs import RunSeries, series_from_bag, series_from_trace
-    from .tables import table2, table3
+    from .tables import detection_table, table2, table3
 
 _HOME = {
     "BagAnalysis": "analyse", "analyse_bag": "analyse",
@@ -24,7 +24,7 @@ _HOME = {
     "BagError": "errors", "PlotError": "errors",
     "Recovery": "recover", "needs_recovery": "recover", "recover_bag": "recover",
     "RunSeries": "runs", "series_from_bag": "runs", "series_from_trace": "runs",
-    "table2": "tables", "table3": "tables",
+    "table2": "tables", "table3": "tables", "detection_table": "tables",
 }
 """The module each public name lives in."""
 
@@ -39,6 +39,7 @@ __all__ = [
     "RunSeries",
     "Series",
     "analyse_bag",
+    "detection_table",
     "needs_recovery",
     "read_bag",
     "recover_bag",

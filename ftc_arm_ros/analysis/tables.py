@@ -1,4 +1,4 @@
-"""Tables 2 and 3 as plain text, our rows beside the paper's."""
+"""Tables 2 and 3 as plain text, our rows beside the paper's, and the fault detector's verdicts."""
 
 from __future__ import annotations
 
@@ -78,3 +78,21 @@ def table2(report: Mapping[str, Any]) -> str:
             f"{TABLE2_MAE[j]:>10.4f}{TABLE2_REL_MAE_PCT[j]:>12.1f}"
         )
     return "\n".join(lines + _marks([report]))
+
+
+def detection_table(reports: Iterable[Mapping[str, Any]]) -> str | None:
+    """What the fault detector declared, one line per report; None if no report has the keys.
+
+    A delay is the time from the actuator's fault to its declaration (docs/detection.md).
+    """
+    lines = []
+    for rep in reports:
+        if "detection_delay_s" not in rep:
+            continue
+        delays = ", ".join(f"actuator {i + 1} " + ("-" if d is None else f"+{d:.3f} s")
+                           for i, d in enumerate(rep["detection_delay_s"]))
+        alarm = "FALSE ALARM" if rep.get("false_alarm") else "no false alarm"
+        lines.append(f"{method_label(rep['controller']) + ' (ours)':<26}{delays}; {alarm}")
+    if not lines:
+        return None
+    return "\n".join([f"{'Fault detection':<26}delay after each actuator's fault (- = none declared)", *lines])

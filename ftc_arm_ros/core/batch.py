@@ -7,11 +7,13 @@ quantity of the scalar core becomes an array over the batch axis ((B,) per joint
 pair of joints), and one Python loop over the steps moves all runs at once with numpy.
 
 Equality guarantee. Each run's :attr:`BatchResult.report` equals
-``result_report(simulate(scenario, controller), scenario.fault.fault_time)`` for every key
-but ``exec_time_s`` (here the call's wall time divided by B) to a relative 1e-9
+``result_report(simulate(scenario, controller), scenario.fault.fault_time)`` followed by
+``detection_report(simulate(scenario, controller), scenario)`` (``detection_delay_s``,
+``false_alarm``) for every key but ``exec_time_s`` (here the call's wall time divided by B) to a
+relative 1e-9, the detection keys exactly (where the states are bit for bit, below)
 (test/test_batch.py checks it on a seeded random sample: the six laws, ftc_rls's settings among
 them, the six fault profiles, model error, sensor and disturbance noise, torque limits, two step
-sizes). In practice it is
+sizes, three detector tunings). In practice it is
 closer: the arm model, RK4, the fault timeline, the reference, the disturbance, the noise and
 every law repeat the scalar arithmetic operation for operation, with the scalar's grouping
 (numpy's float64 ufuncs are the IEEE operations Python's floats use, and on this platform
@@ -20,10 +22,30 @@ expm1 of dt are math's own, per run), so the states are
 the scalar ones bit for bit, and so are the peaks and settling times; only the means (RMSE,
 MAE) move in their last bits, summed segment by segment rather than in numpy's order.
 
+Fault detection. Each group runs :class:`~ftc_arm_ros.core.detector.FaultDetector` over its B
+runs inside the step loop, one detector per distinct ``scenario.detector.params`` (usually one),
+each run's lane with its own ``scenario.detector.arm``. At step k it takes what ``detect_trace``
+takes from the scalar trace: t_ns = round(k dt 1e9), the measured state the law sees (true
+state plus sensor noise) and, from k = 1 on, the command of step k - 1 (given before the law
+runs again). The detector is elementwise over its batch, so a lane computes the floats of a
+detector of that run alone, and the states and commands are the scalar ones bit for bit:
+the detection times are the scalar ones, exactly. Each run's fault onsets (per actuator, the
+first sample with alpha != 1, a bias or stuck) are read off the segments' timeline arrays, and
+``detection_metrics`` scores the detections against the run's own ``scenario.fault`` on those
+samples, the only ones its result depends on (scoring every sample again in Python would
+cost ~10 ms per 10-s run, more than the batch itself). :attr:`BatchResult.detected_at_s` and
+:attr:`BatchResult.fault_onset_s` keep the times it scored. A detector that cannot run at a
+run's dt (what ``FaultDetector`` refuses: a filter above the Nyquist frequency) is a
+:class:`ConfigError` before anything runs, as ``detection_report`` raises for it.
+
 Stops. A run the scalar core stops with :class:`~ftc_arm_ros.core.errors.SimulationError` (a
 non-finite command or state: diverged; a command beyond the plant's ``max_command``: unsafe)
 gets the same stop time and the same message, and is frozen: reset to its initial state and its
 law's start, its lanes ignored from then on, so it cannot poison the others, which carry on.
+A stopped run has no report, hence no detection keys (``detected_at_s`` and ``fault_onset_s``
+None too): the scalar core has no trace for it either. Its detector lane goes on with what the
+frozen run feeds it (finite inputs, so nothing is refused; a lane whose sums went to inf or NaN
+keeps them to itself, the detector being elementwise) and is ignored.
 
 Noise. Each run has its own generators, seeded as the scalar ones. The scalar sensor draws 4
 standard normals per step, the disturbance 2 per step (the last, untaken sample included); numpy's
@@ -35,7 +57,8 @@ disturbance, fault timeline, noise) are computed for a segment of steps at a tim
 (``SEGMENT_LANE_STEPS`` run-steps, small enough to stay in cache), the states and estimates of a
 segment are reduced at once into the sums ``metrics.report`` needs, noise is drawn
 ``NOISE_LANE_STEPS`` run-steps ahead, and runs are advanced ``chunk`` at a time: a batch of 1,000
-noisy 10-s runs peaks at about 30 MB above the interpreter, whatever the number of steps.
+noisy 10-s runs peaks at about 30 MB above the interpreter, whatever the number of steps (the
+fault detector's state and temporaries add about 1.5 MB).
 
 Restrictions. Runs of one call may differ in any parameter the schema allows, ``dt`` and
 ``duration`` included: runs are grouped by (dt, number of steps) and each group runs on its own.
@@ -48,14 +71,18 @@ dt / 745; a weight below 1e-320; a zero denominator of its gain) the scalar run 
 states are bit for bit the scalar ones only where numpy's sin/cos/pow are the platform libm's
 (here, x86-64 without AVX-512; numpy's own AVX-512 ones differ by an ulp now and then).
 
-Speed (10-s paper run, same process, side by side, a loaded 2-core machine): per run about 30-55x
+Speed (10-s paper run, same process, side by side, a loaded 2-core machine; before the detector
+was added): per run about 30-55x
 cheaper than ``simulate`` for a batch of 1,000 (ftc 31-38x), 40-45x for 2,000, and only 8-11x
 for 100, where numpy's per-call overhead dominates. Of the rest, half is libm's sin and cos: 16
 evaluations per run and step for RK4 (4 more for the model-based laws when the sensor is noisy,
 4 more for ftc_rls's torque balance at the midpoint state), about 15 ns each. ftc_rls costs about
 1.3x ftc per run at 1,000 (its fit and that balance). Going further needs a compiled kernel with
 a vectorised libm (numba with SVML, a C extension with SLEEF), at ulp-level rather than bit-level
-equality.
+equality. The fault detector adds about 3 ms per 10-s run at B = 1,000 (0.3 us per run and step,
+all of it its own arithmetic on (B, 2, 5) and, while learning, (B, 2, 5, 5) arrays; alone it
+costs the same): 1.3-1.5x the engine without it, side by side (ftc, ``ftc_arm_ros.bench.batch``:
+7-8 ms per run before, 10-12 after, on that machine).
 """
 
 from __future__ import annotations
@@ -72,6 +99,7 @@ from numpy.typing import NDArray
 
 from .arm import ArmModel, ArmParams
 from .config import ControllerConfig, Scenario
+from .detector import DetectorParams, FaultDetector, detection_metrics
 from .errors import ConfigError
 from .faults import PROFILES, FaultTimeline
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
@@ -100,8 +128,9 @@ class BatchResult:
 
     controller: str
     report: dict[str, Any] | None
-    """``result_report(simulate(s, controller), s.fault.fault_time)``, with ``exec_time_s`` the
-    batch's wall time divided by B; None for a run that stopped or whose metrics are undefined."""
+    """``result_report(simulate(s, controller), s.fault.fault_time)`` and then the keys of
+    ``detection_report(simulate(s, controller), s)``, with ``exec_time_s`` the batch's wall time
+    divided by B; None for a run that stopped or whose metrics are undefined."""
     diverged: bool
     """The scalar core raises :class:`SimulationError` for this run (non-finite state or unsafe command)."""
     stopped_at_s: float | None
@@ -110,6 +139,12 @@ class BatchResult:
     """The scalar error's message (or the metrics error's); empty if all is well."""
     unsafe: bool = False
     """It stopped on a command beyond the plant's ``max_command`` (the error's ``unsafe``)."""
+    detected_at_s: list[float | None] | None = None
+    """Per actuator, when the run's fault detector raised its error (s; None: never), for a run
+    with a ``report``; None otherwise (or from an engine that does not say)."""
+    fault_onset_s: list[float | None] | None = None
+    """Per actuator, the first sample at which the fault timeline makes it unhealthy (s; None:
+    never within the run), what ``detection_delay_s`` counts from; None as ``detected_at_s``."""
 
 
 # --- columns of per-run parameters ----------------------------------------------------------
@@ -402,6 +437,8 @@ class Segment(NamedTuple):
     stuck: BoolArray | None
     sensor_noise: FloatArray | None
     """What the sensor adds to the true state (S, 4, B); -0.0 (adds nothing) on noise-free runs."""
+    t_ns: IntArray
+    """(S,): the samples' whole-ns times, round(k dt 1e9) (what the timeline and the detector use)."""
 
 
 class _NoiseStream:
@@ -488,6 +525,7 @@ class _Inputs:
             bias=tl.bias_at(t_ns) if tl.has_bias else None,
             stuck=tl.stuck_at(t_ns) if tl.has_stuck else None,
             sensor_noise=noise,
+            t_ns=t_ns,
         )
 
 
@@ -1005,6 +1043,78 @@ class _Metrics:
         return {"controller": controller, **tracking._asdict(), "exec_time_s": None, **estimation._asdict()}
 
 
+# --- fault detection (core/detector.py) over the batch ---------------------------------------
+
+
+class _Detection:
+    """The runs' fault detectors, stepped with the batch, and each run's fault onset on its samples.
+
+    One :class:`~ftc_arm_ros.core.detector.FaultDetector` per distinct ``scenario.detector.params``
+    (one for the whole group in the usual case), each over its runs' nominal arms: the detector
+    is elementwise over its batch axis, so a run's lane computes the floats of a detector of
+    that run alone, which is what ``detect_trace`` runs on the scalar trace.
+    """
+
+    def __init__(self, scenarios: Sequence[Scenario], dt: float) -> None:
+        self.size = len(scenarios)
+        lanes: dict[DetectorParams, list[int]] = {}
+        for i, s in enumerate(scenarios):
+            lanes.setdefault(s.detector.params, []).append(i)
+        self.parts: list[tuple[FaultDetector, IntArray | None]] = [
+            (FaultDetector([ArmModel(scenarios[i].detector.arm) for i in runs], params, dt),
+             None if len(runs) == self.size else np.array(runs, dtype=np.int64))
+            for params, runs in lanes.items()
+        ]
+        self.onset_ns = np.full((2, self.size), -1, dtype=np.int64)
+        """Per actuator and run, the first sample time (ns) the timeline makes it unhealthy; -1: not yet."""
+        self._pending = np.array([s.fault.fault_time_ns >= 0 for s in scenarios], dtype=bool)
+        """Runs with a fault whose onsets are not both found yet."""
+
+    def update(self, t_ns: int, y: FloatArray, u_prev: FloatArray | None) -> None:
+        """Sample ``t_ns``: the measured states ``y`` (4, B) and the commands held since the last sample (2, B)."""
+        for detector, runs in self.parts:
+            yr = y if runs is None else y[:, runs]
+            ur = None if u_prev is None else u_prev if runs is None else u_prev[:, runs]
+            detector.update(t_ns, yr[0:2].T, yr[2:4].T, None if ur is None else ur.T)
+
+    def add(self, seg: Segment) -> None:
+        """The onsets within a segment: alpha != 1, a bias != 0 or stuck (as ``detection_metrics`` judges)."""
+        if not self._pending.any():
+            return
+        unhealthy = seg.alpha != 1.0  # (S, 2, B); a stuck actuator's alpha is 0
+        if seg.bias is not None:
+            unhealthy |= seg.bias != 0.0
+        if seg.stuck is not None:
+            unhealthy |= seg.stuck
+        seen = unhealthy.any(axis=0)
+        new = seen & (self.onset_ns < 0)
+        if new.any():
+            self.onset_ns = np.where(new, seg.t_ns[unhealthy.argmax(axis=0)], self.onset_ns)
+            self._pending &= (self.onset_ns < 0).any(axis=0)
+
+    def detected_at_ns(self) -> IntArray:
+        """(B, 2): each run's detection times in ns, -1 where none."""
+        out = np.full((self.size, 2), -1, dtype=np.int64)
+        for detector, runs in self.parts:
+            out[slice(None) if runs is None else runs] = detector.detected_at_ns
+        return out
+
+    def scored(self, i: int, timeline: FaultTimeline, at_ns: IntArray) -> tuple[dict[str, Any], list[float | None],
+                                                                             list[float | None]]:
+        """Run ``i``'s ``detection_report`` keys, its detection times and its onsets, all in s.
+
+        ``detection_metrics`` is handed the run's onset samples only: its result depends on the
+        first unhealthy sample of each actuator alone, which these are (found on the timeline
+        arrays the plant used, the scalar timeline's values), so it gives what it gives over the
+        whole run, without evaluating the timeline at every sample again in Python.
+        """
+        detected: list[float | None] = [a / 1e9 if a >= 0 else None for a in at_ns.tolist()]
+        samples = sorted({t for t in self.onset_ns[:, i].tolist() if t >= 0})
+        score = detection_metrics(detected, timeline, samples)
+        return ({"detection_delay_s": score.detection_delay_s, "false_alarm": score.false_alarm}, detected,
+                score.onset_s)
+
+
 # --- the batch loop --------------------------------------------------------------------------
 
 
@@ -1031,6 +1141,8 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, n: int
     limit = _no_limit(_pairs([s.plant.torque_limit for s in scenarios]))
     saturating = bool(np.isfinite(limit).any())
     metrics = _Metrics(_column([s.fault.fault_time for s in scenarios]), np.arange(n + 1, dtype=np.float64) * dt)
+    detection = _Detection(scenarios, dt)
+    u_prev: FloatArray | None = None  # the command held since the previous sample: what the detector is handed
     stops: dict[int, _Stop] = {}
     alive = np.ones(size, dtype=bool)
     x = x0.copy()
@@ -1064,6 +1176,7 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, n: int
         seg = inputs.segment(k0, k1)
         xs = np.empty((k1 - k0, 4, size))
         alpha_hats = np.empty((k1 - k0, 2, size))
+        seg_ns = seg.t_ns.tolist()
         for j in range(k1 - k0):
             k = k0 + j
             t = k * dt
@@ -1071,6 +1184,9 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, n: int
                          seg.qddot_ref[j], seg.compensation[j])
             prev_t = t
             y = x if seg.sensor_noise is None else x + seg.sensor_noise[j]
+            # the detector sees what detect_trace sees: this sample's measured state, the previous command
+            # (taken before the law runs again, so that no law can have reused the array it returned)
+            detection.update(seg_ns[j], y, u_prev)
             tr = trig_of(y[0:2]) if law.uses_model else None
             u = law.command(y[0:2], y[2:4], ref, tr)
             xs[j] = x
@@ -1083,6 +1199,7 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, n: int
                 if refused.any():
                     stop(refused, k, u, unsafe=True)
                 u = np.where(runaway | refused, 0.0, u)
+            u_prev = u
             if k == n:
                 break
             out = seg.alpha[j] * u
@@ -1110,10 +1227,12 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, n: int
                     out[:, bad] = 0.0
             x, output = xn, out
         metrics.add(k0, xs, alpha_hats, seg)
+        detection.add(seg)
         if not alive.any():
             break
 
     results = []
+    detected_ns = detection.detected_at_ns()
     for i in range(size):
         if i in stops:
             s = stops[i]
@@ -1121,7 +1240,9 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, n: int
         elif metrics.post_error[i]:
             results.append(BatchResult(controller, None, False, None, metrics.post_error[i]))
         else:
-            results.append(BatchResult(controller, metrics.report(i, controller), False, None))
+            keys, detected, onset = detection.scored(i, scenarios[i].fault, detected_ns[i])
+            results.append(BatchResult(controller, {**metrics.report(i, controller), **keys}, False, None,
+                                       detected_at_s=detected, fault_onset_s=onset))
     return results
 
 
@@ -1129,16 +1250,20 @@ def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
                    chunk: int = DEFAULT_CHUNK) -> list[BatchResult]:
     """Run every scenario with the named controller, vectorised over the runs; results in the input order.
 
-    What ``result_report(simulate(s, controller), s.fault.fault_time)`` gives for each, or where
-    and why ``simulate`` stops it (see the module docstring). Runs are grouped by (dt, number
-    of steps) and advanced at most ``chunk`` at a time; :class:`ConfigError` for an unknown
-    controller or a chunk below 1.
+    What ``result_report(simulate(s, controller), s.fault.fault_time)`` and ``detection_report``
+    give for each, or where and why ``simulate`` stops it (see the module docstring). Runs are
+    grouped by (dt, number of steps) and advanced at most ``chunk`` at a time, each group with
+    one fault detector per distinct detector tuning; :class:`ConfigError` for an unknown
+    controller, a chunk below 1, or a detector that cannot run at its run's dt.
     """
     if controller not in CONTROLLER_NAMES:
         raise ConfigError(f"controller: unknown name {controller!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
     if chunk < 1:
         raise ConfigError(f"chunk: {chunk}; expected at least 1 run per chunk")
     start = time.perf_counter()
+    nominal = ArmModel(ArmParams())
+    for params, dt in {(s.detector.params, s.plant.dt) for s in scenarios}:
+        FaultDetector([nominal], params, dt)  # a detector that cannot run at its dt: ConfigError before any run
     groups: dict[tuple[float, int], list[int]] = {}
     for i, s in enumerate(scenarios):
         groups.setdefault((s.plant.dt, s.steps), []).append(i)

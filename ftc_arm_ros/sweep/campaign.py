@@ -28,7 +28,9 @@ import numpy as np
 import yaml
 
 from ..core import rosyaml
+from ..core.arm import ArmModel
 from ..core.config import Scenario, _refuse_integers, default_config_path, scenario_from_mapping, section_node
+from ..core.detector import FaultDetector
 from ..core.errors import ConfigError
 from ..core.metrics import TIME_SLACK
 from ..core.params import CONTROLLER_NAMES, NODE_PARAMS, ParamSpec, validate
@@ -274,13 +276,16 @@ def run_document(base: Document, values: Mapping[str, Any], controller: str) -> 
 def build_scenario(document: Document, run_id: str) -> Scenario:
     """The scenario of one run, or :class:`ConfigError` (a per-run refusal).
 
-    Besides the config checks: a fault after the last sample leaves the metrics no window.
+    Besides the config checks: a fault after the last sample leaves the metrics no window, and
+    the fault detector must be able to run at the plant's dt (``FaultDetector`` refuses a filter
+    above the Nyquist frequency), as ``ftc_arm sim`` needs it to.
     """
     scenario = scenario_from_mapping(document, run_id, ros_typed=True)
     t_f, end = scenario.fault.fault_time, scenario.steps * scenario.plant.dt
     if t_f - TIME_SLACK > end:
         raise ConfigError(f"fault_injector.fault_time: {t_f:g} s is after the end of the run ({end:g} s): "
                           "the metrics have no post-fault window")
+    FaultDetector([ArmModel(scenario.detector.arm)], scenario.detector.params, scenario.plant.dt)  # or ConfigError
     return scenario
 
 

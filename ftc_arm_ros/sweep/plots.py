@@ -9,8 +9,8 @@ The only module of :mod:`ftc_arm_ros.sweep` that imports matplotlib; like
   the same colour scale (logarithmic when it spans 30x or more). A list value (e.g. alpha_fault
   [0.5, 0.7]) is an axis label, in the grid's order; a cell without a completed run is grey,
   marked with its diverged count.
-- ``distribution_<metric>.png`` for rmse_q, peak_q and alpha_settling_s (one panel per joint):
-  a box plot per controller of the completed runs that have the value.
+- ``distribution_<metric>.png`` for rmse_q, peak_q, alpha_settling_s and detection_delay_s (one
+  panel per joint): a box plot per controller of the completed runs that have the value.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ DISTRIBUTION_METRICS: dict[str, tuple[str, ...]] = {
     "rmse_q": ("rmse_q",),
     "peak_q": ("peak_q",),
     "alpha_settling_s": ("alpha_settling_s_1", "alpha_settling_s_2"),
+    "detection_delay_s": ("detection_delay_s_1", "detection_delay_s_2"),
 }
 LABELS = {
     "rmse_q": "RMSE(q) after t_f, rad",
@@ -43,6 +44,8 @@ LABELS = {
     "ss_mae_q": "SS MAE(q), rad",
     "alpha_settling_s_1": "alpha_hat_1 settling time after t_f, s",
     "alpha_settling_s_2": "alpha_hat_2 settling time after t_f, s",
+    "detection_delay_s_1": "actuator 1 fault detected after its onset, s",
+    "detection_delay_s_2": "actuator 2 fault detected after its onset, s",
 }
 ANNOTATE_CELLS = 144
 """Cells up to which each heat-map cell shows its value."""

@@ -34,10 +34,17 @@ SCALAR_METRICS = ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q")
 JOINT_METRICS = ("rmse_q_joint", "rmse_qdot_joint", "peak_q_joint", "ss_mae_q_joint")
 TIME_METRICS = ("exec_time_s",)
 ESTIMATION_METRICS = ("alpha_settling_s", "alpha_mae", "alpha_rel_mae_pct")
-METRIC_KEYS = (*SCALAR_METRICS, *JOINT_METRICS, *TIME_METRICS, *ESTIMATION_METRICS)
-"""The keys of ``core.simulation.result_report`` (but ``controller``, a column of its own), in its order."""
-LIST_METRICS = frozenset((*JOINT_METRICS, *ESTIMATION_METRICS))
+DETECTION_METRICS = ("detection_delay_s", "false_alarm")
+METRIC_KEYS = (*SCALAR_METRICS, *JOINT_METRICS, *TIME_METRICS, *ESTIMATION_METRICS, *DETECTION_METRICS)
+"""The keys of ``core.simulation.result_report`` (but ``controller``, a column of its own), in its order,
+then those of ``core.simulation.detection_report``."""
+LIST_METRICS = frozenset((*JOINT_METRICS, *ESTIMATION_METRICS, "detection_delay_s"))
 """Per-joint lists: two columns each, ``_1`` and ``_2``."""
+FLAG_METRICS = frozenset(("false_alarm",))
+"""Booleans (``true``/``false``): read back as 1.0 / 0.0, summarised as a rate, not as statistics."""
+DETECTION_TIMES = ("detected_at_s", "fault_onset_s")
+"""Per joint, a :class:`~ftc_arm_ros.core.batch.BatchResult`'s detection and fault onset times (not
+report keys): what tells a missed fault (an onset, no detection) from an early detection."""
 JOINTS = 2
 
 
@@ -49,13 +56,23 @@ def metric_columns() -> list[str]:
     return out
 
 
+def detection_columns() -> list[str]:
+    """The detection-time columns of results.csv, after the metrics: ``detected_at_s_1`` .. ``fault_onset_s_2``."""
+    return [f"{key}_{j + 1}" for key in DETECTION_TIMES for j in range(JOINTS)]
+
+
+def summary_columns() -> list[str]:
+    """The metric columns summary.json gives statistics of: every one but the flags."""
+    return [c for c in metric_columns() if c not in FLAG_METRICS]
+
+
 TAIL_COLUMNS = ("diverged", "stopped_at_s", "reason")
 
 
 def header(campaign: Campaign) -> list[str]:
-    """results.csv's columns: run_id, controller, the varied parameters, the metrics, the run's outcome."""
+    """results.csv's columns: run_id, controller, the varied parameters, the metrics, detection times, the outcome."""
     return ["run_id", "controller", *(c for v in campaign.varied for c in v.columns()),
-            *metric_columns(), *TAIL_COLUMNS]
+            *metric_columns(), *detection_columns(), *TAIL_COLUMNS]
 
 
 def cell(value: Any) -> str:
@@ -87,6 +104,21 @@ def metric_cells(report: Mapping[str, Any] | None) -> list[str]:
         else:
             out.append(cell(value))
     return out
+
+
+def detection_cells(detected_at_s: Sequence[float | None] | None, fault_onset_s: Sequence[float | None] | None
+                    ) -> list[str]:
+    """The cells of :func:`detection_columns` (blank where the engine gave none)."""
+    return [*value_cells(detected_at_s, JOINTS), *value_cells(fault_onset_s, JOINTS)]
+
+
+def _number(text: str) -> float:
+    """A metric cell as a float: blank is NaN, ``true``/``false`` are 1.0 / 0.0."""
+    if not text:
+        return math.nan
+    if text in ("true", "false"):
+        return 1.0 if text == "true" else 0.0
+    return float(text)
 
 
 @contextlib.contextmanager
@@ -174,7 +206,7 @@ STATUS_COMPLETED, STATUS_DIVERGED, STATUS_REFUSED = 0, 1, 2
 
 @dataclass
 class ControllerColumns:
-    """One controller's rows of results.csv, column by column (bounded: 8 bytes a number)."""
+    """One controller's rows of results.csv, column by column (bounded: 8 bytes a number; a flag 1.0 / 0.0)."""
 
     points: array[int] = field(default_factory=lambda: array("q"))
     status: array[int] = field(default_factory=lambda: array("b"))
@@ -189,7 +221,7 @@ class ControllerColumns:
 
 def read_results(path: Path) -> dict[str, ControllerColumns]:
     """results.csv back, per controller (in the campaign's order of first appearance), streamed."""
-    columns = metric_columns()
+    columns = [*metric_columns(), *detection_columns()]
     out: dict[str, ControllerColumns] = {}
     with path.open(newline="", encoding="utf-8") as f:
         reader = csv.reader(f)
@@ -211,7 +243,7 @@ def read_results(path: Path) -> dict[str, ControllerColumns]:
                 status = STATUS_COMPLETED
             data.status.append(status)
             for c, i in zip(columns, index, strict=True):
-                data.metrics[c].append(float(row[i]) if row[i] else math.nan)
+                data.metrics[c].append(_number(row[i]))
     return out
 
 
@@ -229,22 +261,52 @@ def _stats(values: np.ndarray[Any, np.dtype[np.float64]]) -> dict[str, Any]:
             "n": int(have.size), "missing": int(values.size - have.size)}
 
 
+def _rate(count: int, of: int) -> float | None:
+    return count / of if of else None
+
+
+def detection_summary(cols: ControllerColumns) -> dict[str, Any]:
+    """summary.json's ``detection`` of one controller, over its completed runs that have detection results.
+
+    ``false_alarm_rate``: the share of those runs with a false alarm. An actuator is *faulted* when
+    its fault onset lies within the run; ``missed_rate``: the share of faulted actuators never
+    detected (all joints; ``missed_rate_joint`` per joint). ``detection_delay_s``: per joint, the
+    median, p95 and worst delay of the detections that came after the onset (as in ``metrics``).
+    """
+    flag = cols.values("false_alarm")
+    judged = ~np.isnan(flag)
+    runs = int(np.count_nonzero(judged))
+    false_alarms = int(np.count_nonzero(flag[judged] == 1.0))
+    faulted, missed = [], []
+    for j in range(1, JOINTS + 1):
+        onset = ~np.isnan(cols.values(f"fault_onset_s_{j}")) & judged
+        faulted.append(int(np.count_nonzero(onset)))
+        missed.append(int(np.count_nonzero(onset & np.isnan(cols.values(f"detected_at_s_{j}")))))
+    return {
+        "runs": runs, "false_alarms": false_alarms, "false_alarm_rate": _rate(false_alarms, runs),
+        "faulted": faulted, "missed": missed, "missed_rate": _rate(sum(missed), sum(faulted)),
+        "missed_rate_joint": [_rate(m, f) for m, f in zip(missed, faulted, strict=True)],
+        "detection_delay_s": [_stats(cols.values(f"detection_delay_s_{j}")) for j in range(1, JOINTS + 1)],
+    }
+
+
 WORST = "max: every metric is an error or a time, lower is better (docs/campaigns.md)"
 
 
 def summary(campaign: Campaign, data: Mapping[str, ControllerColumns]) -> dict[str, Any]:
-    """summary.json: per controller the run counts, the failure rate and each metric's median, p95 and worst.
+    """summary.json: per controller the run counts, the failure rate, each metric's median, p95 and worst.
 
     Statistics are over the completed runs that have the value; ``missing`` counts completed runs
-    without it (a settling time never reached, a relative error of a stuck joint).
-    ``failure_rate`` = diverged / (runs - refused): of the runs that ran, those that diverged.
+    without it (a settling time never reached, a relative error of a stuck joint, a fault never
+    detected). ``failure_rate`` = diverged / (runs - refused): of the runs that ran, those that
+    diverged. ``detection``: the detector's false-alarm and missed rates (:func:`detection_summary`).
     """
     per: dict[str, Any] = {}
     for controller in campaign.controllers:
         cols = data.get(controller)
         if cols is None:
             per[controller] = {"runs": 0, "completed": 0, "diverged": 0, "refused": 0, "failure_rate": None,
-                               "metrics": {}}
+                               "metrics": {}, "detection": None}
             continue
         status = np.frombuffer(cols.status, dtype=np.int8)
         runs = int(status.size)
@@ -254,7 +316,8 @@ def summary(campaign: Campaign, data: Mapping[str, ControllerColumns]) -> dict[s
         per[controller] = {
             "runs": runs, "completed": runs - diverged - refused, "diverged": diverged, "refused": refused,
             "failure_rate": diverged / ran if ran else None,
-            "metrics": {c: _stats(cols.values(c)) for c in metric_columns()},
+            "metrics": {c: _stats(cols.values(c)) for c in summary_columns()},
+            "detection": detection_summary(cols),
         }
     done = sum(v["runs"] for v in per.values())
     return {"fingerprint": campaign.fingerprint, "runs": campaign.runs, "done": done,

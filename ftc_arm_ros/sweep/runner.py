@@ -20,8 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..core.arm import ArmModel
 from ..core.batch import BatchResult, simulate_batch
 from ..core.config import Scenario
+from ..core.detector import detect_trace, detection_metrics
 from ..core.errors import ConfigError, MetricsError, SimulationError
 from ..core.simulation import result_report, simulate
 from .campaign import Campaign, Document, build_scenario, render_params, run_document
@@ -32,6 +34,7 @@ from .results import (
     SUMMARY_JSON,
     ResultsFile,
     cell,
+    detection_cells,
     header,
     metric_cells,
     read_results,
@@ -51,10 +54,13 @@ Engine = Callable[[Sequence[Scenario], str], list[BatchResult]]
 
 
 def scalar_engine(scenarios: Sequence[Scenario], controller: str) -> list[BatchResult]:
-    """The reference engine: ``simulate`` and ``result_report`` one scenario at a time.
+    """The reference engine: ``simulate``, ``result_report`` and ``detection_report`` one scenario at a time.
 
     A diverged run is ``diverged=True``, ``stopped_at_s`` the sim time it stopped at, ``reason`` the
-    simulation's message.
+    simulation's message; like a run without metrics, it has no report and no detection (as the
+    batch engine). The detection keys are ``detection_report``'s, computed as it computes them
+    (``detect_trace``, then ``detection_metrics`` on the trace's samples), whose detection and
+    onset times are kept for the row too.
     """
     out: list[BatchResult] = []
     for scenario in scenarios:
@@ -70,7 +76,12 @@ def scalar_engine(scenarios: Sequence[Scenario], controller: str) -> list[BatchR
             out.append(BatchResult(controller=controller, report=None, diverged=False, stopped_at_s=None,
                                    reason=f"no metrics: {exc}"))
             continue
-        out.append(BatchResult(controller=controller, report=report, diverged=False, stopped_at_s=None, reason=""))
+        tr = result.trace
+        detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
+        scored = detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t])
+        report = {**report, "detection_delay_s": scored.detection_delay_s, "false_alarm": scored.false_alarm}
+        out.append(BatchResult(controller=controller, report=report, diverged=False, stopped_at_s=None, reason="",
+                               detected_at_s=list(detected), fault_onset_s=scored.onset_s))
     return out
 
 
@@ -99,25 +110,29 @@ def run_batch(task: BatchTask, engine: Engine) -> list[list[str]]:
     scenarios: list[Scenario] = []
     ran: list[int] = []
 
-    def row(i: int, report: dict[str, Any] | None, diverged: bool, stopped: float | None, reason: str) -> list[str]:
+    def row(i: int, result: BatchResult | None, reason: str) -> list[str]:
         run_id, values = task.runs[i]
         cells = [c for path, width in task.layout for c in value_cells(values[path], width)]
-        return [run_id, task.controller, *cells, *metric_cells(report), cell(diverged), cell(stopped),
-                _one_line(reason)]
+        if result is None:
+            outcome = [*metric_cells(None), *detection_cells(None, None), cell(False), cell(None)]
+        else:
+            stopped = None if result.stopped_at_s is None else float(result.stopped_at_s)
+            outcome = [*metric_cells(result.report), *detection_cells(result.detected_at_s, result.fault_onset_s),
+                       cell(bool(result.diverged)), cell(stopped)]
+        return [run_id, task.controller, *cells, *outcome, _one_line(reason)]
 
     for i, (run_id, values) in enumerate(task.runs):
         try:
             scenarios.append(build_scenario(run_document(task.base, values, task.controller), run_id))
             ran.append(i)
         except ConfigError as exc:
-            rows[i] = row(i, None, False, None, f"refused: {exc}")
+            rows[i] = row(i, None, f"refused: {exc}")
     if scenarios:
         results = engine(scenarios, task.controller)
         if len(results) != len(scenarios):
             raise SweepError(f"the engine returned {len(results)} results for {len(scenarios)} scenarios")
         for i, res in zip(ran, results, strict=True):
-            stopped = None if res.stopped_at_s is None else float(res.stopped_at_s)
-            rows[i] = row(i, res.report, bool(res.diverged), stopped, res.reason)
+            rows[i] = row(i, res, res.reason)
     return [r for r in rows if r is not None]
 
 
