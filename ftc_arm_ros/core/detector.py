@@ -183,11 +183,16 @@ def regressor(q: FloatArray, qdot: FloatArray, acc: FloatArray, kc: FloatArray) 
 
 
 def _dot(y: FloatArray, theta: FloatArray) -> FloatArray:
-    """Y . theta over the last axis: five terms added in order, the same floats for any batch size.
+    """Y . theta over the last axis: five terms added left to right, the same floats for any batch size.
 
-    (Not matmul or einsum, whose summation order and use of FMA may depend on the batch size.)
+    (Not matmul or einsum, whose summation order and use of FMA may depend on the batch size; and
+    not a reduction over the strided last axis, which costs 2.5 times as much at B = 1000.)
     """
-    out: FloatArray = np.add.reduce(y * theta, axis=-1)
+    p = y * theta
+    out: FloatArray = p[..., 0] + p[..., 1]  # left to right, as a reduction over 5 terms adds them
+    out += p[..., 2]
+    out += p[..., 3]
+    out += p[..., 4]
     return out
 
 
