@@ -41,11 +41,12 @@ def table(folder: Path) -> str:
     groups: dict[tuple[str, str], list[dict[str, str]]] = defaultdict(list)
     for r in rows(folder):
         groups[(r.get(PROFILE, "step"), r["controller"])].append(r)
-    lines = ["| profile | controller | runs | false alarms | missed (act. 1 / 2) | delay act. 1, ms (median / p95 / worst) "
-             "| delay act. 2, ms |", "|---|---|---|---|---|---|---|"]
+    lines = ["| profile | controller | runs | false alarms | missed (act. 1 / 2) "
+             "| delay act. 1, ms (median / p95 / worst) | delay act. 2, ms |", "|---|---|---|---|---|---|---|"]
     for (profile, controller), rs in groups.items():
         alarms = sum(r["false_alarm"] == "true" for r in rs)
-        missed, faulted, delays = [0, 0], [0, 0], [[], []]
+        missed, faulted = [0, 0], [0, 0]
+        delays: list[list[float]] = [[], []]
         for r in rs:
             for i in range(2):
                 onset, delay = _number(r[f"fault_onset_s_{i + 1}"]), _number(r[f"detection_delay_s_{i + 1}"])
