@@ -32,7 +32,7 @@ from ftc_arm_ros.analysis.report import bag_report
 from ftc_arm_ros.analysis.runs import series_from_bag, true_alpha
 from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.faults import FaultTimeline, step_fault
-from ftc_arm_ros.core.simulation import SimulationResult, result_report, simulate
+from ftc_arm_ros.core.simulation import SimulationResult, detection_report, result_report, simulate
 from ftc_arm_ros.nodes.bag_recorder import TYPESTORE, BagRecorder
 from ftc_arm_ros.nodes.qos import LATCHED_QOS
 
@@ -244,8 +244,9 @@ def test_ros2_bag_record_style_bag_gives_the_same_metrics(tmp_path: Path, paper:
     assert not np.array_equal(late[k_fault], tr.alpha[k_fault])  # without the schedule: 3 steps late
     np.testing.assert_array_equal(late[k_fault + LATE_STEPS:], tr.alpha[k_fault + LATE_STEPS:])
 
-    core = result_report(result, paper.fault.fault_time)
+    core = {**result_report(result, paper.fault.fault_time), **detection_report(result, paper)}
     for data in (sim, wall):
+        assert data.detections is None  # no fault_detector in this graph: the rule is replayed on the bag
         ours = bag_report(data, "ftc", paper.fault.fault_time)
         assert ours.keys() == core.keys()
         for key in core.keys() - {"controller", "exec_time_s"}:

@@ -35,9 +35,10 @@ from .conftest import PAPER_YAML, params, stop_processes
 
 pytestmark = pytest.mark.graph
 
-WORST = ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector", "bag_recorder")
+WORST = ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector", "fault_detector", "bag_recorder")
 """The plant first and the recorder last: the order that lost steps before the gates."""
-ORDERS = [WORST, *(tuple(random.Random(seed).sample(NODE_EXECUTABLES, 5)) for seed in (1, 2))]
+ORDERS = [WORST, *(tuple(random.Random(seed).sample(NODE_EXECUTABLES, len(NODE_EXECUTABLES))) for seed in (1, 2))]
+assert all(sorted(order) == sorted(NODE_EXECUTABLES) for order in ORDERS)
 
 
 def assert_bag_equals_sim(bag: Path, config: Path, controller: str, namespace: str | None = None) -> None:
@@ -83,7 +84,7 @@ def _wait_for_end(procs: dict[str, subprocess.Popen[bytes]], logs: Path, timeout
         rclpy.try_shutdown(context=context)
 
 
-@pytest.mark.parametrize("order", ORDERS, ids=["-".join(n.split("_")[0] for n in o) for o in ORDERS])
+@pytest.mark.parametrize("order", ORDERS, ids=["-".join(n.split("_")[-1] for n in o) for o in ORDERS])
 def test_a_graph_started_by_hand_in_any_order_records_every_step(tmp_path: Path, order: tuple[str, ...]) -> None:
     procs: dict[str, subprocess.Popen[bytes]] = {}
     try:

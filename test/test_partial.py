@@ -19,7 +19,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
-from ftc_arm_ros.analysis.tables import table2, table3
+from ftc_arm_ros.analysis.tables import detection_table, table2, table3
 from ftc_arm_ros.cli import main
 from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import Trace, simulate
@@ -138,7 +138,8 @@ def test_a_run_killed_half_way_is_analysed_but_marked_incomplete(runs: dict[str,
     # the tables (metrics.json of --plots holds the same report as --json: not drawn here, for speed)
     code, out, err = metrics(capsys, str(bag), "--controller", "ftc", "--config", str(runs["config"]))
     assert code == 0
-    table3_text, table2_text = out.split("\n\n")
+    table3_text, table2_text, detection_text = out.split("\n\n")
+    assert detection_text.startswith("Fault detection")
     mark = "INCOMPLETE Proposed FTC: data covers 0.000-2.000 s of 4 s"
     assert mark in table3_text.splitlines()[-1] and mark in table2_text.splitlines()[-1]
 
@@ -168,9 +169,10 @@ def test_a_whole_run_is_complete_and_prints_as_before(runs: dict[str, Any], tmp_
     assert rep["span_s"] == pytest.approx([0.0, DURATION], abs=1e-12)
     code, out, err = metrics(capsys, str(bag), "--controller", "ftc", "--config", str(runs["config"]))
     assert code == 0 and err == "" and "INCOMPLETE" not in out
-    # the tables of a report without the new keys are what was printed before they existed
+    # the tables of a report without the coverage keys are what was printed before they existed,
+    # then the detector's line
     old = {k: v for k, v in rep.items() if k not in COVERAGE_KEYS}
-    assert out == f"{table3([old])}\n\n{table2(old)}\n"
+    assert out == f"{table3([old])}\n\n{table2(old)}\n\n{detection_table([old])}\n"
 
 
 def test_a_recovery_is_reported_even_when_the_analysis_then_fails(runs: dict[str, Any], tmp_path: Path,

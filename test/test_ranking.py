@@ -36,7 +36,7 @@ def scenario() -> Scenario:
 def runs(scenario: Scenario) -> dict[str, tuple[dict[str, Any], float]]:
     """Each method's Table 3 report (t >= t_f) and chattering figure (N m/s) on the paper scenario."""
     out = {}
-    for name in CONTROLLER_NAMES:
+    for name in TABLE3:  # the paper's five; ftc_rls is beyond the paper (docs/estimator.md)
         res = simulate(scenario, name)
         rep = result_report(res, scenario.fault.fault_time)
         out[name] = (rep, total_variation_rate(res.trace.u, scenario.duration))
@@ -48,7 +48,8 @@ def _ranked(values: dict[str, float]) -> tuple[str, ...]:
 
 
 def test_the_five_methods_are_all_ranked() -> None:
-    assert sorted(OURS) == sorted(PAPERS) == sorted(CONTROLLER_NAMES) == sorted(TABLE3)
+    assert sorted(OURS) == sorted(PAPERS) == sorted(TABLE3)
+    assert set(TABLE3) <= set(CONTROLLER_NAMES)
 
 
 def test_our_rmse_q_after_the_fault_ranks_as_the_readme_says(runs: dict[str, tuple[dict[str, Any], float]]) -> None:

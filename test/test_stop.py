@@ -22,6 +22,7 @@ from typing import Any
 import pytest
 import yaml
 
+from ftc_arm_ros.bringup import NODE_EXECUTABLES
 from ftc_arm_ros.graph import executable
 from ftc_arm_ros.nodes.lifecycle import PARENT_PID_ENV
 
@@ -113,7 +114,7 @@ def test_a_stopped_run_leaves_no_node_running_and_a_closed_bag(how: str, tmp_pat
     with _run(_config(tmp_path, LONG_S), out, log, ignore_sigint="ignored" in how) as proc:
         _wait_stepping(proc, out, log)
         nodes = _nodes_of(proc.pid)
-        assert len(nodes) == 5, f"expected the five node processes, found {nodes}"
+        assert len(nodes) == len(NODE_EXECUTABLES), f"expected one process per node, found {nodes}"
         proc.send_signal(sig)
         code = proc.wait(timeout=WAIT_S)
         left = _wait_gone(proc.pid)
@@ -143,8 +144,7 @@ def test_a_second_run_on_the_same_domain_and_namespace_is_refused(tmp_path: Path
         assert len(error) == 1, second.stderr
         assert " already runs " in error[0], f"refused for another reason than the other graph:\n{second.stderr}"
         named = set(re.findall(r"(/\w+)[,:]", error[0].split(" already runs ", 1)[1].split(": a second", 1)[0] + ":"))
-        ours = {"/arm_plant", "/ftc_controller", "/trajectory_generator", "/fault_injector", "/bag_recorder",
-                "/ftc_arm_run"}
+        ours = {f"/{name}" for name in NODE_EXECUTABLES} | {"/ftc_arm_run"}
         assert named and named <= ours, error[0]  # the other graph's nodes, as discovery had found them
         domain = int(os.environ["ROS_DOMAIN_ID"])
         assert f"ROS_DOMAIN_ID {domain}" in error[0]

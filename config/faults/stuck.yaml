@@ -63,6 +63,16 @@
     smc_k2: [20.0, 20.0]
     smc_power: 0.3
     smc_boundary: 0.002
+    # ftc_rls, beyond the paper (docs/estimator.md): a least-squares alpha_hat with covariance
+    # resetting, and an integral disturbance estimate; same lambda, ks and gamma as ftc.
+    rls_bandwidth: 300.0
+    rls_weight: 1.0
+    rls_forgetting_time: 2.0
+    rls_bias_variance: 1.0
+    rls_reset_ratio: 0.05
+    rls_reset_floor: 0.05
+    rls_reset_steps: 2
+    integral_gain: [10000.0, 1000.0]
 
 /**/fault_injector:
   ros__parameters:
@@ -70,6 +80,21 @@
     alpha_fault: [1.0, 1.0]          # the free joint stays healthy
     fault_time: 4.0
     stuck_joints: [0, 1]             # 1 = stuck
+
+# Beyond the paper: fault detection and isolation (docs/detection.md). It learns the healthy
+# arm over learning_time, then flags an actuator that delivers less than alpha_threshold of
+# its command for hold_time. Its model is the controller's nominal one.
+/**/fault_detector:
+  ros__parameters:
+    alpha_threshold: 0.85
+    residual_floor: 0.05             # N m
+    hold_time: 0.03                  # s
+    learning_time: 2.0               # s
+    filter_bandwidth: 50.0           # rad/s
+    link_masses: [1.0, 0.8]
+    link_lengths: [0.5, 0.4]
+    gravity: 9.81
+    coriolis: consistent
 
 /**/bag_recorder:
   ros__parameters:
