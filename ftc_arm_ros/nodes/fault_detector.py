@@ -20,7 +20,9 @@ starts a new run: the detector learns the healthy arm again.
 
 from __future__ import annotations
 
+import os
 from collections import OrderedDict
+from contextlib import suppress
 from math import isfinite
 from typing import Any
 
@@ -43,6 +45,10 @@ from .qos import STATUS_QOS, STEP_QOS
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
 GAP_STATES = 100
 """States waiting for one missing command before the detector gives up on that interval."""
+NICENESS = 10
+"""The detector process yields the CPU to the plant, the controller and the recorder: nothing waits
+for it, and it catches up from the writers' history. On a loaded 2-CPU host, the recorder falling
+behind the plant is what a crash of the plant can cost steps of (docs/detection.md)."""
 PENDING_LIMIT = 1000
 """States or commands kept while their partner has not arrived (1 s at 1 kHz); older ones go."""
 
@@ -228,7 +234,9 @@ class FaultDetectorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console script ``fault_detector``."""
+    """Console script ``fault_detector``, at a lower CPU priority than the loop it watches."""
+    with suppress(OSError):  # not allowed here: run at the usual priority
+        os.nice(NICENESS)
     return run_node(FaultDetectorNode, args)
 
 
