@@ -38,7 +38,7 @@ from ..core.params import DETECTOR_PARAMS, ParamValue
 from ..core.stamps import stamp_ns
 from .diagnostics import diagnostic, diagnostics_publisher
 from .drops import DropCounter
-from .lifecycle import run_node
+from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
 from .qos import STATUS_QOS, STEP_QOS
 
@@ -88,7 +88,7 @@ class FaultDetectorNode(Node):
         """The stamp of the last state handed to the detector."""
         self._first: tuple[int, tuple[float, float, float, float]] | None = None
         """The run's first state, until the second one gives the sample period."""
-        self._published: tuple[tuple[int, int], ...] | None = None
+        self._published: tuple[int, ...] | None = None
         self._status_pub = self.create_publisher(DiagnosticArray, topics.DETECTOR_STATUS, STATUS_QOS)
         # Transient-local readers, as the recorder's: a late match fetches the steps it missed from
         # the writers' history, so no interval is lost (a volatile writer, e.g. a bag replay, is
@@ -169,7 +169,7 @@ class FaultDetectorNode(Node):
                         self.detector.skip()
                     else:
                         self._first = None
-            self._take(min(self._states), u)
+            self._take(next(iter(self._states)), u)  # arrival order is stamp order (one writer)
 
     def _take(self, t_ns: int, u: tuple[float, float] | None) -> None:
         x = self._states.pop(t_ns)
@@ -217,9 +217,8 @@ class FaultDetectorNode(Node):
 
     def _publish(self, force: bool = False) -> None:
         """The status on fault_detector/status when a level or a detection changed."""
-        current = self.statuses()
-        key = () if current is None else tuple((s.level, -1 if s.detected_at is None else round(s.detected_at * 1e9))
-                                               for s in current)
+        det = self.detector
+        key = () if det is None else (*det.level[0].tolist(), *det.detected_at_ns[0].tolist())  # cheap, every sample
         if not force and key == self._published:
             return
         self._published = key
@@ -227,6 +226,14 @@ class FaultDetectorNode(Node):
         if self._last_ns is not None:
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self._last_ns, 1_000_000_000)
         self._status_pub.publish(msg)
+
+    def close(self) -> None:
+        """Say what the run gave the detector and what it declared (run_node calls this at the end)."""
+        current = self.statuses()
+        verdict = "no state pair yet" if current is None else "; ".join(
+            f"{name}: {s.message}" for name, s in zip(topics.JOINT_NAMES, current, strict=True))
+        closing_logger(self).info(f"{self.samples} samples, {self.gaps} skipped intervals, "
+                                  f"{self.drops.total} inputs dropped; {verdict}")
 
     def diagnostics(self) -> list[DiagnosticStatus]:
         """Per-actuator statuses and dropped inputs, for /diagnostics."""
