@@ -99,7 +99,7 @@ from numpy.typing import NDArray
 
 from .arm import ArmModel, ArmParams
 from .config import ControllerConfig, Scenario
-from .detector import DetectorParams, FaultDetector, detection_metrics
+from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics
 from .errors import ConfigError
 from .faults import PROFILES, FaultTimeline
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
@@ -1261,9 +1261,8 @@ def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
     if chunk < 1:
         raise ConfigError(f"chunk: {chunk}; expected at least 1 run per chunk")
     start = time.perf_counter()
-    nominal = ArmModel(ArmParams())
     for params, dt in {(s.detector.params, s.plant.dt) for s in scenarios}:
-        FaultDetector([nominal], params, dt)  # a detector that cannot run at its dt: ConfigError before any run
+        check_sample_period(params, dt)  # a detector that cannot run at its dt: ConfigError before any run
     groups: dict[tuple[float, int], list[int]] = {}
     for i, s in enumerate(scenarios):
         groups.setdefault((s.plant.dt, s.steps), []).append(i)

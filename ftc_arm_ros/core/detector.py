@@ -70,7 +70,6 @@ if TYPE_CHECKING:  # only for the annotation: simulation imports this module
     from .simulation import Trace
 
 IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
 
 OK, WARN, ERROR = 0, 1, 2
 """The levels of :attr:`FaultDetector.level` (those of diagnostic_msgs/DiagnosticStatus)."""
@@ -78,7 +77,7 @@ N_PARAMS = 5
 """Base parameters theta = (a, b, d, g1, g2)."""
 SETTLE_TIME_CONSTANTS = 5.0
 """Filter time constants learning must last at least: the start-up transient is then below 1 %."""
-_SNAPSHOT_VERSION = 1
+_SNAPSHOT_VERSION = 2
 
 
 class DetectorError(FtcArmError, ValueError):
@@ -207,26 +206,40 @@ class ActuatorStatus(NamedTuple):
     message: str
 
 
+def hold_steps(hold_time: float, dt: float) -> int:
+    """The consecutive failing samples a detection needs (the 1e-9 keeps 0.07 s / 0.01 s at 7)."""
+    return max(1, math.ceil(hold_time / dt - 1e-9))
+
+
+def check_sample_period(params: DetectorParams, dt: object) -> float:
+    """``dt`` as the detector's sample period, or :class:`ConfigError`.
+
+    It must be finite, > 0, and slow enough for ``params.filter_bandwidth`` (below the Nyquist
+    frequency pi / dt): the one check the constructor, the batch engine and a campaign make.
+    """
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not (math.isfinite(dt) and dt > 0.0):
+        raise ConfigError(f"fault_detector.dt: {dt!r}; expected the sample period in s, finite and > 0")
+    if params.filter_bandwidth * dt > math.pi:
+        raise ConfigError(
+            f"fault_detector.filter_bandwidth: {params.filter_bandwidth:g} rad/s is above the Nyquist "
+            f"frequency pi / dt = {math.pi / dt:g} rad/s of samples every {dt:g} s: the filter would pass "
+            "the differentiated noise; use a bandwidth well below it")
+    return float(dt)
+
+
 class FaultDetector:
     """The detector of B runs stepped together (B = 1 for one run or a node); see the module doc."""
 
     def __init__(self, nominal: Sequence[ArmModel], params: DetectorParams, dt: float) -> None:
         if len(nominal) == 0:
             raise ConfigError("fault_detector: no nominal model given; expected one ArmModel per run")
-        if isinstance(dt, bool) or not isinstance(dt, int | float) or not (math.isfinite(dt) and dt > 0.0):
-            raise ConfigError(f"fault_detector.dt: {dt!r}; expected the sample period in s, finite and > 0")
-        if params.filter_bandwidth * dt > math.pi:
-            raise ConfigError(
-                f"fault_detector.filter_bandwidth: {params.filter_bandwidth:g} rad/s is above the Nyquist "
-                f"frequency pi / dt = {math.pi / dt:g} rad/s of samples every {dt:g} s: the filter would pass "
-                "the differentiated noise; use a bandwidth well below it")
         self.params = params
-        self.dt = float(dt)
+        self.dt = check_sample_period(params, dt)
         self.batch = len(nominal)
         base = [base_parameters(m) for m in nominal]
         self._theta_nom: FloatArray = np.array([t for t, _ in base], dtype=float)
         self._kc: FloatArray = np.array([k for _, k in base], dtype=float)
-        self.hold_steps = max(1, math.ceil(params.hold_time / self.dt - 1e-9))
+        self.hold_steps = hold_steps(params.hold_time, self.dt)
         self._learning_ns = round(params.learning_time * 1e9)
         self._reset()
 
@@ -245,12 +258,10 @@ class FaultDetector:
         self._learned = self._learning_ns == 0
         self._theta_hat: FloatArray = np.repeat(self._theta_nom[:, None, :], 2, axis=1)
         self._count: IntArray = np.zeros((b, 2), dtype=np.int64)
-        self._detected: BoolArray = np.zeros((b, 2), dtype=bool)
         self._detected_at_ns: IntArray = np.full((b, 2), -1, dtype=np.int64)
         self._level: IntArray = np.zeros((b, 2), dtype=np.int64)
         self._alpha: FloatArray = np.full((b, 2), np.nan)
         self._residual: FloatArray = np.full((b, 2), np.nan)
-        self._threshold: FloatArray = np.full((b, 2), np.nan)
 
     # --- inputs --------------------------------------------------------------------------------
 
@@ -344,16 +355,15 @@ class FaultDetector:
         count += 1
         count *= failing
         new = count >= self.hold_steps  # only a failing actuator counts at all
-        new &= ~self._detected
+        new &= self._detected_at_ns < 0
         np.copyto(self._detected_at_ns, t_ns, where=new)
-        self._detected |= new
         level = failing.astype(np.int64)  # WARN = 1
-        np.copyto(level, ERROR, where=self._detected)
+        np.copyto(level, ERROR, where=self._detected_at_ns >= 0)
         self._level = level
         alpha = np.full_like(uf, np.nan)
         np.divide(tau_hat, uf, out=alpha, where=magnitude > p.residual_floor)
         self._alpha = alpha
-        self._residual, self._threshold = residual, threshold
+        self._residual = residual
 
     # --- outputs -------------------------------------------------------------------------------
 
@@ -376,11 +386,6 @@ class FaultDetector:
     def residual(self) -> FloatArray:
         """(B, 2): the latest residual uf - tau_hat in N m (NaN before the first test)."""
         return self._residual.copy()
-
-    @property
-    def threshold(self) -> FloatArray:
-        """(B, 2): what the residual was compared with at the latest test, in N m (NaN before)."""
-        return self._threshold.copy()
 
     @property
     def theta_hat(self) -> FloatArray:
@@ -426,7 +431,7 @@ class FaultDetector:
             raise DetectorError(f"fault_detector.{fixed[0]}: cannot change while running (it shapes the learnt "
                                 "model); restart the detector with the new value")
         self.params = params
-        self.hold_steps = max(1, math.ceil(params.hold_time / self.dt - 1e-9))
+        self.hold_steps = hold_steps(params.hold_time, self.dt)
 
     def skip(self) -> None:
         """Forget the previous sample: the next one starts a new interval (a command was lost).
@@ -453,9 +458,9 @@ class FaultDetector:
             "learned": self._learned, "q_prev": self._q_prev.tolist(), "qdot_prev": self._qdot_prev.tolist(),
             "yf": self._yf.tolist(), "uf": self._uf.tolist(), "a": self._a.tolist(), "c": self._c.tolist(),
             "theta_hat": self._theta_hat.tolist(), "count": self._count.tolist(),
-            "detected": self._detected.tolist(), "detected_at_ns": self._detected_at_ns.tolist(),
+            "detected_at_ns": self._detected_at_ns.tolist(),
             "level": self._level.tolist(), "estimated_alpha": floats(self._alpha),
-            "residual": floats(self._residual), "threshold": floats(self._threshold),
+            "residual": floats(self._residual),
         }
 
     def restore(self, state: Mapping[str, Any]) -> None:
@@ -484,10 +489,9 @@ class FaultDetector:
                 "_yf": arr("yf", (b, 2, N_PARAMS)), "_uf": arr("uf", (b, 2)),
                 "_a": arr("a", (b, 2, N_PARAMS, N_PARAMS)), "_c": arr("c", (b, 2, N_PARAMS)),
                 "_theta_hat": arr("theta_hat", (b, 2, N_PARAMS)),
-                "_count": arr("count", (b, 2), np.int64), "_detected": arr("detected", (b, 2), bool),
+                "_count": arr("count", (b, 2), np.int64),
                 "_detected_at_ns": arr("detected_at_ns", (b, 2), np.int64), "_level": arr("level", (b, 2), np.int64),
                 "_alpha": arr("estimated_alpha", (b, 2)), "_residual": arr("residual", (b, 2)),
-                "_threshold": arr("threshold", (b, 2)),
             }
             t0, prev = state["t0_ns"], state["prev_t_ns"]
             scalars = {"_t0_ns": None if t0 is None else int(t0), "_prev_t_ns": None if prev is None else int(prev),
@@ -568,5 +572,6 @@ def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeli
 
 __all__ = [
     "ERROR", "OK", "WARN", "ActuatorStatus", "DetectionMetrics", "DetectorError", "DetectorParams",
-    "FaultDetector", "base_parameters", "detect_series", "detect_trace", "detection_metrics", "regressor",
+    "FaultDetector", "base_parameters", "check_sample_period", "detect_series", "detect_trace", "detection_metrics",
+    "hold_steps", "regressor",
 ]

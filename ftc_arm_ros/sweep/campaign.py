@@ -28,9 +28,8 @@ import numpy as np
 import yaml
 
 from ..core import rosyaml
-from ..core.arm import ArmModel
 from ..core.config import Scenario, _refuse_integers, default_config_path, scenario_from_mapping, section_node
-from ..core.detector import FaultDetector
+from ..core.detector import check_sample_period
 from ..core.errors import ConfigError
 from ..core.metrics import TIME_SLACK
 from ..core.params import CONTROLLER_NAMES, NODE_PARAMS, ParamSpec, validate
@@ -285,7 +284,7 @@ def build_scenario(document: Document, run_id: str) -> Scenario:
     if t_f - TIME_SLACK > end:
         raise ConfigError(f"fault_injector.fault_time: {t_f:g} s is after the end of the run ({end:g} s): "
                           "the metrics have no post-fault window")
-    FaultDetector([ArmModel(scenario.detector.arm)], scenario.detector.params, scenario.plant.dt)  # or ConfigError
+    check_sample_period(scenario.detector.params, scenario.plant.dt)
     return scenario
 
 
