@@ -36,14 +36,13 @@ def bag_detection(data: BagData, run: RunSeries) -> dict[str, Any]:
     (``ros2 bag record`` of a graph without the detector) gets the core detector's, default
     tuning and Table 1 model, over the states the controller saw and the commands it sent.
     """
-    t_ns = np.rint(run.t * 1e9).astype(np.int64)
-    q = run.q if run.q_measured is None else run.q_measured
-    qdot = run.qdot if run.qdot_measured is None else run.qdot_measured
+    t_ns = np.rint(run.t * 1e9).astype(np.int64).tolist()
     if data.detections is not None:
         detected = data.detections
     else:
+        q = run.q if run.q_measured is None else run.q_measured
+        qdot = run.qdot if run.qdot_measured is None else run.qdot_measured
         dt = float(np.median(np.diff(run.t)))
-        detected = detect_series(t_ns.tolist(), q, qdot, run.u, ArmModel(ArmParams()), DetectorParams(), dt)
+        detected = detect_series(t_ns, q, qdot, run.u, ArmModel(ArmParams()), DetectorParams(), dt)
     timeline = data.schedules.timelines[0] if len(data.schedules) else NO_FAULT
-    scored = detection_metrics(detected, timeline, t_ns.tolist())
-    return {"detection_delay_s": scored.detection_delay_s, "false_alarm": scored.false_alarm}
+    return detection_metrics(detected, timeline, t_ns).report_keys()

@@ -1111,8 +1111,7 @@ class _Detection:
         detected: list[float | None] = [a / 1e9 if a >= 0 else None for a in at_ns.tolist()]
         samples = sorted({t for t in self.onset_ns[:, i].tolist() if t >= 0})
         score = detection_metrics(detected, timeline, samples)
-        return ({"detection_delay_s": score.detection_delay_s, "false_alarm": score.false_alarm}, detected,
-                score.onset_s)
+        return score.report_keys(), detected, score.onset_s
 
 
 # --- the batch loop --------------------------------------------------------------------------

@@ -538,6 +538,10 @@ class DetectionMetrics:
     onset_s: list[float | None]
     """Per actuator: the first sample time at which it is not healthy; None if never."""
 
+    def report_keys(self) -> dict[str, Any]:
+        """The two keys of the metrics JSON (``sim``, ``metrics``, the sweep's rows)."""
+        return {"detection_delay_s": self.detection_delay_s, "false_alarm": self.false_alarm}
+
 
 def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeline,
                       t_ns: Sequence[int] | IntArray) -> DetectionMetrics:

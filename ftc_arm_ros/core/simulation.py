@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,6 +27,9 @@ from .params import CONTROLLER_NAMES
 from .plant import Plant, SensorNoise, saturate
 from .rls_ftc import RlsFtcController
 from .types import FloatArray
+
+if TYPE_CHECKING:  # the detector loads on first use: a plain simulate() does not need it
+    from .detector import DetectionMetrics
 
 
 @dataclass(frozen=True)
@@ -158,14 +161,22 @@ def result_report(result: SimulationResult, fault_time: float) -> dict[str, Any]
     )
 
 
-def detection_report(result: SimulationResult, scenario: Scenario) -> dict[str, Any]:
-    """The detection keys of the metrics JSON: ``detection_delay_s`` per actuator, ``false_alarm``.
+def detect_result(result: SimulationResult,
+                  scenario: Scenario) -> tuple[tuple[float | None, float | None], DetectionMetrics]:
+    """The scenario's detector over the run's trace: each actuator's detection time (s or None).
 
-    The scenario's detector runs over the trace and is scored against its fault timeline.
+    Also how they score against the scenario's fault timeline on the run's samples (their
+    whole-ns times, computed once for both).
     """
-    from .detector import detect_trace, detection_metrics
+    from .detector import detect_series, detection_metrics
 
     tr = result.trace
-    detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
-    scored = detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t])
-    return {"detection_delay_s": scored.detection_delay_s, "false_alarm": scored.false_alarm}
+    t_ns = [round(float(t) * 1e9) for t in tr.t]
+    detected = detect_series(t_ns, tr.q_measured, tr.qdot_measured, tr.u, ArmModel(scenario.detector.arm),
+                             scenario.detector.params, scenario.plant.dt)
+    return detected, detection_metrics(detected, scenario.fault, t_ns)
+
+
+def detection_report(result: SimulationResult, scenario: Scenario) -> dict[str, Any]:
+    """The detection keys of the metrics JSON: ``detection_delay_s`` per actuator, ``false_alarm``."""
+    return detect_result(result, scenario)[1].report_keys()

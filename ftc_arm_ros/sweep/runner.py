@@ -20,12 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..core.arm import ArmModel
 from ..core.batch import BatchResult, simulate_batch
 from ..core.config import Scenario
-from ..core.detector import detect_trace, detection_metrics
 from ..core.errors import ConfigError, MetricsError, SimulationError
-from ..core.simulation import result_report, simulate
+from ..core.simulation import detect_result, result_report, simulate
 from .campaign import Campaign, Document, build_scenario, render_params, run_document
 from .errors import BackendError, CampaignError, ResumeError, SweepError, SweepInterrupted
 from .results import (
@@ -58,9 +56,8 @@ def scalar_engine(scenarios: Sequence[Scenario], controller: str) -> list[BatchR
 
     A diverged run is ``diverged=True``, ``stopped_at_s`` the sim time it stopped at, ``reason`` the
     simulation's message; like a run without metrics, it has no report and no detection (as the
-    batch engine). The detection keys are ``detection_report``'s, computed as it computes them
-    (``detect_trace``, then ``detection_metrics`` on the trace's samples), whose detection and
-    onset times are kept for the row too.
+    batch engine). The detection keys are ``detection_report``'s (``detect_result``), whose
+    detection and onset times are kept for the row too.
     """
     out: list[BatchResult] = []
     for scenario in scenarios:
@@ -76,10 +73,8 @@ def scalar_engine(scenarios: Sequence[Scenario], controller: str) -> list[BatchR
             out.append(BatchResult(controller=controller, report=None, diverged=False, stopped_at_s=None,
                                    reason=f"no metrics: {exc}"))
             continue
-        tr = result.trace
-        detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
-        scored = detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t])
-        report = {**report, "detection_delay_s": scored.detection_delay_s, "false_alarm": scored.false_alarm}
+        detected, scored = detect_result(result, scenario)
+        report = {**report, **scored.report_keys()}
         out.append(BatchResult(controller=controller, report=report, diverged=False, stopped_at_s=None, reason="",
                                detected_at_s=list(detected), fault_onset_s=scored.onset_s))
     return out
