@@ -56,15 +56,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     print(f"scenario: {scenario.source}  ({scenario.duration:g} s, dt = {scenario.plant.dt:g} s, "
           f"{describe(scenario.fault)})")
     print()
-    print(table3(reports))
-    for rep in reports:
-        if rep["controller"] in ESTIMATING_CONTROLLERS:
-            print()
-            print(table2(rep))
-    detections = detection_table(reports)
-    if detections is not None:
-        print()
-        print(detections)
+    _print_tables(reports)
     return 1 if failed else 0
 
 
