@@ -104,3 +104,19 @@ def test_inconsistent_or_out_of_range_thresholds_are_refused_and_change_nothing(
     assert node.config == before
     ok = node.set_parameters([Parameter("alpha_threshold", value=0.8)])[0]  # type: ignore[no-untyped-call]
     assert ok.successful and node.config.params.alpha_threshold == 0.8
+
+
+def test_a_filter_too_fast_for_the_stamps_period_drops_the_states_with_the_reason(context: rclpy.Context) -> None:
+    # 5000 rad/s passes the schema but is above pi / dt at 1 ms: only the second state tells the period
+    node = FaultDetectorNode(context=context, parameter_overrides=[
+        Parameter("filter_bandwidth", value=5000.0)])  # type: ignore[no-untyped-call]
+    probe = Node("probe", context=context)
+    states = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    refs = probe.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
+    spin_until(context, [node, probe], lambda: states.get_subscription_count() > 0
+               and refs.get_subscription_count() > 0)
+    for k in range(3):
+        refs.publish(joint_state(k * 1_000_000, [0.0, 0.0], [0.0, 0.0], [1.0, 1.0]))
+        states.publish(joint_state(k * 1_000_000, [0.0, 0.0], [0.0, 0.0], []))
+    spin_until(context, [node, probe], lambda: node.drops.counts[topics.JOINT_STATES] == 2)
+    assert node.detector is None and node.samples == 0

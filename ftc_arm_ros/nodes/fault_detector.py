@@ -34,6 +34,7 @@ from .. import topics
 from ..core.arm import ArmModel
 from ..core.config import detector_from
 from ..core.detector import ERROR, OK, WARN, ActuatorStatus, DetectorError, FaultDetector
+from ..core.errors import ConfigError
 from ..core.params import DETECTOR_PARAMS, ParamValue
 from ..core.stamps import stamp_ns
 from .diagnostics import diagnostic, diagnostics_publisher
@@ -187,7 +188,7 @@ class FaultDetectorNode(Node):
                 self.detector = FaultDetector([model], self.config.params, (t_ns - t0) / 1e9)
                 self.detector.update(t0, x0[:2], x0[2:], None)
             self.detector.update(t_ns, x[:2], x[2:], u)
-        except DetectorError as exc:
+        except (DetectorError, ConfigError) as exc:  # a bad sample; or a tuning the stamps' period cannot run
             self.drops.drop(topics.JOINT_STATES, str(exc))
             return
         self.samples += 1
