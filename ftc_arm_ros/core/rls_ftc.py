@@ -94,16 +94,15 @@ class RlsFtcController(CtcController):
         self.adaptation = adaptation
         self.rls = rls
         self.torque_limit = torque_limit
+        g1, g2 = adaptation.gamma
+        b = rls.bias_variance
+        self._cov0 = (g1, 0.0, b, g2, 0.0, b)
+        """(P_aa, P_ab, P_bb) of joint 1, then of joint 2, at the start and after a reset: diag(gamma_i, b)."""
         self.reset()
         self.frozen_steps = [0, 0]
         """Samples per joint whose command was clipped to the limit (d_hat held)."""
         self.resets = [0, 0]
         """Covariance resets per joint (each is a change the fit noticed)."""
-
-    def _start_cov(self) -> tuple[float, float, float, float, float, float]:
-        g1, g2 = self.adaptation.gamma
-        b = self.rls.bias_variance
-        return (g1, 0.0, b, g2, 0.0, b)  # (P_aa, P_ab, P_bb) of joint 1, then of joint 2
 
     @property
     def alpha_hat(self) -> Pair:
@@ -124,7 +123,7 @@ class RlsFtcController(CtcController):
         """Return to the start: alpha_hat initial, no bias, start covariance, no history."""
         self._alpha: Pair = self.adaptation.initial
         self._bias: Pair = (0.0, 0.0)
-        self._cov = self._start_cov()
+        self._cov = self._cov0
         self._dhat: Pair = (0.0, 0.0)
         self._last_t: float | None = None
         self._prev: State | None = None
@@ -180,7 +179,7 @@ class RlsFtcController(CtcController):
         if abs(error) > rls.reset_ratio * abs(phi) + rls.reset_floor:
             self._over[i] += 1
             if self._over[i] == rls.reset_steps:
-                paa, pab, pbb = self._start_cov()[3 * i: 3 * i + 3]
+                paa, pab, pbb = self._cov0[3 * i: 3 * i + 3]
                 self.resets[i] += 1
         else:
             self._over[i] = 0
@@ -191,7 +190,7 @@ class RlsFtcController(CtcController):
         a += k_a * error
         b += k_b * error
         paa, pab, pbb = (paa - k_a * pw_a) / forget, (pab - k_a * pw_b) / forget, (pbb - k_b * pw_b) / forget
-        start = self._start_cov()
+        start = self._cov0
         cap = max(paa / start[3 * i], pbb / start[3 * i + 2] if start[3 * i + 2] > 0.0 else 0.0)
         if cap > 1.0:  # no excitation: forgetting alone would wind P up without bound
             paa, pab, pbb = paa / cap, pab / cap, pbb / cap
