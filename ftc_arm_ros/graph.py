@@ -64,8 +64,8 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @contextmanager
-def stop_on_signals() -> Iterator[None]:
-    """Turn the first SIGINT, SIGTERM or SIGHUP into :class:`RunInterrupted`; later ones wait.
+def stop_on_signals(again: str = "ftc_arm run: {signal} again: still stopping the nodes") -> Iterator[None]:
+    """Turn the first SIGINT, SIGTERM or SIGHUP into :class:`RunInterrupted`; later ones print ``again``.
 
     Installed explicitly: a run started with ``&`` from a script inherits SIGINT as ignored,
     and SIGTERM would otherwise kill this process and leave its nodes running. A second
@@ -78,8 +78,7 @@ def stop_on_signals() -> Iterator[None]:
 
     def handler(signum: int, _frame: object) -> None:
         if stopping:
-            print(f"ftc_arm run: {signal.Signals(signum).name} again: still stopping the nodes", file=sys.stderr,
-                  flush=True)
+            print(again.format(signal=signal.Signals(signum).name), file=sys.stderr, flush=True)
             return
         stopping.append(signum)
         raise RunInterrupted(signum)
@@ -251,6 +250,19 @@ class Progress:
     alarm: str | None = None
     """A node's ERROR that ends the run: a second publisher on its input (:mod:`~ftc_arm_ros.nodes.streams`),
     or a lockstep plant whose sim time cannot move on (``stalled``)."""
+    stall_s: float = 5.0
+    """Wall seconds sim time may stand still, once stepping, before the run is ended as hung.
+
+    A lockstep step takes milliseconds even on a loaded host; a few seconds without one means
+    a node stopped answering. (The plant says "controller silent" after its lockstep_timeout.)"""
+    start_s: float = 180.0
+    """Wall seconds from the bring-up to the first step: imports, discovery and the start gates,
+    which on a busy 2-CPU host took up to a minute."""
+    latest: dict[str, SeenStatus] = field(default_factory=dict)
+    """The latest /diagnostics status of each of this arm's nodes, by status name (for a stall's reason)."""
+    _held_until: float = 0.0
+    _clock: float = -1.0
+    _moved_wall: float = 0.0
     _namespace: str = "/"
 
     @property
@@ -276,8 +288,10 @@ class Progress:
         return self.plant.diverged
 
     def on_clock(self, msg: ClockMsg) -> None:
-        """Advance the sim time seen."""
+        """Advance the sim time seen; note any change (a resumed plant replays from its checkpoint)."""
         t = from_stamp(msg.clock)
+        if t != self._clock:
+            self._clock, self._moved_wall = t, time.monotonic()
         if t > self.sim_time:
             self.sim_time = t
             self.last_wall = time.monotonic()
@@ -341,7 +355,10 @@ class Progress:
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Note an alarm of this arm's nodes; when collecting, keep the latest values of every status."""
+        now = time.monotonic()
         for status in msg.status:
+            if self._ours(status.name):
+                self.latest[status.name] = SeenStatus(status.level == DiagnosticStatus.OK, status.message, now)
             if status.level == DiagnosticStatus.ERROR and self.alarm is None and self._ours(status.name) \
                     and any(kv.key in (ALARM_KEY, plant_status.STALLED_KEY) for kv in status.values):
                 self.alarm = f"{status.name}: {status.message}"
@@ -364,6 +381,27 @@ class Progress:
         """Why the run cannot go on: the recorder could not write, or a node saw two streams."""
         return self.recording_failed or self.alarm
 
+    def hold(self, seconds: float) -> None:
+        """Allow sim time to stand still ``seconds`` more from now (a respawned node starting up)."""
+        self._held_until = max(self._held_until, time.monotonic() + seconds)
+
+    def stalled(self, now: float) -> str | None:
+        """How long sim time has stood still past its bound (a sentence), or None while the run moves.
+
+        Not once the trajectory has ended: sim time then stops by design while the last
+        messages drain.
+        """
+        if self.finished or self.done or now < self._held_until:
+            return None
+        if self.first_wall is None or self.sim_time <= self.first_sim:  # the first state may wait on start gates
+            waited = now - max(self.started_wall, self._held_until)
+            return f"no step within {waited:.0f} s of the start" if waited > self.start_s else None
+        still = now - max(self.last_wall, self._moved_wall, self._held_until)
+        if still <= self.stall_s:
+            return None
+        t = self._clock if self._clock >= 0.0 else self.sim_time
+        return f"sim time stopped at t = {t:.3f} s: no step for {still:.1f} s (limit {self.stall_s:g} s)"
+
     @property
     def real_time_factor(self) -> float:
         """Sim seconds per wall second from the first step to the latest one."""
@@ -384,6 +422,54 @@ class Progress:
         if final or now - self._last_line >= 2.0:
             self._last_line = now
             print(line, file=self.out, flush=True)
+
+
+@dataclass(frozen=True)
+class SeenStatus:
+    """A /diagnostics status as last seen: whether it was OK, its message and when (monotonic s)."""
+
+    ok: bool
+    message: str
+    wall: float
+
+
+STATUS_STALE_S = 3.0
+"""A node's status older than this (it publishes one every second of steady time) says the node is not spinning."""
+
+
+def why_stalled(progress: Progress, watcher: Node, names: Sequence[str], now: float) -> str:
+    """Which node stopped answering, from what the bring-up can see when sim time stands still.
+
+    The plant's "commands" status says whether it waits for a command (the controller is
+    silent) or, when it is stale, that the plant itself stopped; the graph says which nodes
+    left and whether a topic of the loop has a second publisher (another graph).
+    """
+    ns = topics.normalize_namespace(progress._namespace)
+    prefix = "" if ns == "/" else ns.strip("/") + "/"
+    facts: list[str] = []
+    present = {n for n, s in watcher.get_node_names_and_namespaces() if s == ns}
+    gone = [n for n in names if n not in present]
+    if gone:
+        facts.append(f"{', '.join(gone)} not on the ROS graph any more")
+    for topic, writer in ((topics.JOINT_STATES, "arm_plant"), (topics.COMMANDS, "ftc_controller")):
+        name = topics.qualify(topic, ns)
+        count = len(watcher.get_publishers_info_by_topic(name))
+        if count != 1 and writer in names:
+            facts.append(f"{count} publishers on {name} (one expected: {writer})")
+    plant = progress.latest.get(f"{prefix}{plant_status.status_name()}")
+    if plant is None or now - plant.wall > STATUS_STALE_S:
+        heard = "never sent a status" if plant is None else f"sent no status for {now - plant.wall:.0f} s"
+        who = f"arm_plant stopped answering: it {heard} (hung, stopped or cut off)"
+    elif not plant.ok:
+        culprit = "ftc_controller stopped answering" if "controller" in plant.message else "arm_plant cannot step"
+        who = f"{culprit}: arm_plant says \"{plant.message}\""
+    else:
+        who = f"arm_plant says \"{plant.message}\" but publishes no clock"
+    others = [f"{name}: {s.message}" for name, s in sorted(progress.latest.items())
+              if not s.ok and not name.startswith(f"{prefix}{plant_status.PLANT_NODE}:")][:3]
+    if others:
+        facts.append("other statuses: " + "; ".join(others))
+    return who + ("; " + "; ".join(facts) if facts else "")
 
 
 def ros_args(config: Path, overrides: Sequence[str], namespace: str = "/") -> list[str]:
@@ -483,10 +569,16 @@ def run_composed(
 
         cpu = CpuWindow(lambda: {"composed": own_cpu_s()})
 
+        hung: list[str] = []
+
         def tick() -> None:
             progress.report()
             cpu.update(progress)
-            if progress.done or progress.failure is not None or time.monotonic() > deadline:
+            now = time.monotonic()
+            stall = progress.stalled(now)
+            if stall is not None and not finished.done():
+                hung.append(f"{stall}; {why_stalled(progress, watcher, [s.executable for s in nodes], now)}")
+            if (progress.done or progress.failure is not None or hung or now > deadline) and not finished.done():
                 finished.set_result(progress.done)
 
         watcher.create_timer(0.25, tick, clock=steady_clock())
@@ -495,6 +587,8 @@ def run_composed(
         cpu.update(progress)
         if progress.failure is not None:
             raise GraphError(progress.failure)
+        if hung:
+            raise GraphError(hung[0])
         _drain(executor, progress, record_to is not None and progress.finished)
         progress.report(final=True)
         if not progress.done:
@@ -639,6 +733,10 @@ def run_processes(
             _supervise(procs, respawn, progress, env, pin_cpu, checkpoint_dir is not None)
             if progress.failure is not None:
                 raise GraphError(progress.failure)
+            now = time.monotonic()
+            stall = progress.stalled(now)
+            if stall is not None:
+                raise GraphError(f"{stall}; {why_stalled(progress, watcher, [s.executable for s in starts], now)}")
             if time.monotonic() - last > 0.25:
                 progress.report()
                 last = time.monotonic()
@@ -679,6 +777,7 @@ def _supervise(procs: list[Proc], respawn: int, progress: Progress, env: dict[st
                 hint = "\n(--respawn N restarts a node that dies; it resumes the run from its checkpoint)"
             raise _died(p, code, hint)
         p.respawns += 1
+        progress.hold(RESPAWN_GRACE_S)
         how = "on its checkpoint" if resumes and p.name in CHECKPOINTED else "afresh"
         when = f"at sim t = {progress.sim_time:.3f} s" if progress.sim_time >= 0.0 else "before the first step"
         note = f"{p.name} exited with status {code} {when}; respawned ({p.respawns} of {respawn}), {how}"
@@ -690,6 +789,8 @@ def _supervise(procs: list[Proc], respawn: int, progress: Progress, env: dict[st
             pin(p.popen.pid, p.name, pin_cpu)
 
 
+RESPAWN_GRACE_S = 90.0
+"""How long sim time may stand still while a respawned node starts (imports, discovery, its checkpoint)."""
 LOCKSTEP_PAIR = frozenset({"arm_plant", "ftc_controller"})
 
 
@@ -726,9 +827,13 @@ previous bound) after a complete run, and was reported as failed."""
 
 
 def stop_processes(procs: list[Proc], grace_s: float = STOP_GRACE_S) -> dict[str, int]:
-    """SIGINT every process, wait (all of them within ``grace_s`` together), then SIGKILL what is left."""
+    """SIGINT every process, wait (all of them within ``grace_s`` together), then SIGKILL what is left.
+
+    SIGCONT first: a node stopped by SIGSTOP (a hung run's suspect) could not act on SIGINT.
+    """
     for p in procs:
         if p.popen.poll() is None:
+            p.popen.send_signal(signal.SIGCONT)
             p.popen.send_signal(signal.SIGINT)
     codes: dict[str, int] = {}
     deadline = time.monotonic() + grace_s

@@ -19,7 +19,7 @@ import yaml
 from ftc_arm_ros import domain, topics
 from ftc_arm_ros.core.config import Scenario, scenario_from_mapping, section_node
 
-DOMAINS_PER_SESSION = 12
+DOMAINS_PER_SESSION = 14
 """The session's own domain and those of the tests that need one more (crash, isolation)."""
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -88,3 +89,62 @@ def test_pin_puts_the_lockstep_pair_on_one_cpu_and_the_rest_elsewhere() -> None:
         for p in procs:
             p.kill()
             p.wait()
+
+
+_SHUTDOWN_RACE = '''
+import sys, threading, time
+import rclpy
+from rclpy.node import Node
+from ftc_arm_ros.nodes.lifecycle import run_node
+
+signalled = threading.Event()
+
+def tear_down_soon():
+    # a signal arrives; rclpy's signal thread shuts the context down a moment later
+    def thread():
+        signalled.set()
+        time.sleep(0.2)
+        rclpy.shutdown()
+    threading.Timer(0.05, thread).start()
+
+def late_start():
+    node = Node("late_starter")
+    tear_down_soon()
+    from std_msgs.msg import String
+    while True:  # a start-up step that runs on into the shutdown ("context is invalid")
+        node.create_publisher(String, "late", 10)
+        time.sleep(0.001)
+
+class Failing(Node):
+    def __init__(self):
+        super().__init__("failing_callback")
+        self.create_timer(0.01, self.tick)
+        tear_down_soon()
+    def tick(self):
+        if signalled.is_set():  # rclpy.ok() is still True here
+            raise RuntimeError("Unable to convert call argument '0' to Python object")
+
+def real_bug():
+    raise RuntimeError("a real bug, no shutdown anywhere")
+
+sys.exit(run_node({"late": late_start, "callback": Failing, "bug": real_bug}[sys.argv[1]], args=[]))
+'''
+
+
+@pytest.mark.parametrize("case", ["late", "callback"])
+def test_a_failure_caused_by_the_shutdown_is_the_end_of_the_run(case: str) -> None:
+    """A start-up step or a callback that fails because a signal began the shutdown exits 0, quietly.
+
+    The signal itself cannot be timed into the window; the test tears the context down the way
+    rclpy's signal thread does and lets the node run into it.
+    """
+    done = subprocess.run([sys.executable, "-c", _SHUTDOWN_RACE, case], capture_output=True, text=True,
+                          timeout=120, env=isolated_env(int(os.environ["ROS_DOMAIN_ID"])))
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "Traceback" not in done.stderr and "error:" not in done.stderr, done.stderr[-2000:]
+
+
+def test_a_failure_without_a_shutdown_is_still_reported() -> None:
+    done = subprocess.run([sys.executable, "-c", _SHUTDOWN_RACE, "bug"], capture_output=True, text=True,
+                          timeout=120, env=isolated_env(int(os.environ["ROS_DOMAIN_ID"])))
+    assert done.returncode == 1 and "a real bug, no shutdown anywhere" in done.stderr

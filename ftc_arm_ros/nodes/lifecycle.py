@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -33,20 +34,44 @@ def make_executor(context: rclpy.Context | None = None) -> Executor:
     return EventsExecutor(context=context)
 
 
+SHUTDOWN_SETTLE_S = 2.0
+"""How long a failure may precede the context's shutdown and still be the shutdown's doing.
+
+rclpy's signal handler only wakes a thread that then shuts the contexts down, so for a moment
+after SIGINT/SIGTERM a call can fail on a half-torn context ("context is invalid", "Unable to
+convert call argument") while ``rclpy.ok()`` still says True."""
+
+
+def ended_by_shutdown(context: rclpy.Context | None = None, settle_s: float = SHUTDOWN_SETTLE_S) -> bool:
+    """Whether the context is (or within ``settle_s`` becomes) shut down: a failure now is the run's end.
+
+    A failure with the context still up after ``settle_s`` is a real one. Only the failures that
+    a shutdown can cause pay the wait; the package's own validation errors ask with 0.
+    """
+    ctx = context or rclpy.get_default_context()
+    deadline = time.monotonic() + settle_s
+    while ctx.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
 def spin_until_shutdown(executor: Executor) -> None:
     """Spin until the context shuts down (SIGINT/SIGTERM through rclpy's handlers).
 
     EventsExecutor.spin() busy-waits and misses signals in these wheels; waiting on a future
-    that never completes, in bounded slices, lets rclpy's signal handler end the loop.
+    that never completes, in bounded slices, lets rclpy's signal handler end the loop. A
+    callback or the executor itself failing because the shutdown has begun ends the loop too.
     """
     never: Future = Future()
     while rclpy.ok():
         try:
             executor.spin_until_future_complete(never, timeout_sec=0.5)
         except Exception:
-            if rclpy.ok():
-                raise
-            return  # a callback that ran into the shutdown (its publisher's context is gone): done
+            if ended_by_shutdown():
+                return
+            raise
 
 
 PARENT_PID_ENV = "FTC_ARM_PARENT_PID"
@@ -111,19 +136,25 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParamFileError as exc:
-        print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
-        return 2
+        if not ended_by_shutdown(settle_s=0.0):
+            print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
+            return 2
     except (ConfigError, CheckpointError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except param_files.RCLError as exc:
-        if node is not None:
-            raise  # a failure while running, not at start-up
-        print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
-        return 2
+        if not ended_by_shutdown(settle_s=0.0):
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    except param_files.RCLError as exc:  # e.g. a publisher created as the signal tore the context down
+        if not ended_by_shutdown():
+            if node is not None:
+                raise  # a failure while running, not at start-up
+            print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
+            return 2
     except RecordingError as exc:
         print(f"error: {exc}", file=sys.stderr, flush=True)
         code = RECORDING_FAILED_EXIT
+    except Exception:  # anything else a shutdown mid-start can break (a half-built node, a torn context)
+        if not ended_by_shutdown():
+            raise
     finally:
         if node is not None:
             close = getattr(node, "close", None)
