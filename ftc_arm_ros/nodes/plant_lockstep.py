@@ -13,14 +13,11 @@ a controller that had answered it answers it again with the same command.
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
 
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from ..core.types import Pair
-
-if TYPE_CHECKING:
-    from .arm_plant import ArmPlant
+from .plant_driver import DrivenPlant
 
 RESEND_AFTER_S = 0.25
 """The state is resent to a new controller only after this long without an answer, so a live
@@ -30,7 +27,7 @@ controller (answering in milliseconds) never gets a state twice and answers it t
 class LockstepDriver:
     """Steps ``plant`` on each command that answers the state it waits on."""
 
-    def __init__(self, plant: ArmPlant) -> None:
+    def __init__(self, plant: DrivenPlant) -> None:
         self.plant = plant
         self.controller_lost = False
         self.controller_silent = False

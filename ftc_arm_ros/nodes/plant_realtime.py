@@ -16,16 +16,13 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.types import Pair
+from .plant_driver import DrivenPlant
 from .plant_status import PlantStatus
 from .stamps import steady_clock
-
-if TYPE_CHECKING:
-    from .arm_plant import ArmPlant
 
 LATENCY_WINDOW = 10_000
 """Answers the latency percentiles are taken over (10 s at 1 kHz)."""
@@ -36,7 +33,7 @@ LATE_FACTOR = 1.5
 class RealtimeDriver:
     """Steps ``plant`` on a steady timer; watchdog and timing figures."""
 
-    def __init__(self, plant: ArmPlant) -> None:
+    def __init__(self, plant: DrivenPlant) -> None:
         self.plant = plant
         rtf = plant.config.real_time_factor or 1.0
         self.period = plant.config.dt / rtf
