@@ -1,10 +1,25 @@
 """ament_python build of ftc_arm_ros; console scripts land in lib/ftc_arm_ros for ros2 run."""
 
+import ast
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "ftc_arm_ros"
+
+
+def node_executables() -> list[str]:
+    """The nodes' executables from ftc_arm_ros/bringup.py's NODE_CLASSES, the one list of them.
+
+    Read as text: setup.py runs before the package (and numpy, which it imports) is installed.
+    """
+    tree = ast.parse((Path(__file__).resolve().parent / PACKAGE / "bringup.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "NODE_CLASSES" for t in node.targets):
+            return list(ast.literal_eval(node.value))
+    raise RuntimeError("ftc_arm_ros/bringup.py defines no NODE_CLASSES literal")
+
 
 setup(
     name=PACKAGE,
@@ -29,14 +44,8 @@ setup(
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={
-        "console_scripts": [
-            "ftc_arm = ftc_arm_ros.cli:main",
-            "arm_plant = ftc_arm_ros.nodes.arm_plant:main",
-            "trajectory_generator = ftc_arm_ros.nodes.trajectory_generator:main",
-            "ftc_controller = ftc_arm_ros.nodes.ftc_controller:main",
-            "fault_injector = ftc_arm_ros.nodes.fault_injector:main",
-            "bag_recorder = ftc_arm_ros.nodes.bag_recorder:main",
-            "fault_detector = ftc_arm_ros.nodes.fault_detector:main",
-        ],
+        # the same lines as bringup.console_script (test_launch.py checks)
+        "console_scripts": ["ftc_arm = ftc_arm_ros.cli:main",
+                            *(f"{exe} = ftc_arm_ros.nodes.{exe}:main" for exe in node_executables())],
     },
 )

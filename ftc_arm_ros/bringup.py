@@ -21,9 +21,27 @@ from dataclasses import dataclass
 
 from .core import FtcArmError
 
-NODE_EXECUTABLES = ("bag_recorder", "fault_injector", "trajectory_generator", "fault_detector", "ftc_controller",
-                    "arm_plant")
-"""Every node of a run, in the order ``ftc_arm run`` starts them (the gates make any order work)."""
+NODE_CLASSES = {
+    "bag_recorder": "BagRecorder",
+    "fault_injector": "FaultInjector",
+    "trajectory_generator": "TrajectoryGenerator",
+    "fault_detector": "FaultDetectorNode",
+    "ftc_controller": "FtcControllerNode",
+    "arm_plant": "ArmPlant",
+}
+"""Every node of the package, the one list: executable (also the node's name and the module
+``ftc_arm_ros.nodes.<executable>``, whose ``main`` is the console script) to the node's class.
+setup.py reads it (without importing the package) for the console scripts, a composed run for
+the classes, ``ftc_arm run`` and the launch file for the order they start in (the gates make
+any order work). A literal, so setup.py can read it."""
+
+NODE_EXECUTABLES = tuple(NODE_CLASSES)
+"""The executables in start order."""
+
+
+def console_script(executable: str) -> str:
+    """The setuptools console-script line of a node: ``arm_plant = ftc_arm_ros.nodes.arm_plant:main``."""
+    return f"{executable} = ftc_arm_ros.nodes.{executable}:main"
 
 CHECKPOINTED = ("arm_plant", "ftc_controller", "fault_injector")
 """The nodes that own run state and write a checkpoint in a separate-process run."""

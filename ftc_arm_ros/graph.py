@@ -30,7 +30,16 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from . import domain, topics
-from .bringup import CHECKPOINTED, CLOCK_REMAP, RESPAWNABLE, WATCHER, NodeStart, graph_nodes, split_overrides
+from .bringup import (
+    CHECKPOINTED,
+    CLOCK_REMAP,
+    NODE_CLASSES,
+    RESPAWNABLE,
+    WATCHER,
+    NodeStart,
+    graph_nodes,
+    split_overrides,
+)
 from .core import FtcArmError, from_stamp
 from .nodes import plant_status
 from .nodes.lifecycle import PARENT_PID_ENV, make_executor
@@ -536,12 +545,11 @@ def run_composed(
     ``controller`` the control law (None: the parameter file's); ``namespace`` the arm's.
     ``overrides`` (``node:name:=value``) come last and win.
     """
-    from .nodes import ArmPlant, BagRecorder, FaultDetectorNode, FaultInjector, FtcControllerNode, TrajectoryGenerator
+    from . import nodes as node_classes
+    from .nodes import FtcControllerNode
     from .nodes.param_files import check_node
 
-    factories: dict[str, Callable[..., Node]] = {
-        "bag_recorder": BagRecorder, "fault_injector": FaultInjector, "trajectory_generator": TrajectoryGenerator,
-        "ftc_controller": FtcControllerNode, "arm_plant": ArmPlant, "fault_detector": FaultDetectorNode}
+    factories: dict[str, Callable[..., Node]] = {exe: getattr(node_classes, cls) for exe, cls in NODE_CLASSES.items()}
     nodes = run_nodes(progress, controller, record_to, storage)
     extra = split_overrides(list(overrides))
     look = others_on_domain(dict(os.environ) if env is None else env)

@@ -1,6 +1,6 @@
 """``ros2 launch ftc_arm_ros ftc_arm.launch.py``: the graph of ``ftc_arm run``, built when launch runs.
 
-The same arguments as ftc_arm.launch.xml (test/test_launch.py compares them). The nodes and their
+The arguments are ftc_arm.launch.xml's, from the one list of them (launch_file.ARGUMENTS). The nodes and their
 per-run parameters come from ftc_arm_ros.bringup.graph_nodes at launch time, in an
 OpaqueFunction, so this file cannot drift from ``ftc_arm run`` either. launch and launch_ros
 come with a ROS install; they are imported only here.
@@ -8,6 +8,7 @@ come with a ROS install; they are imported only here.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import yaml
@@ -20,7 +21,7 @@ from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 from ftc_arm_ros.bringup import CLOCK_REMAP, graph_nodes
-from ftc_arm_ros.core.params import CONTROLLER_NAMES
+from ftc_arm_ros.launch_file import ARGUMENTS
 
 PACKAGE = "ftc_arm_ros"
 
@@ -52,30 +53,23 @@ def _nodes(context: LaunchContext) -> list[Any]:
     return [GroupAction([PushROSNamespace(arg("namespace")), *nodes])]
 
 
+def _default(text: str) -> Any:
+    """An argument's default, written as launch text for the XML file, as Python launch substitutions.
+
+    ``$(find-pkg-share PKG)`` at the start is the only substitution the defaults use; any other
+    is refused here rather than passed on as a literal.
+    """
+    found = re.fullmatch(r"\$\(find-pkg-share ([\w-]+)\)(.*)", text)
+    if found:
+        return [FindPackageShare(found[1]), found[2]]
+    if "$(" in text:
+        raise ValueError(f"launch default {text!r}: only $(find-pkg-share PKG) is translated")
+    return text
+
+
 def generate_launch_description() -> LaunchDescription:
-    """The arguments of ftc_arm.launch.xml, then the nodes they choose."""
-    return LaunchDescription([
-        DeclareLaunchArgument(
-            "controller", default_value="ftc", choices=list(CONTROLLER_NAMES),
-            description="Control law of ftc_controller (ftc_arm run --controller)"),
-        DeclareLaunchArgument(
-            "params_file", default_value=[FindPackageShare("ftc_arm_ros"), "/config/paper.yaml"],
-            description="Parameter file every node reads first (ftc_arm run --config); launch skips a path "
-                        "it cannot find with only a warning, so give an absolute one"),
-        DeclareLaunchArgument(
-            "record", default_value="true", choices=["true", "false"],
-            description="Start bag_recorder writing the bag; the start gates wait for it only when it runs"),
-        DeclareLaunchArgument(
-            "bag", default_value="bag",
-            description="Folder bag_recorder writes (relative to where ros2 launch runs); it must not exist yet"),
-        DeclareLaunchArgument(
-            "namespace", default_value="",
-            description="The arm's namespace, e.g. /arm1 (empty: the root); every topic, service and the "
-                        "sim clock move under it (ftc_arm run --namespace)"),
-        DeclareLaunchArgument(
-            "respawn", default_value="false", choices=["true", "false"],
-            description="Restart arm_plant, ftc_controller, fault_injector or trajectory_generator when it exits "
-                        "(never the recorder); launch restarts without limit and without a checkpoint, so a "
-                        "restarted node starts afresh, unlike ftc_arm run --respawn N"),
-        OpaqueFunction(function=_nodes),
-    ])
+    """The arguments of ftc_arm.launch.xml (one list: launch_file.ARGUMENTS), then the nodes they choose."""
+    declared = [DeclareLaunchArgument(arg.name, default_value=_default(arg.default), description=arg.description,
+                                      **({"choices": list(arg.choices)} if arg.choices else {}))
+                for arg in ARGUMENTS]
+    return LaunchDescription([*declared, OpaqueFunction(function=_nodes)])

@@ -12,6 +12,7 @@ from __future__ import annotations
 import array
 import ast
 import re
+import runpy
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -409,11 +410,29 @@ def test_evaluator_fails_on_what_it_does_not_know(tmp_path: Path, old: str, new:
         XmlLaunch(path, SHARES).run({})
 
 
+def _setup_console_scripts() -> list[str]:
+    """The console scripts setup.py declares, from running its own code (setup() itself stubbed)."""
+    import setuptools  # type: ignore[import-untyped]
+
+    seen: dict[str, Any] = {}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(setuptools, "setup", lambda **kw: seen.update(kw))
+        runpy.run_path(str(SETUP_PY), run_name="__main__")
+    scripts: list[str] = seen["entry_points"]["console_scripts"]
+    return scripts
+
+
+def test_setup_py_takes_the_node_scripts_from_the_one_node_list() -> None:
+    from ftc_arm_ros import nodes
+    from ftc_arm_ros.bringup import NODE_CLASSES, console_script
+
+    assert _setup_console_scripts() == ["ftc_arm = ftc_arm_ros.cli:main", *map(console_script, NODE_CLASSES)]
+    for exe, cls in NODE_CLASSES.items():  # each class is the node of that name, in that module
+        assert getattr(nodes, cls).__module__ == f"ftc_arm_ros.nodes.{exe}"
+
+
 def test_every_exec_is_a_console_script_and_names_are_the_executables() -> None:
-    tree = ast.parse(SETUP_PY.read_text())
-    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup")
-    entry_points = ast.literal_eval(next(k.value for k in call.keywords if k.arg == "entry_points"))
-    scripts = {line.split("=")[0].strip() for line in entry_points["console_scripts"]}
+    scripts = {line.split("=")[0].strip() for line in _setup_console_scripts()}
     nodes = list(ET.parse(LAUNCH_XML).getroot().iter("node"))
     assert nodes
     for node in nodes:
@@ -520,26 +539,6 @@ def test_rcl_gives_each_node_the_same_parameters_both_ways(tmp_path: Path, given
 # --- ftc_arm.launch.py -------------------------------------------------------------------------
 
 
-def _ast_text(node: ast.expr) -> str:
-    """A DeclareLaunchArgument default as launch text: literals, FindPackageShare("P"), lists of them."""
-    if isinstance(node, ast.Constant) and isinstance(node.value, str):
-        return node.value
-    if isinstance(node, ast.List):
-        return "".join(_ast_text(e) for e in node.elts)
-    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "FindPackageShare"
-            and len(node.args) == 1 and not node.keywords):
-        return f"$(find-pkg-share {_ast_text(node.args[0])})"
-    raise AssertionError(f"launch.py: cannot read {ast.unparse(node)} as launch text")
-
-
-def _ast_choices(node: ast.expr) -> tuple[str, ...]:
-    if isinstance(node, ast.List):
-        return tuple(_ast_text(e) for e in node.elts)
-    if ast.unparse(node) == "list(CONTROLLER_NAMES)":
-        return CONTROLLER_NAMES
-    raise AssertionError(f"launch.py: cannot read choices {ast.unparse(node)}")
-
-
 Declared = tuple[str, str, str, tuple[str, ...]]
 
 
@@ -549,25 +548,32 @@ def _xml_arguments() -> list[Declared]:
             for a in ET.parse(LAUNCH_XML).getroot().iter("arg")]
 
 
-def _py_arguments(tree: ast.Module) -> list[Declared]:
-    found: list[Declared] = []
-    for call in ast.walk(tree):
-        if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Name)
-                and call.func.id == "DeclareLaunchArgument"):
-            continue
-        kw = {k.arg: k.value for k in call.keywords}
-        assert len(call.args) == 1 and set(kw) <= {"default_value", "description", "choices"}, ast.unparse(call)
-        found.append((_ast_text(call.args[0]), _ast_text(kw["default_value"]), _ast_text(kw["description"]),
-                      _ast_choices(kw["choices"]) if "choices" in kw else ()))
-    return found
+def _launch_py_default() -> Any:
+    """launch.py's ``_default``, run here with a stand-in FindPackageShare (launch is not installed)."""
+    tree = ast.parse(LAUNCH_PY.read_text(), filename=str(LAUNCH_PY))
+    fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_default")
+    scope: dict[str, Any] = {"re": re, "Any": Any, "FindPackageShare": lambda pkg: f"$(find-pkg-share {pkg})"}
+    exec(compile(ast.Module([fn], []), str(LAUNCH_PY), "exec"), scope)  # the repository's own file
+    return scope["_default"]
 
 
 def test_launch_py_declares_the_xml_arguments_and_builds_nodes_from_graph_nodes() -> None:
+    from ftc_arm_ros.launch_file import ARGUMENTS
+
     tree = ast.parse(LAUNCH_PY.read_text(), filename=str(LAUNCH_PY))
-    assert _py_arguments(tree) == _xml_arguments()
+    assert [(a.name, a.default, a.description, a.choices) for a in ARGUMENTS] == _xml_arguments()
     assert [a[3] for a in _xml_arguments() if a[0] == "controller"] == [CONTROLLER_NAMES]
     imported = {(n.module, a.name) for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) for a in n.names}
-    assert ("ftc_arm_ros.bringup", "graph_nodes") in imported
+    assert {("ftc_arm_ros.bringup", "graph_nodes"), ("ftc_arm_ros.launch_file", "ARGUMENTS")} <= imported
+    declares = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") ==
+                "DeclareLaunchArgument"]
+    assert len(declares) == 1, "launch.py declares its arguments from ARGUMENTS, in one call"
+    default = _launch_py_default()  # each default reaches Python launch as the XML file gives it
+    for arg in ARGUMENTS:
+        value = default(arg.default)
+        assert (value if isinstance(value, str) else "".join(value)) == arg.default
+    with pytest.raises(ValueError, match="only"):
+        default("$(env HOME)")
     calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)]
     graph_calls = [c for c in calls if c.func.id == "graph_nodes"]  # type: ignore[attr-defined]
     assert graph_calls and all(any(k.arg == "watcher" and ast.literal_eval(k.value) is False for k in c.keywords)
