@@ -18,8 +18,6 @@ import numpy as np
 import pytest
 import rclpy
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 
 from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.bag import read_bag
@@ -27,9 +25,8 @@ from ftc_arm_ros.analysis.report import bag_report
 from ftc_arm_ros.bringup import NODE_EXECUTABLES
 from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import result_report, simulate
-from ftc_arm_ros.graph import executable
+from ftc_arm_ros.graph import Progress, executable
 from ftc_arm_ros.nodes.lifecycle import make_executor
-from ftc_arm_ros.nodes.qos import STATUS_QOS
 
 from .conftest import PAPER_YAML, params, stop_processes
 
@@ -59,25 +56,25 @@ def assert_bag_equals_sim(bag: Path, config: Path, controller: str, namespace: s
 
 
 def _wait_for_end(procs: dict[str, subprocess.Popen[bytes]], logs: Path, timeout: float = 240.0) -> None:
-    """Until ftc_controller's latched status says the trajectory ended (a node that dies fails the test)."""
+    """Until the trajectory ended and the recorder has written every answered step, as ``ftc_arm run``
+    waits (its Progress: the controller's latched status, then the recorder's counts); a node that
+    dies fails the test."""
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        node = Node("by_hand_watcher", context=context)
-        ended: list[bool] = []
-        node.create_subscription(
-            DiagnosticArray, topics.TRAJECTORY_STATUS,
-            lambda m: ended.extend(kv.value == "ended" for s in m.status for kv in s.values if kv.key == "state"),  # type: ignore[attr-defined]
-            STATUS_QOS)
+        progress = Progress(duration=load_scenario(PAPER_YAML).duration, out=None)
+        node = progress.watcher(context)
         executor = make_executor(context)
         executor.add_node(node)
         deadline = time.monotonic() + timeout
-        while not any(ended):
+        while not (progress.finished and progress.recorded_every_step()):
             for name, p in procs.items():
                 if p.poll() is not None:
                     tail = (logs / f"{name}.log").read_text(errors="replace")[-2000:]
                     pytest.fail(f"{name} exited with {p.returncode}:\n{tail}")
-            assert time.monotonic() < deadline, "the trajectory did not end in time"
+            assert time.monotonic() < deadline, (
+                f"the trajectory did not end or the recorder did not write it in time (ended: {progress.finished}, "
+                f"answered {progress.answered}, recorded {progress.recorded})")
             executor.spin_once(timeout_sec=0.1)
         node.destroy_node()
     finally:
@@ -95,7 +92,6 @@ def test_a_graph_started_by_hand_in_any_order_records_every_step(tmp_path: Path,
                     cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT)
             time.sleep(0.3)
         _wait_for_end(procs, tmp_path)
-        time.sleep(0.5)  # the last step's messages reach the recorder
     finally:
         codes = stop_processes(procs)
     assert codes == dict.fromkeys(order, 0), codes
