@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import statistics
 import sys
@@ -10,7 +11,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from .core import Scenario, SimulationResult, simulate
+from .core import ConfigError, Scenario, SimulationResult, simulate
+from .core.params import PLANT_PARAMS, TRAJECTORY_PARAMS, validate
+from .errors import BenchError
 
 
 def offline(
@@ -202,7 +205,7 @@ def graph(
                 os.environ[EXECUTOR_ENV] = executor
                 try:
                     if layout == "composed":
-                        stats = run_composed(config, [], watch, bag, quiet=True)
+                        stats = run_composed(config, [], watch, bag, quiet=True, env=isolated_env(domain_id))
                     else:
                         stats = run_processes(
                             config, [], watch, bag, run_dir / "logs", isolated_env(domain_id),
@@ -272,6 +275,7 @@ def table3(
     repeat: int = 5,
     graph: bool = True,
     progress: TextIO | None = sys.stderr,
+    domain_id: int | None = None,
 ) -> dict[str, Any]:
     """Every method on the paper scenario: offline and through the composed graph, one run.
 
@@ -279,7 +283,7 @@ def table3(
     ratio to ctc, and the chattering figure (total variation of u per second). Through the
     graph (``graph``): one recorded composed run per method, its metrics from the bag and the
     largest relative difference to the offline ones. Writes Fig. 5 with all of them into
-    ``out_dir``.
+    ``out_dir``. ``domain_id``: the graph runs' ROS domain (None: ROS_DOMAIN_ID's), localhost only.
     """
     import tempfile
 
@@ -302,7 +306,7 @@ def table3(
                       "chattering_nm_per_s": total_variation_rate(res.trace.u, scenario.duration)}
         runs.append(series_from_trace(res.trace, name, t_f))
     if graph:
-        from .graph import Progress, run_composed
+        from .graph import Progress, isolated_env, run_composed
 
         with tempfile.TemporaryDirectory(prefix="ftc_arm_table3_") as tmp:
             for i, name in enumerate(CONTROLLER_NAMES):
@@ -311,7 +315,8 @@ def table3(
                           file=progress, flush=True)
                 watch = Progress(duration=scenario.duration, out=None)
                 bag = Path(tmp) / name / "bag"
-                run_composed(config, [f"ftc_controller:controller:={name}"], watch, bag, quiet=True)
+                run_composed(config, [f"ftc_controller:controller:={name}"], watch, bag, quiet=True,
+                             env=isolated_env(domain_id))
                 from_bag = analyse_bag(bag, name, t_f).report
                 offline_rep = rows[name]["report"]
                 diff = max(abs(from_bag[k] - offline_rep[k]) / abs(offline_rep[k])
@@ -368,6 +373,7 @@ def realtime(
 
     from .graph import Progress, isolated_env, run_processes
 
+    check_realtime(duration, rate_hz)
     dt = 1.0 / rate_hz
     overrides = ["arm_plant:sync:=realtime", "arm_plant:real_time_factor:=1.0", f"arm_plant:dt:={dt!r}",
                  f"trajectory_generator:duration:={duration!r}", "fault_injector:fault_time:=4.0"]
@@ -401,6 +407,29 @@ def realtime(
         "diverged": plant.diverged,
         "targets": {"late_steps_pct": 1.0, "latency_p99_ms": 1e3 * dt},
     }
+
+
+_DURATION = next(s for s in TRAJECTORY_PARAMS if s.name == "duration")
+_DT = next(s for s in PLANT_PARAMS if s.name == "dt")
+
+
+def check_realtime(duration: float, rate_hz: float) -> None:
+    """Refuse a ``--duration`` or ``--rate`` of the realtime bench before anything starts, in its words.
+
+    The rules are the nodes' own (trajectory_generator.duration; arm_plant.dt = 1 / rate): left to
+    them, a node dies after the graph has started, with ftc_arm run's advice instead of the bench's.
+    """
+    try:
+        validate(_DURATION, duration)
+    except ConfigError:
+        raise BenchError(f"--duration {duration:g}: expected {_DURATION.allowed()}, the seconds the realtime "
+                         "bench runs; give e.g. --duration 60") from None
+    try:
+        validate(_DT, 1.0 / rate_hz if rate_hz > 0.0 else math.inf)
+    except ConfigError:
+        least = f"at least {1.0 / _DT.high:g} Hz, " if _DT.high else ""
+        raise BenchError(f"--rate {rate_hz:g}: the plant steps every 1 / rate s, and its dt must be "
+                         f"{_DT.allowed()}; give a rate of {least}e.g. --rate 500") from None
 
 
 def format_realtime(result: dict[str, Any]) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,10 +23,12 @@ from .core import (
     default_config_path,
     describe,
     detection_report,
+    early_stop_hint,
     load_scenario,
     result_report,
     simulate,
 )
+from .domain import MAX_DOMAIN_ID, domain_for
 
 
 def _add_config(p: argparse.ArgumentParser) -> None:
@@ -46,7 +49,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
             reports.append({**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)})
         except SimulationError as exc:
             failed += 1
-            print(f"ftc_arm sim: error: {exc}", file=sys.stderr)
+            hint = early_stop_hint(scenario, name, exc.at) if exc.unsafe and exc.at is not None else None
+            print(f"ftc_arm sim: error: {exc}" + (f"; {hint}" if hint else ""), file=sys.stderr)
     if not reports:
         return 1
     if args.json:
@@ -63,7 +67,6 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from .analysis.analyse import RUN_INFO, analyse_bag
     from .analysis.plots import write_figures
-    from .domain import domain_of
     from .graph import (
         DomainTakenError,
         Progress,
@@ -74,6 +77,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         stop_on_signals,
     )
 
+    domain_id = domain_for(args.domain_id, os.environ)  # before anything: rcl and the probes fail on a bad one
     if args.pin is not None and args.composed:
         raise FtcArmError("--pin: only for separate processes (a composed run is one process)")
     if args.respawn < 0:
@@ -102,10 +106,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if namespace != "/":
         mode += f", in namespace {namespace}"
     print(f"running {args.controller} on {config.name}: {mode}, {where}, recording to {bag}", file=sys.stderr)
-    env = isolated_env(args.domain_id, args.network)
+    env = isolated_env(domain_id, args.network)
     info: dict[str, object] = {
         "controller": args.controller, "config": str(config),
-        "layout": "composed" if args.composed else "separate", "domain_id": domain_of(env),
+        "layout": "composed" if args.composed else "separate", "domain_id": domain_id,
         "namespace": namespace, "status": "running", "started": _now(),
     }
     _write_run_info(out, info)  # at the start: an aborted run still says what it was
@@ -129,6 +133,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except FtcArmError as exc:
         if not isinstance(exc, DomainTakenError):
             _write_run_info(out, info | _ended(progress, "failed", str(exc)))
+            if _said_already(exc, progress, args.composed):  # the reason once, then where the bag is
+                exc.args = ("the run stopped on the failure above",)
+            hint = early_stop_hint(scenario, args.controller, progress.sim_time) if progress.alarm else None
+            if hint is not None:  # the plant stopped it (a refused command) in its first steps
+                exc.args = (f"{exc}; {hint}",)
             if bag.exists():
                 exc.args = (f"{exc}\n(what was recorded is kept in {bag}; ftc_arm metrics {bag} analyses it)",)
         else:
@@ -147,6 +156,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"\nbag: {bag}\nmetrics: {out / 'metrics.json'}\nfigures: "
           + ", ".join(str(f) for f in figures), file=sys.stderr)
     return 0
+
+
+def _said_already(exc: FtcArmError, progress: Any, composed: bool) -> bool:
+    """Whether the console already holds the reason ``exc`` gives, printed when it happened.
+
+    Progress prints a failed recording and a node's alarm as they arrive; composed, the
+    recorder in this process logs its own failure here before raising it.
+    """
+    from .nodes.errors import RecordingError
+
+    if progress.out is not None and str(exc) in (progress.recording_failed, progress.alarm):
+        return True
+    return composed and isinstance(exc, RecordingError)
 
 
 def _now() -> str:
@@ -246,11 +268,16 @@ def _cmd_fault(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     config = (args.config or default_config_path()).resolve()
+    # every option first: a bad one must not cost the measurements before it, nor start a graph
+    graph_runs = args.graph or args.realtime or (args.table3 and not args.offline_only)
+    domain_id = domain_for(args.domain_id, os.environ) if graph_runs else None
+    if args.batch and args.runs < 1:
+        raise FtcArmError(f"--runs: {args.runs}; give at least 1")
+    if args.realtime:
+        bench.check_realtime(args.duration, args.rate)
     results: dict[str, object] = {}
     texts = []
     if args.batch:
-        if args.runs < 1:
-            raise FtcArmError(f"--runs: {args.runs}; give at least 1")
         b = bench.batch(config, runs=args.runs, repeat=args.repeat or 3)
         results["batch"] = b
         texts.append(bench.format_batch(b))
@@ -260,18 +287,19 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         texts.append(bench.format_offline(offline))
     if args.realtime:
         rt = bench.realtime(config, duration=args.duration, rate_hz=args.rate, load=not args.no_load,
-                            domain_id=args.domain_id, pin=not args.no_pin)
+                            domain_id=domain_id, pin=not args.no_pin)
         results["realtime"] = rt
         texts.append(bench.format_realtime(rt))
     if args.table3:
-        t3 = bench.table3(config, args.plots, repeat=args.repeat or 5, graph=not args.offline_only)
+        t3 = bench.table3(config, args.plots, repeat=args.repeat or 5, graph=not args.offline_only,
+                          domain_id=domain_id)
         results["table3"] = t3
         texts.append(bench.format_table3(t3))
     if args.graph:
         executors = args.executor or (EXECUTOR_NAMES if args.full else ("events",))
         layouts = bench.GRAPH_LAYOUTS if args.full else bench.QUICK_GRAPH_LAYOUTS
         graph = bench.graph(config, repeat=args.repeat or 3, executors=executors, layouts=layouts,
-                            record=not args.no_record, domain_id=args.domain_id)
+                            record=not args.no_record, domain_id=domain_id)
         results["graph"] = graph
         texts.append(bench.format_graph(graph))
     print(json.dumps(results, indent=2) if args.json else "\n\n".join(texts))
@@ -311,13 +339,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             "on a local dask cluster of one worker process per CPU"
     print(f"ftc_arm sweep: {campaign.runs:,} runs ({campaign.grid_points:,} grid points x {campaign.samples:,} "
           f"samples x {len(campaign.controllers)} controllers) {where}, into {args.out}", file=sys.stderr)
+    from .signals import stop_on_signals
+
     try:
-        result = run_sweep(campaign, args.out, backend=args.backend, workers=args.workers,
-                           scheduler=args.scheduler, progress=sys.stderr)
+        # SIGTERM and SIGHUP end it as Ctrl-C does, with the line below
+        with stop_on_signals(again="ftc_arm sweep: {signal} again: still stopping; the rows written are kept"):
+            result = run_sweep(campaign, args.out, backend=args.backend, workers=args.workers,
+                               scheduler=args.scheduler, progress=sys.stderr)
     except SweepInterrupted as exc:
         print(f"\nftc_arm sweep: interrupted: {exc.done:,} of {exc.total:,} runs are done and kept in "
               f"{exc.results}; run the same command again to resume", file=sys.stderr)
-        return 130
+        return 128 + exc.signum
     counts = result.summary["controllers"]
     diverged = sum(c["diverged"] for c in counts.values())
     refused = sum(c["refused"] for c in counts.values())
@@ -353,8 +385,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="control law (default: the config's ftc_controller.controller)")
     p_run.add_argument("--out", type=Path, required=True, help="folder for bag/, logs/ and metrics.json")
     p_run.add_argument("--composed", action="store_true", help="all nodes in this process on one executor")
-    p_run.add_argument("--domain-id", type=int, default=None,
-                       help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
+    p_run.add_argument("--domain-id", default=None, metavar="N",
+                       help=f"ROS_DOMAIN_ID for the nodes, 0-{MAX_DOMAIN_ID} (default: the environment's)")
     p_run.add_argument("--network", action="store_true", help="discover beyond localhost (default: localhost only)")
     p_run.add_argument("--namespace", default="/", metavar="NS",
                        help="the arm's namespace, e.g. /arm1: every topic and service moves under it and "
@@ -443,7 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
                          help="graph: every executor and layout (separate, respawn, pinned, composed; about "
                               "15 minutes here); default: the events executor, separate and composed")
     p_bench.add_argument("--no-record", action="store_true", help="graph: run without the bag recorder")
-    p_bench.add_argument("--domain-id", type=int, default=None, help="graph: ROS domain (default: ROS_DOMAIN_ID)")
+    p_bench.add_argument("--domain-id", default=None, metavar="N",
+                         help=f"graph, realtime, table3: ROS domain, 0-{MAX_DOMAIN_ID} (default: ROS_DOMAIN_ID)")
     p_bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     p_bench.set_defaults(func=_cmd_bench)
 

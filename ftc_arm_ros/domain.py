@@ -7,6 +7,10 @@ tell in microseconds whether it must wait for discovery before it looks for a se
 and suggest a domain nobody on this host uses. Participants on other hosts and RMWs that do
 not speak RTPS (e.g. Zenoh) are not seen; ``ftc_arm run --network`` therefore always waits
 for discovery instead.
+
+Every domain id this package uses, from ``ROS_DOMAIN_ID`` or ``--domain-id``, passes
+:func:`check_domain_id` first (:data:`DOMAIN_IDS`, 0-231): rcl and Fast DDS answer a bad one
+with a traceback or a log line and no exit, and this module's probes with an OverflowError.
 """
 
 from __future__ import annotations
@@ -14,6 +18,8 @@ from __future__ import annotations
 import os
 import socket
 from collections.abc import Iterable, Mapping
+
+from .errors import DomainIdError
 
 PORT_BASE = 7400
 DOMAIN_GAIN = 250
@@ -26,12 +32,66 @@ SAFE_DOMAINS = range(0, 102)
 RESERVATION_OFFSET = 5
 """A port of each domain's block that no RTPS participant binds (multicast uses +0 and +1,
 unicast +10 and up): a process holding it says it means to use the domain."""
+PORT_LIMIT = 65535
+USER_UNICAST_OFFSET = 11
+"""A participant's user-data unicast port, one above its discovery port: the highest port of its block."""
+MAX_DOMAIN_ID = (PORT_LIMIT - PORT_BASE - USER_UNICAST_OFFSET
+                 - PARTICIPANT_GAIN * (MAX_PARTICIPANTS - 1)) // DOMAIN_GAIN
+"""231: the highest domain all of whose ports (participants 0-119, probed by :func:`participants_on`)
+are <= 65535. ROS allows 232, but there only participants 0-62 have ports, and the probe of the
+others could not bind."""
+DOMAIN_IDS = range(0, MAX_DOMAIN_ID + 1)
+"""The domain ids this package accepts; :data:`SAFE_DOMAINS` is the part it suggests."""
+ENV_VAR = "ROS_DOMAIN_ID"
+FROM_ENV = f"the {ENV_VAR} environment variable"
+FROM_OPTION = "--domain-id"
+
+
+def check_domain_id(text: str, source: str) -> int:
+    """The domain ``text`` names, or :class:`DomainIdError` naming ``source`` and what would be right.
+
+    The one rule for a domain id, wherever it comes from: a plain decimal in :data:`DOMAIN_IDS`.
+    A sign or a leading zero is refused too: rcl reads ``-1`` as domain 0 and ``010`` as octal 8,
+    not the domain this package would probe and record.
+    """
+    given = text.strip()
+    if given.isascii() and given.isdigit() and (given == "0" or not given.startswith("0")):
+        if int(given) in DOMAIN_IDS:
+            return int(given)
+        why = "out of range"
+    elif given.startswith("0") and given.isascii() and given.isdigit():
+        octal = f": rcl reads it as octal, domain {int(given, 8)}" if set(given) <= set("01234567") else ""
+        why = f"a leading zero{octal}"
+    elif given[1:].isascii() and given[1:].isdigit() and given[:1] in "+-":
+        why = "negative" if given[0] == "-" else "a sign"
+    else:
+        why = "not a whole number" if given else "empty"
+    shown = text if text and text == given and text.isprintable() else repr(text)
+    right = (f"a whole number in 0-{MAX_DOMAIN_ID} (a higher one puts RTPS ports past {PORT_LIMIT}; "
+             f"0-{SAFE_DOMAINS[-1]} also keep clear of Linux's ephemeral ports)")
+    if source == FROM_ENV:
+        raise DomainIdError(f"{source} is {shown}: {why}; set it to {right}, or unset it for domain 0")
+    raise DomainIdError(f"{source} {shown}: {why}; give {right}")
 
 
 def domain_of(env: Mapping[str, str]) -> int:
-    """The domain an environment names (ROS_DOMAIN_ID; 0 when unset or empty, as rcl reads it)."""
-    text = env.get("ROS_DOMAIN_ID", "").strip()
-    return int(text) if text else 0
+    """The domain an environment names (ROS_DOMAIN_ID; 0 when unset or empty, as rcl reads it), checked.
+
+    Call it before rclpy.init, also in a node executable: rcl refuses a bad one with a traceback,
+    Fast DDS one above 232 with a log line only.
+    """
+    text = env.get(ENV_VAR, "")
+    return check_domain_id(text, FROM_ENV) if text.strip() else 0
+
+
+def domain_for(option: str | None, env: Mapping[str, str]) -> int:
+    """The domain a verb's ROS nodes use: ``--domain-id`` if given, else the environment's; checked."""
+    return domain_of(env) if option is None else check_domain_id(option, FROM_OPTION)
+
+
+def _usable(domain_id: int) -> int:
+    """``domain_id`` itself if :data:`DOMAIN_IDS` holds it (the ports of the others would not bind)."""
+    return check_domain_id(str(domain_id), "domain id")
 
 
 def discovery_port(domain_id: int, participant: int) -> int:
@@ -52,6 +112,7 @@ def _bound(port: int) -> bool:
 
 def participants_on(domain_id: int) -> int:
     """How many DDS participants of this host are on the domain now (a participant is a ROS context)."""
+    _usable(domain_id)
     return sum(_bound(discovery_port(domain_id, p)) for p in range(MAX_PARTICIPANTS))
 
 
@@ -67,9 +128,10 @@ def reserve(domain_id: int) -> socket.socket | None:
     None if another process holds it. Participants do not see it: it only steers the choice
     of a free domain (test sessions on one host each reserve theirs).
     """
+    port = reservation_port(_usable(domain_id))
     held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        held.bind(("0.0.0.0", reservation_port(domain_id)))
+        held.bind(("0.0.0.0", port))
     except OSError:
         held.close()
         return None

@@ -8,6 +8,7 @@ latched topics, all qualified with :func:`topics.qualify`, so one domain can hol
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -21,7 +22,7 @@ from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from . import topics
+from . import domain, topics
 from .core import ConfigError, FtcArmError
 from .core.faults import describe, timeline_from
 from .core.params import FAULT_PARAMS, validate
@@ -180,12 +181,14 @@ def fault_command(action: str, settings: Mapping[str, object] | None = None, tim
     ROS would refuse raises :class:`FaultCallError` with the reason before anything is
     started; a combination the injector refuses (with its current values) is its reason, and
     nothing is injected. ``status`` is read-only: it gets parameters and reads latched topics.
+    A ROS_DOMAIN_ID no participant can use raises :class:`~ftc_arm_ros.errors.DomainIdError` first.
     """
     values = check_request(action, settings, timeout)
     try:
         ns = topics.normalize_namespace(namespace)
     except topics.NamespaceError as exc:
         raise FaultCallError(str(exc)) from None
+    domain.domain_of(os.environ)  # rcl answers a bad ROS_DOMAIN_ID with a traceback, Fast DDS only logs one > 232
     session = _Session(ns, timeout)
     try:
         lines = []

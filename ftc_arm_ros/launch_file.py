@@ -23,7 +23,7 @@ PACKAGE = "ftc_arm_ros"
 REGENERATE = "python -m ftc_arm_ros.launch_file > launch/ftc_arm.launch.xml"
 DEFAULT_PARAMS_FILE = f"$(find-pkg-share {PACKAGE})/config/paper.yaml"
 USE_SIM_TIME = ("use_sim_time", "true")
-"""What ``graph.ros_args`` gives every node as ``-p use_sim_time:=true`` (graph.py imports rclpy,
+"""What ``graph.ros_args`` gives every node as ``-p use_sim_time:=true`` (the graph package imports rclpy,
 so it is restated here; the test compares the launch file with ``ros_args`` itself)."""
 
 BOOL_CHOICES = ("true", "false")

@@ -16,6 +16,9 @@ def exports(package: str, home: Mapping[str, str]) -> Callable[[str], object]:
     def attribute(name: str) -> object:
         if name not in home:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        return getattr(importlib.import_module(f"{package}.{home[name]}"), name)
+        target = home[name]  # a module of the package, or a relative name (``..signals``) beside it
+        module = importlib.import_module(target, package) if target.startswith(".") else \
+            importlib.import_module(f"{package}.{target}")
+        return getattr(module, name)
 
     return attribute

@@ -186,7 +186,10 @@ def test_a_full_disk_stops_the_run_loudly_and_keeps_what_was_flushed(small_disk:
     assert "No space left on device" in console, console[-3000:]
     good = re.search(r"the bag holds every message up to sim t = ([0-9.]+) s", console)
     assert good is not None, console[-3000:]
-    assert "nothing more is recorded" in console
+    reason = re.search(r"recording to \S+ failed: .*nothing more is recorded", console)
+    assert reason is not None, console[-3000:]
+    assert console.count(reason[0]) == 1 and console.count("nothing more is recorded") == 1, console[-3000:]
+    assert f"what was recorded is kept in {out / 'bag'}" in console, console[-3000:]
     # the run stopped: it did not carry on to the end of the 4-s scenario
     sims = [float(s) for s in re.findall(r"sim t = +([0-9.]+) / 4 s", console)]
     assert not sims or max(sims) < 4.0, console[-3000:]

@@ -5,7 +5,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import re
+import signal
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -438,6 +440,55 @@ def test_ctrl_c_in_the_command_says_how_far_and_how_to_resume(tmp_path: Path, ca
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out)["done"] == 2 and "(1 now;" in out.err
+
+
+class UnhandledSigtermError(Exception):
+    """What SIGTERM raises here unless the sweep handles it (the default would end pytest itself)."""
+
+
+class TermSecondCall:
+    """The default engine, but SIGTERM reaches this process during its second call."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def __call__(self, scenarios: Sequence[Scenario], controller: str) -> list[BatchResult]:
+        self.calls += 1
+        if self.calls == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return simulate_batch(scenarios, controller)
+
+
+def test_sigterm_in_the_command_says_how_far_and_how_to_resume_as_ctrl_c_does(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    def unhandled(signum: int, frame: object) -> None:
+        raise UnhandledSigtermError(signum)
+
+    path = write_campaign(tmp_path, {"controllers": ["ftc", "ctc"], "grid": {"fault_injector.fault_time": [0.1]}})
+    monkeypatch.setattr(sweep_runner, "simulate_batch", TermSecondCall())
+    previous = signal.signal(signal.SIGTERM, unhandled)
+    try:
+        assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 128 + signal.SIGTERM
+        assert signal.getsignal(signal.SIGTERM) is unhandled  # the sweep's own handler is gone again
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    err = capsys.readouterr().err
+    assert "interrupted: 1 of 2 runs are done" in err and "run the same command again to resume" in err
+    assert len(read_rows(tmp_path / "out" / "results.csv")) == 1
+
+
+def test_a_handled_sigterm_waits_until_the_batch_is_written() -> None:
+    from ftc_arm_ros.sweep.results import _sigint_deferred
+
+    seen: list[int] = []
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
+    try:
+        with _sigint_deferred():
+            os.kill(os.getpid(), signal.SIGTERM)
+            assert seen == []  # held: a raise here could leave half a batch in results.csv
+        assert seen == [signal.SIGTERM]
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 # --- emit-config ----------------------------------------------------------------------------------

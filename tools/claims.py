@@ -12,6 +12,8 @@ runs/claims/paper_smc_retuned.yaml (config/paper.yaml with the retuned smc_* val
 3. Joint-2 velocity transient after the fault (ftc vs ctc) and alpha_hat_1's undershoot,
    with runs that fault one joint only.
 4. The Lyapunov residual 1/2 s' Mdot s of the FTC law along the paper run.
+5. The start the shipped gamma needs: from rest (qdot(0) = 0 instead of qdot_d(0)) ftc stops in
+   its first steps, the largest gamma that runs from rest, and the other laws from rest.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ from numpy.typing import NDArray
 from ftc_arm_ros.core.arm import ArmModel, coriolis_matrix, gravity_vector, mass_matrix
 from ftc_arm_ros.core.comparison import FtsmcGains
 from ftc_arm_ros.core.config import Scenario, load_scenario
-from ftc_arm_ros.core.simulation import SimulationResult, Trace, result_report, simulate
+from ftc_arm_ros.core.errors import SimulationError
+from ftc_arm_ros.core.params import CONTROLLER_NAMES
+from ftc_arm_ros.core.simulation import SimulationResult, Trace, early_stop_hint, result_report, simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from tune_comparison import budget, linear_feedback, with_controller, within
@@ -258,6 +262,43 @@ def claim4(sc: Scenario, ftc: SimulationResult) -> None:
           f"max |qdot2| in the run {np.abs(tr.qdot[:, 1]).max():.3f} rad/s")
 
 
+def stop_time(sc: Scenario, name: str) -> float | None:
+    """When the run of law ``name`` stopped (SimulationError), or None if it ran to the end."""
+    try:
+        simulate(sc, name)
+    except SimulationError as exc:
+        return exc.at if exc.at is not None else math.nan
+    return None
+
+
+def claim5(sc: Scenario) -> None:
+    """From rest instead of qdot_d(0): where ftc stops, the largest gamma that runs, the other laws."""
+    print("== 5. the start the shipped gamma needs ==")
+    rest = dataclasses.replace(sc, plant=dataclasses.replace(sc.plant, initial_state=(*sc.plant.initial_state[:2],
+                                                                                       0.0, 0.0)))
+    gamma = sc.controller.adaptation.gamma
+    at = stop_time(rest, "ftc")
+    print(f"ftc from rest, gamma = {list(gamma)}: " + ("runs to the end" if at is None else f"stops at t = {at:g} s"))
+    if at is not None:
+        print(f"  ftc_arm sim says: ... {early_stop_hint(rest, 'ftc', at)}")
+
+    def with_gamma(g: float) -> Scenario:
+        ad = dataclasses.replace(rest.controller.adaptation, gamma=(g, g))
+        return with_controller(rest, adaptation=ad)
+
+    runs, stops = 1, int(max(gamma))  # bisect on whole gains: 1 runs from rest, the shipped one stops
+    if stop_time(with_gamma(runs), "ftc") is None and stop_time(with_gamma(stops), "ftc") is not None:
+        while stops - runs > 1:
+            mid = (runs + stops) // 2
+            runs, stops = (mid, stops) if stop_time(with_gamma(mid), "ftc") is None else (runs, mid)
+        print(f"  from rest: gamma = {runs} (both joints) runs, {stops} stops at t = "
+              f"{stop_time(with_gamma(stops), 'ftc'):g} s")
+    for name in CONTROLLER_NAMES:
+        if name != "ftc":
+            t = stop_time(rest, name)
+            print(f"  {name} from rest: " + ("runs to the end" if t is None else f"stops at t = {t:g} s"))
+
+
 def main() -> int:
     """Compute and print every claim's figures."""
     sc = load_scenario(CONFIG)
@@ -270,6 +311,7 @@ def main() -> int:
     claim2(sc)
     claim3(sc, runs)
     claim4(sc, runs["ftc"])
+    claim5(sc)
     return 0
 
 

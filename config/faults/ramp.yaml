@@ -10,7 +10,9 @@
     coriolis: consistent
     dt: 0.001
     initial_positions: [0.0, 0.0]    # = q_d(0)
-    initial_velocities: [0.5, 0.5]   # = qdot_d(0)
+    initial_velocities: [0.5, 0.5]   # = qdot_d(0), which ftc's gamma = 50 needs: from rest (qdot(0) = 0)
+                                     # ftc stops at t = 0.004 s, the command past max_command (README,
+                                     # "Results on the paper scenario"); from rest gamma <= 9 runs
     sync: lockstep
     real_time_factor: 0.0
     torque_limit: [0.0, 0.0]         # no saturation in the paper scenario
@@ -41,7 +43,7 @@
     controller: ftc
     lambda: [5.0, 5.0]
     ks: [8.0, 8.0]
-    gamma: [50.0, 50.0]
+    gamma: [50.0, 50.0]              # needs the start at qdot_d(0) (arm_plant initial_velocities)
     alpha_bounds: [0.1, 1.0]
     alpha_initial: [1.0, 1.0]
     link_masses: [1.0, 0.8]

@@ -9,7 +9,7 @@ from .errors import CheckpointError, ConfigError, FtcArmError, MetricsError, Par
 from .faults import NO_FAULT, PROFILES, FaultState, FaultTimeline, describe, step_fault, timeline_from
 from .params import CONTROLLER_NAMES, ESTIMATING_CONTROLLERS, EXECUTOR_NAMES, NODE_PARAMS, ParamSpec, ParamValue
 from .plant import Actuation, Plant, SensorNoise, SensorNoiseParams
-from .simulation import SimulationResult, detection_report, result_report, simulate
+from .simulation import SimulationResult, detection_report, early_stop_hint, result_report, simulate
 from .stamps import NS_PER_S, from_stamp, split_ns, stamp_ns, to_ns
 from .types import FloatArray, Pair
 
@@ -45,6 +45,7 @@ __all__ = [
     "default_config_path",
     "describe",
     "detection_report",
+    "early_stop_hint",
     "from_stamp",
     "load_scenario",
     "result_report",

@@ -176,9 +176,16 @@ def _checkpoint_params(what: str) -> tuple[ParamSpec, ...]:
     )
 
 
+STEP_S = 0.001
+"""arm_plant's shipped dt, s: every shipped scenario, the gain bounds and the detector's tuning are at 1 kHz."""
+MAX_COMMAND = 1000.0
+"""arm_plant's shipped max_command, N m: the plant drops any larger command, so no actuator is asked for more."""
+RUN_S = 10.0
+"""trajectory_generator's shipped duration, s: the paper's run, the one every tuning is made on."""
+
 PLANT_PARAMS: tuple[ParamSpec, ...] = (
     *ARM_MODEL_PARAMS,
-    ParamSpec("dt", "double", 0.001, "Integration step in s (RK4, torque held over the step)",
+    ParamSpec("dt", "double", STEP_S, "Integration step in s (RK4, torque held over the step)",
               low=0.0, high=0.1, low_open=True, read_only=True),
     _pair("initial_positions", (0.0, 0.0), "Initial joint angles q(0) in rad"),
     _pair("initial_velocities", (0.0, 0.0), "Initial joint velocities qdot(0) in rad/s"),
@@ -218,7 +225,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "1 = take the first step only after the fault schedule has arrived "
               "(ftc_arm run sets it, so a scheduled fault cannot be missed at start-up)",
               low=0.0, high=1.0, required=False),
-    ParamSpec("max_command", "double", 1000.0,
+    ParamSpec("max_command", "double", MAX_COMMAND,
               "Commands with any |u_i| above this (N m) are refused as unsafe, dropped and counted",
               low=0.0, low_open=True, required=False),
     ParamSpec("watchdog_action", "string", "hold",
@@ -308,8 +315,11 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "ftc_rls: bandwidth of the low-pass on both sides of the torque balance, rad/s",
               low=0.0, low_open=True, high=1.0e4, required=False),
     ParamSpec("rls_weight", "double", 1.0,
-              "ftc_rls: weight of one second of prediction error in the fit, 1/((N m)^2 s)",
-              low=1e-6, required=False),
+              "ftc_rls: weight of one second of prediction error in the fit against its start covariance "
+              "diag(gamma, rls_bias_variance), 1/((N m)^2 s); at most 50: from about 95 the fit of [alpha, b] "
+              "is ill-conditioned and a healthy alpha_hat_1 drifts below alpha_warn, from about 1e24 the "
+              "covariance update loses its precision and the run stops in its first steps (docs/estimator.md)",
+              low=1e-6, high=50.0, required=False),
     ParamSpec("rls_forgetting_time", "double", 2.0,
               "ftc_rls: memory of the fit between changes (exponential forgetting), s",
               low=0.01, required=False),
@@ -360,7 +370,7 @@ TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
     _pair("frequency", (1.0, 1.0), "Angular frequency w_i in rad/s", low=0.0),
     _pair("phase", (0.0, 0.0), "Phase in rad"),
     _pair("offset", (0.0, 0.0), "Offset in rad"),
-    ParamSpec("duration", "double", 10.0, "Length of the scenario in s", low=0.0, low_open=True),
+    ParamSpec("duration", "double", RUN_S, "Length of the scenario in s", low=0.0, low_open=True),
     ParamSpec("point_period", "double", 0.01,
               "Spacing in s of the JointTrajectory points (quintic interpolation between them)",
               low=0.0, high=1.0, low_open=True, required=False),
@@ -409,11 +419,15 @@ DETECTOR_PARAMS: tuple[ParamSpec, ...] = (
               "by the learnt healthy model, fails the test",
               low=0.0, high=1.0, low_open=True, high_open=True, required=False),
     ParamSpec("residual_floor", "double", _DETECTOR.residual_floor,
-              "Torque residual in N m that never fails the test (disturbance, noise, a command near zero)",
-              low=0.0, required=False),
+              "Torque residual in N m that never fails the test (disturbance, noise, a command near zero); "
+              f"below {MAX_COMMAND:g}, arm_plant's max_command: a lost actuator's residual is at most its "
+              "command, so a floor that high could never be passed and detection would be off (docs/detection.md)",
+              low=0.0, high=MAX_COMMAND, high_open=True, required=False),
     ParamSpec("hold_time", "double", _DETECTOR.hold_time,
-              "Seconds the test must fail without a break before a fault is declared (WARN until then)",
-              low=0.0, high=1e3, required=False),
+              "Seconds the test must fail without a break before a fault is declared (WARN until then); "
+              f"from {STEP_S:g}, one sample at the shipped dt (the hold counts whole samples: a shorter one is "
+              f"still one), to {RUN_S:g}, the paper's run (a longer hold could never complete; docs/detection.md)",
+              low=STEP_S, high=RUN_S, required=False),
     ParamSpec("learning_time", "double", _DETECTOR.learning_time,
               "Seconds from the first state over which the healthy arm is fitted (0 = trust the nominal "
               "model); no fault is declared before it ends", low=0.0, high=1e3, read_only=True, required=False),

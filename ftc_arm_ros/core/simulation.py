@@ -152,6 +152,51 @@ def simulate(scenario: Scenario, controller: str | None = None) -> SimulationRes
     return SimulationResult(ctrl.name, trace, elapsed)
 
 
+START_STEPS_S = 0.1
+"""s: a stop this early is "in the first steps", where a start away from the reference drives the command.
+
+The start error enters the sliding variable s = edot + Lambda e, which the law's damping
+removes in about M_ii / Ks_i (0.06 s on joint 1 of the paper arm): after 0.1 s a stop has
+other causes. 0.1 s is also ten /clock periods, so the graph's sim time can tell it."""
+START_TOLERANCE = 1e-6
+"""rad, rad/s: an initial state this close to the reference's is a start at the reference."""
+
+
+def _pair(values: tuple[float, ...]) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
+
+
+def early_stop_hint(scenario: Scenario, controller: str, stopped_at: float) -> str | None:
+    """The likely cause of a run the plant stopped in its first steps, or None.
+
+    The one rule ``ftc_arm sim`` and ``ftc_arm run`` add to their stop message: a stop by
+    :data:`START_STEPS_S` of a run whose arm starts away from the reference's initial state
+    (arm_plant's initial_positions / initial_velocities against q_d(0) / qdot_d(0)). For
+    ``ftc`` the adaptation gain is named: eq. (14) drives alpha_hat with s, which a start
+    error makes large at once (config/paper.yaml's gamma = 50 needs qdot(0) = qdot_d(0)).
+    """
+    if not 0.0 <= stopped_at <= START_STEPS_S:
+        return None
+    ref = scenario.trajectory.sample(0.0)
+    x0 = scenario.plant.initial_state
+    off, fix = [], []
+    for key, symbol, given, wanted in (("initial_positions", "q_d(0)", x0[:2], ref[:2]),
+                                       ("initial_velocities", "qdot_d(0)", x0[2:4], ref[2:4])):
+        if any(abs(g - w) > START_TOLERANCE for g, w in zip(given, wanted, strict=True)):
+            off.append(f"{key} {_pair(given)} vs {symbol} {_pair(wanted)}")
+            fix.append(f"{key}: {_pair(wanted)}")
+    if not off:
+        return None
+    start = f"the arm starting away from the reference's state ({'; '.join(off)})"
+    if controller == "ftc":
+        cause = f"the adaptation gain gamma = {_pair(scenario.controller.adaptation.gamma)} with {start}"
+        remedy = f"start at the reference ({', '.join(fix)} on arm_plant) or lower gamma"
+    else:
+        cause = f"{controller}'s feedback on {start}"
+        remedy = f"start at the reference ({', '.join(fix)} on arm_plant)"
+    return f"in its first steps: {cause} drives the command past what the plant accepts; {remedy}"
+
+
 def result_report(result: SimulationResult, fault_time: float) -> dict[str, Any]:
     """The metrics JSON object of a simulation run (keys: docs/analysis.md)."""
     tr = result.trace

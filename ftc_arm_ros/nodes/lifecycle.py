@@ -17,6 +17,8 @@ from rclpy.task import Future
 
 from ..core.errors import CheckpointError, ConfigError, ParamFileError
 from ..core.params import EXECUTOR_NAMES
+from ..domain import domain_of
+from ..errors import DomainIdError
 from . import param_files
 from .errors import RECORDING_FAILED_EXIT, RecordingError
 
@@ -116,9 +118,13 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     die_with_parent()
     interruptible()
     argv = sys.argv if args is None else args
-    try:  # the files before rclpy, which answers a bad one with a traceback
+    try:  # the files and the domain before rclpy, which answers a bad one with a traceback
+        domain_of(os.environ)
         files = param_files.read_files(argv)
         rclpy.init(args=args)
+    except DomainIdError as exc:
+        print(f"error: {param_files.program(argv)}: {exc}", file=sys.stderr)
+        return 2
     except ParamFileError as exc:
         print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
         return 2

@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import ParameterException, ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -84,6 +84,7 @@ class SchemaParameters:
         self.on_change: Callable[[set[str]], None] | None = None
         self.values: dict[str, ParamValue] = {}
         self._declaring = True
+        node.add_pre_set_parameters_callback(self._refuse_undeclared)
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._accepted)
         for spec in specs:
@@ -106,6 +107,23 @@ class SchemaParameters:
                 check(dict(self.values))
             except ConfigError as exc:
                 raise ConfigError(f"{node.get_name()}: {exc}") from exc
+
+    def _refuse_undeclared(self, params: list[Parameter]) -> list[Parameter]:
+        """Refuse a set naming a parameter the node does not have, with its name and the node's own.
+
+        rclpy's own refusal loses the names ("undeclared parameter(s): []": it lists an exhausted
+        generator). This runs before it and raises the same exception, which the parameter service
+        turns into the answer's reason; nothing is set.
+        """
+        unknown = sorted({p.name for p in params if not self._node.has_parameter(p.name)})
+        if unknown:
+            node = self._node.get_fully_qualified_name()
+            own = ", ".join(sorted(self._node.list_parameters([], 0).names))
+            exc = ParameterNotDeclaredException(unknown)
+            exc.args = (f"{', '.join(unknown)}: not a parameter of {node} (a typo?), nothing was set; "
+                        f"it has: {own}",)
+            raise exc
+        return params
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         proposed = dict(self.values)

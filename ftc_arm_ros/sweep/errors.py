@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 from ..core.errors import FtcArmError
 
 
@@ -22,8 +24,8 @@ class BackendError(SweepError):
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a sweep: ``done`` of ``total`` runs are in ``results``; the same command resumes."""
+    """Ctrl-C or SIGTERM (``signum``) during a sweep: ``done`` of ``total`` runs are in ``results``; rerun resumes."""
 
-    def __init__(self, done: int, total: int, results: str) -> None:
+    def __init__(self, done: int, total: int, results: str, signum: int = signal.SIGINT) -> None:
         super().__init__(f"{done} of {total} runs done")
-        self.done, self.total, self.results = done, total, results
+        self.done, self.total, self.results, self.signum = done, total, results, signum

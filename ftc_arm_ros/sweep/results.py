@@ -121,22 +121,32 @@ def _number(text: str) -> float:
     return float(text)
 
 
+_HANDLED = (signal.SIGTERM, signal.SIGHUP)
+"""Signals held like Ctrl-C while they have a Python handler (``ftc_arm sweep`` makes them a KeyboardInterrupt)."""
+
+
 @contextlib.contextmanager
 def _sigint_deferred() -> Iterator[None]:
-    """Hold a Ctrl-C that arrives inside the block until it ends (main thread only; elsewhere no effect)."""
+    """Hold a Ctrl-C (or a handled SIGTERM, SIGHUP) arriving inside the block until it ends (main thread only).
+
+    Its handler raises, and a raise between write and flush would leave part of a batch.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    caught: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    caught: list[signal.Signals] = []
+    held = [signal.SIGINT, *(s for s in _HANDLED if callable(signal.getsignal(s)))]
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signal.Signals(signum))) for s in held}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
         if caught:
-            if callable(previous):
-                previous(signal.SIGINT, None)
-            elif previous != signal.SIG_IGN:
+            first = previous[caught[0]]
+            if callable(first):
+                first(caught[0], None)
+            elif first != signal.SIG_IGN:
                 raise KeyboardInterrupt
 
 

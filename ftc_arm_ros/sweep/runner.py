@@ -261,7 +261,8 @@ def run_sweep(campaign: Campaign, out: str | Path, *, engine: Engine | None = No
     ``engine`` defaults to ``core.batch.simulate_batch``. ``backend="dask"``: ``workers`` starts a
     LocalCluster of that many single-threaded processes (closed at the end, also on an error or
     Ctrl-C), ``scheduler`` connects to a running one; neither: a LocalCluster of one worker per CPU.
-    Ctrl-C raises :class:`SweepInterrupted` with what is done (in results.csv, flushed).
+    Ctrl-C raises :class:`SweepInterrupted` with what is done (in results.csv, flushed); so does
+    any KeyboardInterrupt, e.g. the one ``graph.stop_on_signals`` makes of SIGTERM (its ``signum`` is kept).
     """
     check_backend(backend, workers, scheduler)
     run_engine: Engine = simulate_batch if engine is None else engine
@@ -283,9 +284,10 @@ def run_sweep(campaign: Campaign, out: str | Path, *, engine: Engine | None = No
                     write(run_batch(task, run_engine))
             else:
                 _run_dask(batches, run_engine, write, workers, scheduler)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as stop:  # Ctrl-C, or a signal the caller turned into one (graph.RunInterrupted)
             shown.finish()
-            raise SweepInterrupted(len(results.done), campaign.runs, str(results.path)) from None
+            raise SweepInterrupted(len(results.done), campaign.runs, str(results.path),
+                                   getattr(stop, "signum", signal.SIGINT)) from None
         shown.finish()
         done = len(results.done)
     finally:
