@@ -1,0 +1,31 @@
+"""What several verbs share: the --config option and the tables they print."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..analysis import detection_table, table2, table3
+from ..core import ESTIMATING_CONTROLLERS
+
+
+def add_config(p: argparse.ArgumentParser) -> None:
+    """``--config FILE``: the scenario's ROS parameter file."""
+    p.add_argument(
+        "--config", type=Path, default=None,
+        help="ROS parameter file of the scenario (default: the package's config/paper.yaml)",
+    )
+
+
+def print_tables(reports: Sequence[dict[str, object]]) -> None:
+    """Table 3, Table 2 of each estimating law and the detection table, as sim, run and metrics print them."""
+    print(table3(reports))
+    for rep in reports:
+        if rep["controller"] in ESTIMATING_CONTROLLERS:
+            print()
+            print(table2(rep))
+    detections = detection_table(reports)
+    if detections is not None:
+        print()
+        print(detections)
