@@ -248,7 +248,8 @@ def test_ros2_bag_record_style_bag_gives_the_same_metrics(tmp_path: Path, paper:
     for data in (sim, wall):
         assert data.detections is None  # no fault_detector in this graph: the rule is replayed on the bag
         ours = bag_report(data, "ftc", paper.fault.fault_time)
-        assert ours.keys() == core.keys()
+        assert ours.keys() == core.keys() | {"detector_coverage"}
+        assert ours["detector_coverage"] == 1.0  # the rule replayed on the bag takes every interval it holds
         for key in core.keys() - {"controller", "exec_time_s"}:
             assert ours[key] == pytest.approx(core[key], rel=1e-12, abs=1e-15), key
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import time
+from typing import Any
 
 import pytest
 import rclpy
@@ -20,8 +21,9 @@ from sensor_msgs.msg import JointState
 from ftc_arm_ros import topics
 from ftc_arm_ros.core.arm import ArmModel
 from ftc_arm_ros.core.config import Scenario
-from ftc_arm_ros.core.detector import detect_trace
+from ftc_arm_ros.core.detector import FaultDetector, detect_trace, detector_coverage, run_intervals
 from ftc_arm_ros.core.simulation import SimulationResult, simulate
+from ftc_arm_ros.core.stamps import stamp_ns
 from ftc_arm_ros.nodes.fault_detector import FaultDetectorNode
 from ftc_arm_ros.nodes.lifecycle import make_executor
 from ftc_arm_ros.nodes.qos import STATUS_QOS, STEP_QOS
@@ -120,3 +122,54 @@ def test_a_filter_too_fast_for_the_stamps_period_drops_the_states_with_the_reaso
         states.publish(joint_state(k * 1_000_000, [0.0, 0.0], [0.0, 0.0], []))
     spin_until(context, [node, probe], lambda: node.drops.counts[topics.JOINT_STATES] == 2)
     assert node.detector is None and node.samples == 0
+
+
+def test_a_detector_that_saw_part_of_the_run_says_how_much_and_warns_once(context: rclpy.Context) -> None:
+    """History from 0.2 s on (the writers' depth passed the start), two commands lost, all in bursts."""
+    scenario, result = short_run()
+    tr = result.trace
+    first, lost = 200, {1000, 2000}
+    node = FaultDetectorNode(context=context)
+    warnings: list[str] = []
+    logger = node.get_logger()  # type: ignore[no-untyped-call]
+    log_warning = logger.warning
+
+    def warning(message: str, **kwargs: Any) -> bool:
+        warnings.append(message)
+        return bool(log_warning(message, **kwargs))
+
+    logger.warning = warning
+    probe = Node("probe", context=context)
+    states = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    refs = probe.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
+    seen: list[DiagnosticArray] = []
+    probe.create_subscription(DiagnosticArray, topics.DETECTOR_STATUS, seen.append, STATUS_QOS)
+    spin_until(context, [node, probe], lambda: states.get_subscription_count() > 0
+               and refs.get_subscription_count() > 0 and bool(seen))
+    stamps = [round(float(t) * 1e9) for t in tr.t]
+    for k in range(first, len(tr.t)):  # all the states, then all the commands: a late reader's history
+        states.publish(joint_state(stamps[k], tr.q_measured[k].tolist(), tr.qdot_measured[k].tolist(), []))
+    for k in range(first, len(tr.t)):
+        if k not in lost:
+            refs.publish(joint_state(stamps[k], tr.q_ref[k].tolist(), tr.qdot_ref[k].tolist(), tr.u[k].tolist()))
+    intervals = len(tr.t) - 1
+    taken = intervals - first - len(lost)
+    missed = str(first + len(lost))
+    spin_until(context, [node, probe], lambda: node.samples == taken and bool(seen)
+               and {kv.key: kv.value for kv in seen[-1].status[0].values}["missed_intervals"] == missed, timeout=120.0)
+    # the truth: the core detector fed the same samples, skipping the intervals whose command was lost
+    det = FaultDetector([ArmModel(scenario.detector.arm)], scenario.detector.params, scenario.plant.dt)
+    for k in range(first, len(tr.t)):
+        gap = k == first or k - 1 in lost
+        if gap:
+            det.skip()
+        det.update(stamps[k], tr.q_measured[k], tr.qdot_measured[k], None if gap else tr.u[k - 1])
+    for status, at_ns in zip(seen[-1].status, det.detected_at_ns[0].tolist(), strict=True):
+        values = {kv.key: kv.value for kv in status.values}
+        assert values["detected_at"] == ("" if at_ns < 0 else f"{at_ns / 1e9:.9f}")
+        assert values["missed_intervals"] == missed
+        so_far = run_intervals(stamp_ns(seen[-1].header.stamp), stamps[1])  # the status is as of its stamp
+        assert float(values["coverage"]) == pytest.approx(detector_coverage(first + len(lost), so_far), abs=1e-6)
+    assert node.gaps == len(lost)
+    assert sum("no command for the step" in w for w in warnings) == 1  # once, not per interval
+    assert sum("first interval starts at 0.200 s" in w for w in warnings) == 1

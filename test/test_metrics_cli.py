@@ -46,7 +46,8 @@ def test_bag_metrics_equal_the_core_simulation(recorded: tuple[Path, Path],
     core = json.loads(capsys.readouterr().out)
     assert main(["metrics", str(bag), "--controller", "ftc", "--config", str(config), "--json"]) == 0
     ours = json.loads(capsys.readouterr().out)
-    assert set(ours) == set(core) | COVERAGE_KEYS
+    assert set(ours) == set(core) | COVERAGE_KEYS | {"detector_coverage"}
+    assert ours["detector_coverage"] == 1.0  # the composed run's detector took every interval
     # the whole scenario was run and recorded: steps 0 .. duration, none missing
     assert ours["span_s"] == pytest.approx([0.0, DURATION], abs=1e-9) and ours["gaps"] == []
     assert ours["complete"] is True and ours["duration_s"] == DURATION

@@ -95,10 +95,12 @@ TOPIC_NOTES: dict[str, TopicNote] = {
         "write fails.", msg_type="diagnostic_msgs/msg/DiagnosticArray"),
     topics.DETECTOR_STATUS: TopicNote(
         "`fault_detector`", "", STATUS,
-        "On every change of an actuator's level or detection: one status per actuator "
-        "(`fault_detector: joint1`, `fault_detector: joint2`; OK, WARN while the test fails within its "
-        "hold, ERROR once a fault is declared, latched for the run) with `actuator`, `detected_at` "
-        "(sim s, empty while none) and `estimated_alpha` (docs/detection.md)."),
+        "On every change of an actuator's level or detection, or of the intervals missed: one status per "
+        "actuator (`fault_detector: joint1`, `fault_detector: joint2`; OK, WARN while the test fails within "
+        "its hold, ERROR once a fault is declared, latched for the run) with `actuator`, `detected_at` "
+        "(sim s, empty while none), `estimated_alpha`, `missed_intervals` (the run's intervals it did not "
+        "take: before its first state, or with a lost command) and `coverage` (the share it took, as of "
+        "the stamp) (docs/detection.md)."),
     topics.DIAGNOSTICS: TopicNote(
         "`arm_plant`, `ftc_controller`, `fault_detector`", "`ftc_arm_run`, any monitor",
         "reliable, volatile, keep last 10",

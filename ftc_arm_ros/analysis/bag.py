@@ -168,6 +168,9 @@ class BagData:
     detections: tuple[float | None, float | None] | None = None
     """What fault_detector declared, per actuator (its ``detected_at`` in sim s, None: not
     detected), from its last status in the bag; None if the bag has no fault_detector status."""
+    detector_missed_intervals: int | None = None
+    """The run's intervals fault_detector says it did not take (``missed_intervals`` of its last
+    status); None without a count: no status, or the node had not taken a state pair yet."""
 
     @property
     def schedule(self) -> Series:
@@ -395,6 +398,7 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
     arrays = {t: _ArrayCollector(f"{bag}: topic {topics.qualify(t, ns)}") for t in _UNSTAMPED}
     schedules = _ScheduleCollector(f"{bag}: topic {topics.qualify(topics.FAULT_SCHEDULE, ns)}")
     detections: tuple[float | None, float | None] | None = None
+    missed: int | None = None
     deserialize = reader.deserialize
     latest = 0  # the recorder's rule: the largest sim time seen so far in bag order
     bag_is_sim_time = True
@@ -416,6 +420,7 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
             schedules.add(msg, t_ns, latest, seq)
         elif topic == topics.DETECTOR_STATUS:
             detections = _detections(msg, detections)
+            missed = _missed_intervals(msg)
         else:
             arrays[topic].add(msg, t_ns, latest, seq)
     for topic in needed:
@@ -438,7 +443,18 @@ def _read(reader: AnyReader, bag: Path, required: Collection[str], namespace: st
         derived_times=derived,
         ground_truth=JointStates(*truth.arrays()) if truth.t_ns else None,
         detections=detections,
+        detector_missed_intervals=missed,
     )
+
+
+def _missed_intervals(msg: Any) -> int | None:
+    """The ``missed_intervals`` of a fault_detector status (None: none given, or unreadable)."""
+    for status in msg.status:
+        for kv in status.values:
+            if kv.key == "missed_intervals":
+                with suppress(ValueError):
+                    return int(kv.value)
+    return None
 
 
 def _detections(msg: Any, before: tuple[float | None, float | None] | None) -> tuple[float | None, float | None]:

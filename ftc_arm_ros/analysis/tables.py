@@ -83,7 +83,8 @@ def table2(report: Mapping[str, Any]) -> str:
 def detection_table(reports: Iterable[Mapping[str, Any]]) -> str | None:
     """What the fault detector declared, one line per report; None if no report has the keys.
 
-    A delay is the time from the actuator's fault to its declaration (docs/detection.md).
+    A delay is the time from the actuator's fault to its declaration (docs/detection.md); a
+    bag's line also says how much of the run the detector took (``detector_coverage``).
     """
     lines = []
     for rep in reports:
@@ -92,7 +93,10 @@ def detection_table(reports: Iterable[Mapping[str, Any]]) -> str | None:
         delays = ", ".join(f"actuator {i + 1} " + ("-" if d is None else f"+{d:.3f} s")
                            for i, d in enumerate(rep["detection_delay_s"]))
         alarm = "FALSE ALARM" if rep.get("false_alarm") else "no false alarm"
-        lines.append(f"{method_label(rep['controller']) + ' (ours)':<26}{delays}; {alarm}")
+        coverage = rep.get("detector_coverage")  # only bags have it (docs/analysis.md)
+        seen = ("" if coverage is None else f"; detector coverage {coverage:.4g}" if coverage == 1.0
+                else f"; DETECTOR COVERAGE {coverage:.4g}: it judged only part of the run")
+        lines.append(f"{method_label(rep['controller']) + ' (ours)':<26}{delays}; {alarm}{seen}")
     if not lines:
         return None
     return "\n".join([f"{'Fault detection':<26}delay after each actuator's fault (- = none declared)", *lines])

@@ -527,6 +527,23 @@ def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams,
     return detect_series(t_ns, trace.q_measured, trace.qdot_measured, trace.u, nominal, params, dt)
 
 
+def run_intervals(last_ns: int, period_ns: int) -> int:
+    """The sample intervals of a run from its start (stamp 0) to ``last_ns``, at ``period_ns``."""
+    return round(last_ns / period_ns)
+
+
+def detector_coverage(missed: int, intervals: int) -> float:
+    """The share (0..1) of a run's ``intervals`` that the detector took, ``missed`` being those it did not.
+
+    The one rule behind the node's ``coverage`` and the metrics' ``detector_coverage``: what the
+    detector could not judge (before its first state, a lost command) is out of its verdicts,
+    and a figure below 1 says so. A run without intervals is covered (nothing of it was missed).
+    """
+    if intervals <= 0:
+        return 1.0
+    return min(1.0, max(0.0, (intervals - missed) / intervals))
+
+
 @dataclass(frozen=True)
 class DetectionMetrics:
     """How a run's detections compare with its fault timeline."""
@@ -577,5 +594,5 @@ def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeli
 __all__ = [
     "ERROR", "OK", "WARN", "ActuatorStatus", "DetectionMetrics", "DetectorError", "DetectorParams",
     "FaultDetector", "base_parameters", "check_sample_period", "detect_series", "detect_trace", "detection_metrics",
-    "hold_steps", "regressor",
+    "detector_coverage", "hold_steps", "regressor", "run_intervals",
 ]

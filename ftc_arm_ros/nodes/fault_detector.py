@@ -5,13 +5,17 @@ two inputs, both stamped with the step's sim time: ``joint_states`` (what the co
 and ``ftc_controller/reference``, whose effort field is the command the controller answered
 that state with. The command of step k was held until step k + 1, so the detector takes state
 k + 1 together with the command stamped k; whichever of the two arrives first waits for the
-other. It is a pure reader: nothing in the loop waits for it except the start gate.
+other (:class:`ftc_arm_ros.core.pairing.StepPairing`: started late, the node gets all the states
+so far in one burst and then all the commands, and pairs them from that history). It is a pure
+reader: nothing in the loop waits for it except the start gate.
 
 Output: one DiagnosticStatus per actuator (``fault_detector: joint1``, ``fault_detector:
 joint2``; OK, WARN while the test fails but its hold has not elapsed, ERROR once a fault is
 declared, latched for the run) with key values ``actuator``, ``detected_at`` (sim s, empty
-while none) and ``estimated_alpha``. They go out on ``fault_detector/status`` (latched) on
-every change of level or detection, and on ``/diagnostics`` once a second.
+while none), ``estimated_alpha``, ``coverage`` and ``missed_intervals`` (the run's intervals it
+could not judge: before the first state it got, or with a lost command). They go out on
+``fault_detector/status`` (latched) on every change of level, detection or missed intervals,
+and on ``/diagnostics`` once a second.
 
 A state or reference that cannot be used (names, lengths, non-finite values, a stamp going
 back) is dropped and counted, as in every node. Sim time going back to 0 (a restarted plant)
@@ -21,7 +25,6 @@ starts a new run: the detector learns the healthy arm again.
 from __future__ import annotations
 
 import os
-from collections import OrderedDict
 from contextlib import suppress
 from math import isfinite
 from typing import Any
@@ -33,25 +36,33 @@ from sensor_msgs.msg import JointState
 from .. import topics
 from ..core.arm import ArmModel
 from ..core.config import detector_from
-from ..core.detector import ERROR, OK, WARN, ActuatorStatus, DetectorError, FaultDetector
+from ..core.detector import (
+    ERROR,
+    OK,
+    WARN,
+    ActuatorStatus,
+    DetectorError,
+    FaultDetector,
+    detector_coverage,
+    run_intervals,
+)
 from ..core.errors import ConfigError
+from ..core.pairing import Arrival, PairingError, StepPair, StepPairing
 from ..core.params import DETECTOR_PARAMS, ParamValue
 from ..core.stamps import stamp_ns
 from .diagnostics import diagnostic, diagnostics_publisher
 from .drops import DropCounter
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
-from .qos import STATUS_QOS, STEP_QOS
+from .qos import STATUS_QOS, STEP_DEPTH, STEP_QOS
 
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
-GAP_STATES = 100
-"""States waiting for one missing command before the detector gives up on that interval."""
+State = tuple[float, float, float, float]
+Command = tuple[float, float]
 NICENESS = 10
 """The detector process yields the CPU to the plant, the controller and the recorder: nothing waits
 for it, and it catches up from the writers' history. On a loaded 2-CPU host, the recorder falling
 behind the plant is what a crash of the plant can cost steps of (docs/detection.md)."""
-PENDING_LIMIT = 1000
-"""States or commands kept while their partner has not arrived (1 s at 1 kHz); older ones go."""
 
 
 def joint_pair(msg: JointState, field: str) -> tuple[float, float] | str:
@@ -79,17 +90,19 @@ class FaultDetectorNode(Node):
         self.detector: FaultDetector | None = None
         self.drops = DropCounter(self)
         self.samples = 0
-        """Samples the detector took (state with the command held before it)."""
+        """Intervals of this run the detector took (a state with the command held before it)."""
         self.runs_started = 0
         self.gaps = 0
-        """Intervals skipped because their command never came."""
-        self._states: OrderedDict[int, tuple[float, float, float, float]] = OrderedDict()
-        self._commands: OrderedDict[int, tuple[float, float]] = OrderedDict()
+        """Intervals of this run skipped because their command never came."""
+        # as deep as the writers' history: a late start gets all of it in a burst per topic
+        self._pairing: StepPairing[State, Command] = StepPairing(STEP_DEPTH)
         self._last_ns: int | None = None
-        """The stamp of the last state handed to the detector."""
-        self._first: tuple[int, tuple[float, float, float, float]] | None = None
+        """The stamp of the last state handed out by the pairing (taken or skipped)."""
+        self._first: tuple[int, State] | None = None
         """The run's first state, until the second one gives the sample period."""
-        self._published: tuple[int, ...] | None = None
+        self._period_ns: int | None = None
+        """The run's sample period, from its first two states (what its intervals are counted in)."""
+        self._published: tuple[int | None, ...] | None = None
         self._status_pub = self.create_publisher(DiagnosticArray, topics.DETECTOR_STATUS, STATUS_QOS)
         # Transient-local readers, as the recorder's: a late match fetches the steps it missed from
         # the writers' history, so no interval is lost (a volatile writer, e.g. a bag replay, is
@@ -117,17 +130,13 @@ class FaultDetectorNode(Node):
         if isinstance(q, str) or isinstance(v, str):
             self.drops.drop(topics.JOINT_STATES, q if isinstance(q, str) else str(v))
             return
-        t_ns = stamp_ns(msg.header.stamp)
-        if t_ns in self._states or (self._last_ns is not None and t_ns == self._last_ns):
-            return  # the same step sent again (a plant resending to a restarted controller)
-        if self._last_ns is not None and t_ns < self._last_ns:
-            if t_ns == 0:
-                self._new_run()
-            else:
-                self.drops.drop(topics.JOINT_STATES, f"stamp {t_ns} ns not after {self._last_ns} ns")
-                return
-        self._states[t_ns] = (q[0], q[1], v[0], v[1])
-        self._trim(self._states)
+        try:
+            arrival = self._pairing.add_state(stamp_ns(msg.header.stamp), (q[0], q[1], v[0], v[1]))
+        except PairingError as exc:
+            self.drops.drop(topics.JOINT_STATES, str(exc))
+            return
+        if arrival is Arrival.NEW_RUN:
+            self._new_run()
         self._advance()
 
     def _on_reference(self, msg: JointState) -> None:
@@ -136,46 +145,37 @@ class FaultDetectorNode(Node):
         if isinstance(u, str):
             self.drops.drop(topics.REFERENCE, u)
             return
-        self._commands[stamp_ns(msg.header.stamp)] = u
-        self._trim(self._commands)
+        self._pairing.add_command(stamp_ns(msg.header.stamp), u)
         self._advance()
 
-    @staticmethod
-    def _trim(pending: OrderedDict[int, Any]) -> None:
-        while len(pending) > PENDING_LIMIT:
-            pending.popitem(last=False)
-
     def _new_run(self) -> None:
+        self._log_missed()
         self.get_logger().warning("sim time went back to 0: a new run; learning the healthy arm again")
         self.detector = None
         self._first = None
         self._last_ns = None
-        self._states = OrderedDict((k, s) for k, s in self._states.items() if k == 0)
-        self._commands.clear()
+        self._period_ns = None
+        self.samples = self.gaps = 0
         self.runs_started += 1
 
     def _advance(self) -> None:
-        """Hand the detector every state whose preceding command is known, in stamp order."""
-        while self._states:
-            u: tuple[float, float] | None = None
-            if self._last_ns is not None:
-                u = self._commands.get(self._last_ns)
-                if u is None:
-                    if len(self._states) < GAP_STATES:
-                        return  # the command of the previous step has not arrived yet
-                    self.gaps += 1  # it never will (dropped): the next interval starts afresh
-                    self.get_logger().warning(f"no command for the step at {self._last_ns} ns; the detector "
-                                              f"skips that interval ({self.gaps} so far)")
-                    if self.detector is not None:
-                        self.detector.skip()
-                    else:
-                        self._first = None
-            self._take(next(iter(self._states)), u)  # arrival order is stamp order (one writer)
+        """Hand the detector every state the pairing has ready, in stamp order."""
+        for pair in self._pairing.pairs():
+            self._take(pair)
 
-    def _take(self, t_ns: int, u: tuple[float, float] | None) -> None:
-        x = self._states.pop(t_ns)
-        if self._last_ns is not None:
-            self._commands.pop(self._last_ns, None)
+    def _take(self, pair: StepPair[State, Command]) -> None:
+        if pair.lost:
+            self.gaps += 1  # the next interval starts afresh
+            if self.gaps == 1:  # once per run; the count goes out on the status and at the end
+                self.get_logger().warning(
+                    f"no command for the step at {self._last_ns} ns (a later one came, or the writers' history "
+                    f"of {STEP_DEPTH} steps passed it): the detector skips that interval and judges the run "
+                    "without it; further ones are counted on its status (missed_intervals) and at the end")
+            if self.detector is not None:
+                self.detector.skip()
+            else:
+                self._first = None
+        t_ns, x, u = pair.t_ns, pair.state, pair.command
         self._last_ns = t_ns
         if self.detector is None and self._first is None:
             self._first = (t_ns, x)
@@ -186,13 +186,48 @@ class FaultDetectorNode(Node):
                 t0, x0 = self._first
                 model = ArmModel(self.config.arm)
                 self.detector = FaultDetector([model], self.config.params, (t_ns - t0) / 1e9)
+                self._period_ns = t_ns - t0
                 self.detector.update(t0, x0[:2], x0[2:], None)
+                if t0 > 0:
+                    self.get_logger().warning(
+                        f"the detector's first interval starts at {t0 / 1e9:.3f} s: it does not judge the run "
+                        "before (the writers' history no longer held it, or its commands were lost); "
+                        "missed_intervals and coverage on its status say how much")
             self.detector.update(t_ns, x[:2], x[2:], u)
         except (DetectorError, ConfigError) as exc:  # a bad sample; or a tuning the stamps' period cannot run
             self.drops.drop(topics.JOINT_STATES, str(exc))
             return
-        self.samples += 1
+        if u is not None:
+            self.samples += 1
         self._publish()
+
+    def _intervals(self) -> int | None:
+        """The run's intervals from stamp 0 to the last state handed out (None before the period is known)."""
+        if self._period_ns is None or self._last_ns is None:
+            return None
+        return run_intervals(self._last_ns, self._period_ns)
+
+    def missed_intervals(self) -> int | None:
+        """The run's intervals so far that the detector did not take (None before its second state)."""
+        intervals = self._intervals()
+        return None if intervals is None else max(0, intervals - self.samples)
+
+    def coverage(self) -> float | None:
+        """The share of the run's intervals so far that the detector took (None before its second state)."""
+        intervals, missed = self._intervals(), self.missed_intervals()
+        return None if intervals is None or missed is None else detector_coverage(missed, intervals)
+
+    def seen(self) -> str:
+        """How much of the run the detector took, in words, for the log."""
+        missed, coverage = self.missed_intervals(), self.coverage()
+        if missed is None or coverage is None:
+            return f"{self.samples} intervals taken"
+        return f"{self.samples} intervals taken, {missed} missed (coverage {coverage:.6f})"
+
+    def _log_missed(self) -> None:
+        """One line at the end of a run the detector saw only part of (silent when it saw all)."""
+        if self.missed_intervals():
+            self.get_logger().warning(f"that run is judged in part: {self.seen()}, {self.gaps} lost commands")
 
     # --- outputs -----------------------------------------------------------------------------
 
@@ -202,6 +237,7 @@ class FaultDetectorNode(Node):
 
     def _status_messages(self) -> list[DiagnosticStatus]:
         current = self.statuses()
+        missed, coverage = self.missed_intervals(), self.coverage()
         out = []
         for i, name in enumerate(topics.JOINT_NAMES):
             if current is None:
@@ -213,13 +249,16 @@ class FaultDetectorNode(Node):
                 "actuator": name,
                 "detected_at": "" if at is None else f"{at:.9f}",
                 "estimated_alpha": "" if alpha is None else f"{alpha:.4f}",
+                "coverage": "" if coverage is None else f"{coverage:.6f}",
+                "missed_intervals": "" if missed is None else str(missed),
             }))
         return out
 
     def _publish(self, force: bool = False) -> None:
-        """The status on fault_detector/status when a level or a detection changed."""
+        """The status on fault_detector/status when a level, a detection or the missed intervals changed."""
         det = self.detector
-        key = () if det is None else (*det.level[0].tolist(), *det.detected_at_ns[0].tolist())  # cheap, every sample
+        key = () if det is None else (*det.level[0].tolist(), *det.detected_at_ns[0].tolist(),  # cheap, every sample
+                                      self.missed_intervals())
         if not force and key == self._published:
             return
         self._published = key
@@ -233,12 +272,13 @@ class FaultDetectorNode(Node):
         current = self.statuses()
         verdict = "no state pair yet" if current is None else "; ".join(
             f"{name}: {s.message}" for name, s in zip(topics.JOINT_NAMES, current, strict=True))
-        closing_logger(self).info(f"{self.samples} samples, {self.gaps} skipped intervals, "
-                                  f"{self.drops.total} inputs dropped; {verdict}")
+        closing_logger(self).info(f"{self.seen()}, {self.gaps} lost commands, {self.drops.total} inputs "
+                                  f"dropped; {verdict}")
 
     def diagnostics(self) -> list[DiagnosticStatus]:
         """Per-actuator statuses and dropped inputs, for /diagnostics."""
-        return [*self._status_messages(), self.drops.status({"samples": self.samples})]
+        return [*self._status_messages(), self.drops.status({"samples": self.samples,
+                                                             "waiting_states": self._pairing.waiting})]
 
 
 def main(args: list[str] | None = None) -> int:
