@@ -14,13 +14,13 @@ from ftc_arm_ros.core.arm import ArmModel
 from ftc_arm_ros.core.batch import BatchResult, BatchTimeline, simulate_batch
 from ftc_arm_ros.core.config import ControllerConfig, Scenario
 from ftc_arm_ros.core.controllers import ControlLaw
-from ftc_arm_ros.core.detector import detect_trace, detection_metrics
+from ftc_arm_ros.core.detector import detection_metrics
 from ftc_arm_ros.core.errors import ConfigError, MetricsError, SimulationError
 from ftc_arm_ros.core.faults import PROFILES, Disturbance, DisturbanceParams, FaultTimeline, timeline_from
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.plant import SensorNoise, SensorNoiseParams
 from ftc_arm_ros.core.rls_ftc import RlsFtcController
-from ftc_arm_ros.core.simulation import detection_report, make_controller, result_report, simulate
+from ftc_arm_ros.core.simulation import detect_trace, detection_report, make_controller, result_report, simulate
 from ftc_arm_ros.core.stamps import to_ns
 
 from .conftest import scenario_with

@@ -20,13 +20,12 @@ from ftc_arm_ros.core.detector import (
     DetectorParams,
     FaultDetector,
     base_parameters,
-    detect_trace,
     detection_metrics,
     regressor,
 )
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.core.faults import timeline_from
-from ftc_arm_ros.core.simulation import Trace, simulate
+from ftc_arm_ros.core.simulation import Trace, detect_trace, simulate
 
 from .conftest import scenario_with
 

@@ -21,8 +21,8 @@ from sensor_msgs.msg import JointState
 from ftc_arm_ros import topics
 from ftc_arm_ros.core.arm import ArmModel
 from ftc_arm_ros.core.config import Scenario
-from ftc_arm_ros.core.detector import FaultDetector, detect_trace, detector_coverage, run_intervals
-from ftc_arm_ros.core.simulation import SimulationResult, simulate
+from ftc_arm_ros.core.detector import FaultDetector, detector_coverage, run_intervals
+from ftc_arm_ros.core.simulation import SimulationResult, detect_trace, simulate
 from ftc_arm_ros.core.stamps import stamp_ns
 from ftc_arm_ros.nodes.fault_detector import FaultDetectorNode
 from ftc_arm_ros.nodes.lifecycle import make_executor

@@ -13,9 +13,8 @@ from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.analysis.report import bag_report
 from ftc_arm_ros.bringup import NODE_EXECUTABLES
 from ftc_arm_ros.core.arm import ArmModel
-from ftc_arm_ros.core.detector import detect_trace
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
-from ftc_arm_ros.core.simulation import detection_report, result_report, simulate
+from ftc_arm_ros.core.simulation import detect_trace, detection_report, result_report, simulate
 from ftc_arm_ros.graph import Progress, isolated_env, run_composed, run_processes
 
 from .conftest import PAPER_YAML, scenario_with

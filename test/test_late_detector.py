@@ -25,8 +25,7 @@ from ftc_arm_ros import topics
 from ftc_arm_ros.analysis.bag import read_bag
 from ftc_arm_ros.analysis.report import bag_report
 from ftc_arm_ros.core.arm import ArmModel
-from ftc_arm_ros.core.detector import detect_trace
-from ftc_arm_ros.core.simulation import simulate
+from ftc_arm_ros.core.simulation import detect_trace, simulate
 from ftc_arm_ros.graph import executable
 from ftc_arm_ros.nodes.lifecycle import make_executor
 from ftc_arm_ros.nodes.qos import CLOCK_QOS, STATUS_QOS

@@ -13,6 +13,8 @@ import array
 import ast
 import re
 import runpy
+import sys
+import types
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -412,11 +414,12 @@ def test_evaluator_fails_on_what_it_does_not_know(tmp_path: Path, old: str, new:
 
 def _setup_console_scripts() -> list[str]:
     """The console scripts setup.py declares, from running its own code (setup() itself stubbed)."""
-    import setuptools  # type: ignore[import-untyped]
-
     seen: dict[str, Any] = {}
+    stand_in = types.ModuleType("setuptools")
+    stand_in.setup = lambda **kw: seen.update(kw)  # type: ignore[attr-defined]
+    stand_in.find_packages = lambda **kw: []  # type: ignore[attr-defined]
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(setuptools, "setup", lambda **kw: seen.update(kw))
+        mp.setitem(sys.modules, "setuptools", stand_in)
         runpy.run_path(str(SETUP_PY), run_name="__main__")
     scripts: list[str] = seen["entry_points"]["console_scripts"]
     return scripts

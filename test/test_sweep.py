@@ -22,9 +22,9 @@ from ftc_arm_ros.core import rosyaml
 from ftc_arm_ros.core.arm import ArmModel
 from ftc_arm_ros.core.batch import BatchResult, simulate_batch
 from ftc_arm_ros.core.config import Scenario, load_scenario, scenario_from_mapping
-from ftc_arm_ros.core.detector import detect_trace, detection_metrics
+from ftc_arm_ros.core.detector import detection_metrics
 from ftc_arm_ros.core.errors import SimulationError
-from ftc_arm_ros.core.simulation import detection_report, result_report, simulate
+from ftc_arm_ros.core.simulation import detect_trace, detection_report, result_report, simulate
 from ftc_arm_ros.sweep import (
     CampaignError,
     ResumeError,

@@ -16,10 +16,9 @@ from . import rosyaml
 from .arm import ArmParams, CoriolisForm
 from .comparison import DEFAULT_FTSMC, DEFAULT_MRAC, DEFAULT_PID, FtsmcGains, MracGains, PidGains
 from .controllers import AdaptationGains, CtcGains
-from .detector import DetectorParams
 from .errors import ConfigError
 from .faults import DisturbanceParams, FaultTimeline, timeline_from
-from .params import NODE_PARAMS, ParamSpec, ParamValue, validate
+from .params import NODE_PARAMS, DetectorParams, ParamSpec, ParamValue, validate
 from .plant import SensorNoiseParams
 from .rls_ftc import DEFAULT_RLS, RlsGains
 from .trajectory import SinusoidalTrajectory

@@ -56,7 +56,7 @@ import math
 import operator
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -64,10 +64,8 @@ from numpy.typing import ArrayLike, NDArray
 from .arm import ArmModel
 from .errors import ConfigError, FtcArmError
 from .faults import FaultTimeline
+from .params import DetectorParams
 from .types import FloatArray
-
-if TYPE_CHECKING:  # only for the annotation: simulation imports this module
-    from .simulation import Trace
 
 IntArray = NDArray[np.int64]
 
@@ -75,8 +73,6 @@ OK, WARN, ERROR = 0, 1, 2
 """The levels of :attr:`FaultDetector.level` (those of diagnostic_msgs/DiagnosticStatus)."""
 N_PARAMS = 5
 """Base parameters theta = (a, b, d, g1, g2)."""
-SETTLE_TIME_CONSTANTS = 5.0
-"""Filter time constants learning must last at least: the start-up transient is then below 1 %."""
 _SNAPSHOT_VERSION = 2
 
 
@@ -86,73 +82,6 @@ class DetectorError(FtcArmError, ValueError):
     A time not after the previous one, a non-finite value, a wrong shape, or a snapshot of
     another detector.
     """
-
-
-def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"fault_detector.{name}: {value!r}; expected a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"fault_detector.{name}: {v}; expected a finite number")
-    return v
-
-
-@dataclass(frozen=True)
-class DetectorParams:
-    """The detector's tuning; every default is set for the paper scenario at dt = 1 ms.
-
-    Tuned on 100 fault-free runs with sensor noise and the plant's masses and lengths +-20 % off
-    the nominal model, and 60 faulted ones (none raised a false alarm, every fault was found
-    within 0.1 s; the worst healthy residual held over hold_time was 0.65 of its threshold).
-
-    - ``alpha_threshold`` 0.85: the paper's faults are 0.5 and 0.7; a learnt healthy arm stays
-      within a few per cent of 1 (up to about 10 % where the command is small), so 0.85 sits
-      between the two with room on both sides.
-    - ``residual_floor`` 0.05 N m: the size of the paper's unmodelled disturbance (0.05, 0.03 N m)
-      and of the filtered noise torque, so a command near a zero crossing is not judged.
-    - ``hold_time`` 0.03 s: 1.5 filter time constants (30 samples at 1 kHz). A fault on one
-      actuator jerks the whole arm for a few ms, and the other joint's residual can cross its
-      threshold that briefly; 30 ms lets that pass and keeps the delay far below 0.3 s.
-    - ``learning_time`` 2.0 s: the paper's trajectory (1 rad/s) covers only a sixth of its
-      period in 1 s; 2 s take both joints up to their peak and back, which halves the typical
-      healthy residual against 1 s (3 s gain little more). The fault must come later.
-    - ``filter_bandwidth`` 50 rad/s: 50 times the trajectory's frequency, so the filtered balance
-      follows the arm, while the velocity noise differentiated into acc (sqrt(2) 2e-3 / 1e-3 =
-      2.8 rad/s^2 per sample) is cut to about 0.1 rad/s^2 (a few hundredths of a N m).
-    - ``prior_weight`` 1e-3: the ridge is 1e-3 of the mean eigenvalue of the normal equations,
-      negligible along any well-excited direction, dominant along unexcited ones (joint 2's zero
-      columns). In the tuning runs 1e-2 (pulling harder toward a nominal model that may be 20 %
-      off) and 1e-4 (letting noise steer the nearly collinear directions) both left larger
-      typical healthy residuals.
-    """
-
-    alpha_threshold: float = 0.85
-    residual_floor: float = 0.05
-    hold_time: float = 0.03
-    learning_time: float = 2.0
-    filter_bandwidth: float = 50.0
-    prior_weight: float = 1e-3
-
-    def __post_init__(self) -> None:
-        a = _number("alpha_threshold", self.alpha_threshold)
-        if not 0.0 < a < 1.0:
-            raise ConfigError(f"fault_detector.alpha_threshold: {a:g}; expected a value in (0, 1) "
-                              "(the effectiveness below which an actuator is faulted)")
-        for name, unit in (("residual_floor", "N m"), ("hold_time", "s"), ("learning_time", "s")):
-            v = _number(name, getattr(self, name))
-            if v < 0.0:
-                raise ConfigError(f"fault_detector.{name}: {v:g} {unit}; expected a value >= 0")
-        for name, unit in (("filter_bandwidth", "rad/s"), ("prior_weight", "")):
-            v = _number(name, getattr(self, name))
-            if not v > 0.0:
-                raise ConfigError(f"fault_detector.{name}: {v:g}{' ' + unit if unit else ''}; expected a value > 0")
-        settle = SETTLE_TIME_CONSTANTS / self.filter_bandwidth
-        if 0.0 < self.learning_time < settle:
-            raise ConfigError(
-                f"fault_detector.learning_time: {self.learning_time:g} s is shorter than "
-                f"{SETTLE_TIME_CONSTANTS:g} / filter_bandwidth = {settle:g} s, so the filter has not "
-                f"settled when the model is fitted; use learning_time >= {settle:g} s, a filter_bandwidth "
-                f">= {SETTLE_TIME_CONSTANTS / self.learning_time:g} rad/s, or learning_time 0 (no learning)")
 
 
 def base_parameters(model: ArmModel) -> tuple[tuple[float, float, float, float, float], float]:
@@ -520,13 +449,6 @@ def detect_series(t_ns: Sequence[int], q: FloatArray, qdot: FloatArray, u: Float
     return (a1 / 1e9 if a1 >= 0 else None, a2 / 1e9 if a2 >= 0 else None)
 
 
-def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams,
-                 dt: float) -> tuple[float | None, float | None]:
-    """:func:`detect_series` over a core run's measured states (t_ns = round(t * 1e9))."""
-    t_ns = [round(float(t) * 1e9) for t in trace.t]
-    return detect_series(t_ns, trace.q_measured, trace.qdot_measured, trace.u, nominal, params, dt)
-
-
 def run_intervals(last_ns: int, period_ns: int) -> int:
     """The sample intervals of a run from its start (stamp 0) to ``last_ns``, at ``period_ns``."""
     return round(last_ns / period_ns)
@@ -593,6 +515,6 @@ def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeli
 
 __all__ = [
     "ERROR", "OK", "WARN", "ActuatorStatus", "DetectionMetrics", "DetectorError", "DetectorParams",
-    "FaultDetector", "base_parameters", "check_sample_period", "detect_series", "detect_trace", "detection_metrics",
+    "FaultDetector", "base_parameters", "check_sample_period", "detect_series", "detection_metrics",
     "detector_coverage", "hold_steps", "regressor", "run_intervals",
 ]

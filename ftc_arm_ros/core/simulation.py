@@ -23,7 +23,7 @@ from .controllers import ControlLaw, CtcController, FtcController
 from .errors import ConfigError, SimulationError
 from .faults import Disturbance
 from .metrics import report
-from .params import CONTROLLER_NAMES
+from .params import CONTROLLER_NAMES, DetectorParams
 from .plant import Plant, SensorNoise, saturate
 from .rls_ftc import RlsFtcController
 from .types import FloatArray
@@ -206,20 +206,29 @@ def result_report(result: SimulationResult, fault_time: float) -> dict[str, Any]
     )
 
 
+def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams,
+                 dt: float) -> tuple[float | None, float | None]:
+    """The detector (:func:`~ftc_arm_ros.core.detector.detect_series`) over a core run's measured states.
+
+    Its samples are stamped t_ns = round(t * 1e9), as the graph stamps them.
+    """
+    from .detector import detect_series
+
+    t_ns = [round(float(t) * 1e9) for t in trace.t]
+    return detect_series(t_ns, trace.q_measured, trace.qdot_measured, trace.u, nominal, params, dt)
+
+
 def detect_result(result: SimulationResult,
                   scenario: Scenario) -> tuple[tuple[float | None, float | None], DetectionMetrics]:
     """The scenario's detector over the run's trace: each actuator's detection time (s or None).
 
-    Also how they score against the scenario's fault timeline on the run's samples (their
-    whole-ns times, computed once for both).
+    Also how they score against the scenario's fault timeline on the run's samples.
     """
-    from .detector import detect_series, detection_metrics
+    from .detector import detection_metrics
 
     tr = result.trace
-    t_ns = [round(float(t) * 1e9) for t in tr.t]
-    detected = detect_series(t_ns, tr.q_measured, tr.qdot_measured, tr.u, ArmModel(scenario.detector.arm),
-                             scenario.detector.params, scenario.plant.dt)
-    return detected, detection_metrics(detected, scenario.fault, t_ns)
+    detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
+    return detected, detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t])
 
 
 def detection_report(result: SimulationResult, scenario: Scenario) -> dict[str, Any]:
