@@ -190,9 +190,11 @@ def test_a_full_disk_stops_the_run_loudly_and_keeps_what_was_flushed(small_disk:
     assert reason is not None, console[-3000:]
     assert console.count(reason[0]) == 1 and console.count("nothing more is recorded") == 1, console[-3000:]
     assert f"what was recorded is kept in {out / 'bag'}" in console, console[-3000:]
-    # the run stopped: it did not carry on to the end of the 4-s scenario
+    # the run stopped: it did not carry on to the end of the 4-s scenario (the bring-up prints a
+    # progress line on its first pass through the loop, so there is always one to read)
     sims = [float(s) for s in re.findall(r"sim t = +([0-9.]+) / 4 s", console)]
-    assert not sims or max(sims) < 4.0, console[-3000:]
+    assert sims, f"no progress line:\n{console[-3000:]}"
+    assert max(sims) < 4.0, console[-3000:]
     copy = tmp_path / "bag"
     shutil.copytree(out / "bag", copy)
     data = read_bag(recover_bag(copy).recovered, required=["joint_states"])  # the fault came later
@@ -227,6 +229,11 @@ def test_a_recorder_on_its_own_that_cannot_write_says_so_and_exits_3(small_disk:
     finally:
         stop(proc)
     assert proc.returncode == 3, out[-3000:]
+    logged = re.findall(r"\[ERROR\] \[[0-9.]+\] \[bag_recorder\]: recording to \S+ failed: .*nothing more is recorded",
+                        out)
+    assert len(logged) == 1, out[-3000:]  # the node's own log says why, once
+    exit_line = next(line for line in out.splitlines() if line.startswith("error: "))
+    assert "failed:" not in exit_line and "exit 3" in exit_line, out[-3000:]  # and the exit line does not repeat it
     assert "Traceback" not in out
     assert "No space left on device" in out and "nothing more is recorded" in out
     assert re.search(r"the bag holds every message up to sim t = [0-9.]+ s|nothing was flushed to it", out)

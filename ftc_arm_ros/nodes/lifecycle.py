@@ -155,8 +155,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
                 raise  # a failure while running, not at start-up
             print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
             return 2
-    except RecordingError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
+    except RecordingError:  # the recorder logged the reason as it happened: once is enough
+        print(f"error: {param_files.program(argv)}: the recording failed (the reason is logged above); "
+              f"exit {RECORDING_FAILED_EXIT}", file=sys.stderr, flush=True)
         code = RECORDING_FAILED_EXIT
     except Exception:  # anything else a shutdown mid-start can break (a half-built node, a torn context)
         if not ended_by_shutdown():
