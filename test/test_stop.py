@@ -171,12 +171,14 @@ def small_disk(tmp_path: Path) -> Iterator[Path]:
         subprocess.run(["umount", "-l", str(where)], check=False)
 
 
-def test_a_full_disk_stops_the_run_loudly_and_keeps_what_was_flushed(small_disk: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("layout", [[], ["--composed"]], ids=["separate", "composed"])
+def test_a_full_disk_stops_the_run_loudly_and_keeps_what_was_flushed(small_disk: Path, tmp_path: Path,
+                                                                     layout: list[str]) -> None:
     from ftc_arm_ros.analysis.bag import read_bag
     from ftc_arm_ros.analysis.recover import recover_bag
 
     out, log = small_disk / "run", tmp_path / "console.log"
-    with _run(_config(tmp_path, 4.0), out, log) as proc:
+    with _run(_config(tmp_path, 4.0), out, log, *layout) as proc:
         code = proc.wait(timeout=WAIT_S * 2)
         left = _wait_gone(proc.pid)
     console = log.read_text()
@@ -229,9 +231,10 @@ def test_a_recorder_on_its_own_that_cannot_write_says_so_and_exits_3(small_disk:
     finally:
         stop(proc)
     assert proc.returncode == 3, out[-3000:]
+    assert "Traceback" not in out and "Exception in" not in out, out[-3000:]  # no callback raised
     logged = re.findall(r"\[ERROR\] \[[0-9.]+\] \[bag_recorder\]: recording to \S+ failed: .*nothing more is recorded",
                         out)
-    assert len(logged) == 1, out[-3000:]  # the node's own log says why, once
+    assert len(logged) == 1 and out.count("nothing more is recorded") == 1, out[-3000:]  # said once
     exit_line = next(line for line in out.splitlines() if line.startswith("error: "))
     assert "failed:" not in exit_line and "exit 3" in exit_line, out[-3000:]  # and the exit line does not repeat it
     assert "Traceback" not in out

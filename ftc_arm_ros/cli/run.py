@@ -118,7 +118,7 @@ def command(args: argparse.Namespace) -> int:
     except FtcArmError as exc:
         if not isinstance(exc, DomainTakenError):
             _write_run_info(out, info | _ended(progress, "failed", str(exc)))
-            if _said_already(exc, progress, args.composed):  # the reason once, then where the bag is
+            if _said_already(exc, progress):  # the reason once, then where the bag is
                 exc.args = ("the run stopped on the failure above",)
             hint = early_stop_hint(scenario, args.controller, progress.sim_time) if progress.alarm else None
             if hint is not None:  # the plant stopped it (a refused command) in its first steps
@@ -143,17 +143,13 @@ def command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _said_already(exc: FtcArmError, progress: Any, composed: bool) -> bool:
-    """Whether the console already holds the reason ``exc`` gives, printed when it happened.
+def _said_already(exc: FtcArmError, progress: Any) -> bool:
+    """Whether the console already holds the reason ``exc`` gives.
 
-    Progress prints a failed recording and a node's alarm as they arrive; composed, the
-    recorder in this process logs its own failure here before raising it.
+    Progress prints a failed recording and a node's alarm as they arrive (composed, the
+    recorder's own log line says it instead).
     """
-    from ..nodes.errors import RecordingError
-
-    if progress.out is not None and str(exc) in (progress.recording_failed, progress.alarm):
-        return True
-    return composed and isinstance(exc, RecordingError)
+    return str(exc) in (progress.recording_failed, progress.alarm)
 
 
 def _now() -> str:

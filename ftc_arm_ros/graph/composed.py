@@ -50,6 +50,7 @@ def run_composed(
     restore = apply_ros_env(env)
     # quiet only silences the console: /rosout keeps every record
     quiet_args = ["--disable-stdout-logs"] if quiet else []
+    progress.nodes_log_here = not quiet
     rclpy.init(args=ros_args(config, [], namespace) + quiet_args, context=context)
     built: list[Node] = []
     try:

@@ -128,6 +128,9 @@ class Progress:
     which on a busy 2-CPU host took up to a minute."""
     latest: dict[str, SeenStatus] = field(default_factory=dict)
     """The latest /diagnostics status of each of this arm's nodes, by status name (for a stall's reason)."""
+    nodes_log_here: bool = False
+    """The nodes log to this console (a composed run, not quiet): the recorder's own error line
+    says why it failed, so the failure is not printed again."""
     _held_until: float = 0.0
     _clock: float = -1.0
     _moved_wall: float = 0.0
@@ -180,7 +183,7 @@ class Progress:
             if status.level == DiagnosticStatus.ERROR:
                 if self.recording_failed is None:
                     self.recording_failed = status.message
-                    if self.out is not None:
+                    if self.out is not None and not self.nodes_log_here:
                         print(f"ftc_arm run: {status.message}", file=self.out, flush=True)
                 continue
             self.recorded = {kv.key: int(kv.value) for kv in status.values if kv.value.isdigit()}

@@ -14,7 +14,6 @@ from ..lazy import exports
 if TYPE_CHECKING:
     from .arm_plant import ArmPlant
     from .bag_recorder import BagRecorder
-    from .errors import RecordingError
     from .fault_detector import FaultDetectorNode
     from .fault_injector import FaultInjector
     from .ftc_controller import FtcControllerNode
@@ -27,7 +26,7 @@ _HOME = {
     "ArmPlant": "arm_plant", "BagRecorder": "bag_recorder", "FaultInjector": "fault_injector",
     "FaultDetectorNode": "fault_detector",
     "FtcControllerNode": "ftc_controller", "TrajectoryGenerator": "trajectory_generator",
-    "RecordingError": "errors", "PARENT_PID_ENV": "lifecycle", "run_node": "lifecycle",
+    "PARENT_PID_ENV": "lifecycle", "run_node": "lifecycle",
     "PlantStatus": "plant_status",
     "CLOCK_QOS": "qos", "LATCHED_QOS": "qos", "STATUS_QOS": "qos", "STEP_QOS": "qos", "STEP_READER_QOS": "qos",
 }
@@ -46,7 +45,6 @@ __all__ = [
     "FaultInjector",
     "FtcControllerNode",
     "PlantStatus",
-    "RecordingError",
     "TrajectoryGenerator",
     "run_node",
 ]

@@ -34,9 +34,10 @@ periodic commit does not fsync on the 1 kHz path (a power loss may lose more).
 
 Failure. A write or flush that fails (no space left, an I/O error) ends the recording at
 once: the recorder logs the cause and how far the bag is good (its last flush), publishes
-that as an ERROR on ``bag_recorder/status``, stops its subscriptions and exits with status
-3 (:data:`~ftc_arm_ros.nodes.errors.RECORDING_FAILED_EXIT`). ``ftc_arm run`` then stops the
-run. What was flushed stays in the file for the analysis to recover.
+that as an ERROR on ``bag_recorder/status``, stops its subscriptions and, as a process of
+its own, exits with status 3 (:data:`~ftc_arm_ros.nodes.errors.RECORDING_FAILED_EXIT`);
+``ftc_arm run`` stops the run on the status. The reason is said once, by that log line.
+What was flushed stays in the file for the analysis to recover.
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rosbags.interfaces import (
     Connection,
@@ -78,7 +80,6 @@ from ..core.errors import ConfigError
 from ..core.params import RECORDER_PARAMS, ParamValue
 from ..core.stamps import split_ns
 from .diagnostics import diagnostic
-from .errors import RecordingError
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
 from .qos import STATUS_QOS, STEP_DEPTH
@@ -198,6 +199,8 @@ class BagRecorder(Node):
         self.write_errors = 0
         self.failure: str | None = None
         """Why the recording stopped early (a write or flush failed); None while it works."""
+        self.ended: Future = Future()
+        """Done once the recording failed: a process of its own then ends (run_node spins until it)."""
         self._good_until_ns = -1
         self.lost: Counter[str] = Counter()
         """Messages DDS reports lost per topic (the writer dropped them before we read them)."""
@@ -368,7 +371,9 @@ class BagRecorder(Node):
                     self, "recorded", "ERROR", self.failure,
                     {"good_until_s": f"{max(self._good_until_ns, 0) * 1e-9:.9f}"}
                     | dict(self.counts))]))
-        raise RecordingError(self.failure)
+            # no exception out of a callback (the executor would log it again, with a traceback): the
+            # process's spin ends on this future, and a composed run on the ERROR status above
+            self.ended.set_result(self.failure)
 
     def _stop_recording(self) -> None:
         for timer in (self._flush_timer, self._discovery_timer, self._status_timer):

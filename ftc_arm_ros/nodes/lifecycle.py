@@ -20,7 +20,7 @@ from ..core.params import EXECUTOR_NAMES
 from ..domain import domain_of
 from ..errors import DomainIdError
 from . import param_files
-from .errors import RECORDING_FAILED_EXIT, RecordingError
+from .errors import RECORDING_FAILED_EXIT
 
 EXECUTOR_ENV = "FTC_ARM_EXECUTOR"
 """Environment variable naming the executor: ``events`` (default) or ``single`` (for benchmarks)."""
@@ -59,17 +59,18 @@ def ended_by_shutdown(context: rclpy.Context | None = None, settle_s: float = SH
     return True
 
 
-def spin_until_shutdown(executor: Executor) -> None:
+def spin_until_shutdown(executor: Executor, ended: Future | None = None) -> None:
     """Spin until the context shuts down (SIGINT/SIGTERM through rclpy's handlers).
 
     EventsExecutor.spin() busy-waits and misses signals in these wheels; waiting on a future
     that never completes, in bounded slices, lets rclpy's signal handler end the loop. A
-    callback or the executor itself failing because the shutdown has begun ends the loop too.
+    callback or the executor itself failing because the shutdown has begun ends the loop too,
+    and so does ``ended`` once done (the node's own end).
     """
-    never: Future = Future()
-    while rclpy.ok():
+    until: Future = ended if ended is not None else Future()  # a node's own end (a failed recording), or never
+    while rclpy.ok() and not until.done():
         try:
-            executor.spin_until_future_complete(never, timeout_sec=0.5)
+            executor.spin_until_future_complete(until, timeout_sec=0.5)
         except Exception:
             if ended_by_shutdown():
                 return
@@ -138,7 +139,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         param_files.check_node(node, files)
         executor = make_executor()
         executor.add_node(node)
-        spin_until_shutdown(executor)
+        spin_until_shutdown(executor, getattr(node, "ended", None))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParamFileError as exc:
@@ -155,10 +156,6 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
                 raise  # a failure while running, not at start-up
             print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
             return 2
-    except RecordingError:  # the recorder logged the reason as it happened: once is enough
-        print(f"error: {param_files.program(argv)}: the recording failed (the reason is logged above); "
-              f"exit {RECORDING_FAILED_EXIT}", file=sys.stderr, flush=True)
-        code = RECORDING_FAILED_EXIT
     except Exception:  # anything else a shutdown mid-start can break (a half-built node, a torn context)
         if not ended_by_shutdown():
             raise
@@ -169,7 +166,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
-    if node is not None and getattr(node, "failure", None):  # e.g. a bag that could not be finished
+    if node is not None and getattr(node, "failure", None):  # a failed recording, or a bag not finished
+        # the node logged the reason as it happened: once is enough
+        print(f"error: {param_files.program(argv)}: the recording failed (the reason is logged above); "
+              f"exit {RECORDING_FAILED_EXIT}", file=sys.stderr, flush=True)
         code = code or RECORDING_FAILED_EXIT
     return code
 
