@@ -117,10 +117,11 @@ def command(args: argparse.Namespace) -> int:
         return 128 + exc.signum
     except FtcArmError as exc:
         if not isinstance(exc, DomainTakenError):
-            _write_run_info(out, info | _ended(progress, "failed", str(exc)))
+            hint = early_stop_hint(scenario, args.controller, progress.sim_time) if progress.alarm else None
+            # run.json keeps the whole reason, with the likely cause of a stop in the first steps
+            _write_run_info(out, info | _ended(progress, "failed", f"{exc}; {hint}" if hint else str(exc)))
             if _said_already(exc, progress):  # the reason once, then where the bag is
                 exc.args = ("the run stopped on the failure above",)
-            hint = early_stop_hint(scenario, args.controller, progress.sim_time) if progress.alarm else None
             if hint is not None:  # the plant stopped it (a refused command) in its first steps
                 exc.args = (f"{exc}; {hint}",)
             if bag.exists():
