@@ -8,8 +8,10 @@ import os
 import signal
 import socket
 import subprocess
+import threading
+import time
 import types
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -103,6 +105,39 @@ def stop_processes(procs: Mapping[str, subprocess.Popen[Any]], grace_s: float = 
             p.kill()
             codes[name] = p.wait()
     return codes
+
+
+def pids_of(name: str, config: Path) -> list[int]:
+    """Processes of executable ``name`` started with ``config`` (a path unique to one test identifies its run)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmd = (entry / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if any(c.endswith(name.encode()) for c in cmd[:2]) and str(config).encode() in cmd:
+                pids.append(int(entry.name))
+    return pids
+
+
+def signal_at(sim_time: Callable[[], float], at: float, name: str, config: Path, sig: int,
+              wait_s: float) -> tuple[threading.Thread, list[int]]:
+    """A started thread that sends ``sig`` to ``name``'s processes of the run on ``config`` once
+    ``sim_time()`` reaches ``at`` (or after ``wait_s``), and the pids it signalled."""
+    hit: list[int] = []
+
+    def act() -> None:
+        deadline = time.monotonic() + wait_s
+        while sim_time() < at and time.monotonic() < deadline:
+            time.sleep(0.005)
+        for pid in pids_of(name, config):
+            os.kill(pid, sig)
+            hit.append(pid)
+
+    thread = threading.Thread(target=act)
+    thread.start()
+    return thread, hit
 
 
 def paper_document() -> dict[str, Any]:

@@ -6,10 +6,8 @@ localhost discovery; every process started here is killed and reaped at the end.
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -29,7 +27,7 @@ from ftc_arm_ros.graph import GraphError, Progress, executable, isolated_env, ro
 from ftc_arm_ros.nodes.lifecycle import make_executor
 from ftc_arm_ros.nodes.qos import STEP_READER_QOS
 
-from .conftest import PAPER_YAML, params, spare_domain
+from .conftest import PAPER_YAML, params, signal_at, spare_domain
 
 pytestmark = pytest.mark.crash
 
@@ -48,33 +46,12 @@ def _config(tmp_path: Path, duration: float) -> Path:
     return path
 
 
-def _pids_of(name: str, config: Path) -> list[int]:
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                cmd = (entry / "cmdline").read_bytes().split(b"\0")
-            except OSError:
-                continue
-            if any(c.endswith(name.encode()) for c in cmd[:2]) and str(config).encode() in cmd:
-                pids.append(int(entry.name))
-    return pids
-
-
 @pytest.mark.parametrize("victim", ["ftc_controller", "bag_recorder"])
 def test_run_reports_a_node_killed_mid_run_with_its_status_and_log(tmp_path: Path, victim: str) -> None:
     config = _config(tmp_path, 30.0)
     progress = Progress(duration=30.0, out=None)
 
-    def killer() -> None:
-        deadline = time.monotonic() + 60
-        while progress.sim_time < 7.0 and time.monotonic() < deadline:  # well past the fault
-            time.sleep(0.02)
-        for pid in _pids_of(victim, config):
-            os.kill(pid, signal.SIGKILL)
-
-    thread = threading.Thread(target=killer)
-    thread.start()
+    thread, _ = signal_at(lambda: progress.sim_time, 7.0, victim, config, signal.SIGKILL, 60)  # well past the fault
     with pytest.raises(GraphError) as exc:
         run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs", _crash_env(0), timeout_s=60)
     thread.join()
@@ -171,18 +148,7 @@ def test_a_respawned_node_resumes_the_run_exactly(tmp_path: Path, victim: str) -
     node from its checkpoint. The bag must give the offline core's run of the same scenario."""
     config = _config(tmp_path, 6.0)
     progress = Progress(duration=6.0, out=None)
-    killed: list[int] = []
-
-    def killer() -> None:
-        deadline = time.monotonic() + 90
-        while progress.sim_time < 4.3 and time.monotonic() < deadline:
-            time.sleep(0.005)
-        for pid in _pids_of(victim, config):
-            os.kill(pid, signal.SIGKILL)
-            killed.append(pid)
-
-    thread = threading.Thread(target=killer)
-    thread.start()
+    thread, killed = signal_at(lambda: progress.sim_time, 4.3, victim, config, signal.SIGKILL, 90)
     stats = run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs", _crash_env(2 + len(victim) % 7),
                           timeout_s=90, checkpoint_dir=tmp_path / "checkpoints", respawn=1)
     thread.join()

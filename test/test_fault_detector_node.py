@@ -50,13 +50,9 @@ def joint_state(t_ns: int, position: list[float], velocity: list[float], effort:
     return msg
 
 
-def test_the_node_declares_the_fault_the_core_detector_declares_and_only_on_that_actuator(
-        context: rclpy.Context) -> None:
-    scenario, result = short_run()
-    tr = result.trace
-    truth = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
-    assert truth[0] is not None and truth[1] is None  # the rule itself isolates it (tested in test_detector)
-    node = FaultDetectorNode(context=context)
+def _probe(context: rclpy.Context, node: FaultDetectorNode) -> tuple[Node, Any, Any, list[DiagnosticArray]]:
+    """A node that writes states and references as the plant and the controller do, and keeps the
+    detector's statuses; returned once the detector is matched and has said its first status."""
     probe = Node("probe", context=context)
     states = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
     refs = probe.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
@@ -64,6 +60,17 @@ def test_the_node_declares_the_fault_the_core_detector_declares_and_only_on_that
     probe.create_subscription(DiagnosticArray, topics.DETECTOR_STATUS, seen.append, STATUS_QOS)
     spin_until(context, [node, probe], lambda: states.get_subscription_count() > 0
                and refs.get_subscription_count() > 0 and bool(seen))
+    return probe, states, refs, seen
+
+
+def test_the_node_declares_the_fault_the_core_detector_declares_and_only_on_that_actuator(
+        context: rclpy.Context) -> None:
+    scenario, result = short_run()
+    tr = result.trace
+    truth = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
+    assert truth[0] is not None and truth[1] is None  # the rule itself isolates it (tested in test_detector)
+    node = FaultDetectorNode(context=context)
+    probe, states, refs, seen = _probe(context, node)
     assert [s.name for s in seen[-1].status] == ["fault_detector: joint1", "fault_detector: joint2"]
     states.publish(joint_state(0, [1.0], [0.0], []))  # malformed: dropped and counted
     refs.publish(joint_state(0, [0.0, 0.0], [0.0, 0.0], [float("nan"), 0.0]))
@@ -139,13 +146,7 @@ def test_a_detector_that_saw_part_of_the_run_says_how_much_and_warns_once(contex
         return bool(log_warning(message, **kwargs))
 
     logger.warning = warning
-    probe = Node("probe", context=context)
-    states = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
-    refs = probe.create_publisher(JointState, topics.REFERENCE, STEP_QOS)
-    seen: list[DiagnosticArray] = []
-    probe.create_subscription(DiagnosticArray, topics.DETECTOR_STATUS, seen.append, STATUS_QOS)
-    spin_until(context, [node, probe], lambda: states.get_subscription_count() > 0
-               and refs.get_subscription_count() > 0 and bool(seen))
+    probe, states, refs, seen = _probe(context, node)
     stamps = [round(float(t) * 1e9) for t in tr.t]
     for k in range(first, len(tr.t)):  # all the states, then all the commands: a late reader's history
         states.publish(joint_state(stamps[k], tr.q_measured[k].tolist(), tr.qdot_measured[k].tolist(), []))

@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import threading
 import time
 from pathlib import Path
 
@@ -19,22 +18,9 @@ import yaml
 
 from ftc_arm_ros.graph import GraphError, Progress, isolated_env, run_processes
 
-from .conftest import PAPER_YAML, params, spare_domain
+from .conftest import PAPER_YAML, params, signal_at, spare_domain
 
 pytestmark = pytest.mark.graph
-
-
-def _pids_of(name: str, config: Path) -> list[int]:
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                cmd = (entry / "cmdline").read_bytes().split(b"\0")
-            except OSError:
-                continue
-            if any(c.endswith(name.encode()) for c in cmd[:2]) and str(config).encode() in cmd:
-                pids.append(int(entry.name))
-    return pids
 
 
 def test_progress_counts_a_stall_from_the_last_step_and_not_after_the_end() -> None:
@@ -70,18 +56,7 @@ def test_a_frozen_node_ends_the_run_with_its_name(tmp_path: Path, victim: str, i
     config = tmp_path / f"stall-{victim}.yaml"  # a unique path: it identifies this test's processes
     config.write_text(yaml.safe_dump(doc))
     progress = Progress(duration=1000.0, out=None, stall_s=5.0)
-    frozen: list[int] = []
-
-    def freezer() -> None:
-        deadline = time.monotonic() + 120
-        while progress.sim_time < 1.0 and time.monotonic() < deadline:
-            time.sleep(0.02)
-        for pid in _pids_of(victim, config):
-            os.kill(pid, signal.SIGSTOP)
-            frozen.append(pid)
-
-    thread = threading.Thread(target=freezer)
-    thread.start()
+    thread, frozen = signal_at(lambda: progress.sim_time, 1.0, victim, config, signal.SIGSTOP, 120)
     try:
         with pytest.raises(GraphError) as exc:
             run_processes(config, [], progress, tmp_path / "bag", tmp_path / "logs",
