@@ -63,18 +63,13 @@ def spin_until_shutdown(executor: Executor, ended: Future | None = None) -> None
     """Spin until the context shuts down (SIGINT/SIGTERM through rclpy's handlers).
 
     EventsExecutor.spin() busy-waits and misses signals in these wheels; waiting on a future
-    that never completes, in bounded slices, lets rclpy's signal handler end the loop. A
-    callback or the executor itself failing because the shutdown has begun ends the loop too,
-    and so does ``ended`` once done (the node's own end).
+    that never completes, in bounded slices, lets rclpy's signal handler end the loop; so does
+    ``ended`` once done (the node's own end). A callback failing goes to run_node, which tells a
+    failure the shutdown caused from a real one.
     """
     until: Future = ended if ended is not None else Future()  # a node's own end (a failed recording), or never
     while rclpy.ok() and not until.done():
-        try:
-            executor.spin_until_future_complete(until, timeout_sec=0.5)
-        except Exception:
-            if ended_by_shutdown():
-                return
-            raise
+        executor.spin_until_future_complete(until, timeout_sec=0.5)
 
 
 PARENT_PID_ENV = "FTC_ARM_PARENT_PID"
