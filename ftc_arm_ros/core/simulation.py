@@ -206,29 +206,36 @@ def result_report(result: SimulationResult, fault_time: float) -> dict[str, Any]
     )
 
 
-def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams,
-                 dt: float) -> tuple[float | None, float | None]:
+def trace_stamps_ns(trace: Trace) -> list[int]:
+    """A core run's sample times as the graph stamps them: whole ns, round(t * 1e9)."""
+    return [round(float(t) * 1e9) for t in trace.t]
+
+
+def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams, dt: float,
+                 t_ns: list[int] | None = None) -> tuple[float | None, float | None]:
     """The detector (:func:`~ftc_arm_ros.core.detector.detect_series`) over a core run's measured states.
 
-    Its samples are stamped t_ns = round(t * 1e9), as the graph stamps them.
+    ``t_ns``: the trace's :func:`trace_stamps_ns`, when the caller has them already.
     """
     from .detector import detect_series
 
-    t_ns = [round(float(t) * 1e9) for t in trace.t]
-    return detect_series(t_ns, trace.q_measured, trace.qdot_measured, trace.u, nominal, params, dt)
+    stamps = trace_stamps_ns(trace) if t_ns is None else t_ns
+    return detect_series(stamps, trace.q_measured, trace.qdot_measured, trace.u, nominal, params, dt)
 
 
 def detect_result(result: SimulationResult,
                   scenario: Scenario) -> tuple[tuple[float | None, float | None], DetectionMetrics]:
     """The scenario's detector over the run's trace: each actuator's detection time (s or None).
 
-    Also how they score against the scenario's fault timeline on the run's samples.
+    Also how they score against the scenario's fault timeline on the run's samples (their
+    whole-ns times, computed once for both).
     """
     from .detector import detection_metrics
 
-    tr = result.trace
-    detected = detect_trace(tr, ArmModel(scenario.detector.arm), scenario.detector.params, scenario.plant.dt)
-    return detected, detection_metrics(detected, scenario.fault, [round(float(t) * 1e9) for t in tr.t])
+    t_ns = trace_stamps_ns(result.trace)
+    detected = detect_trace(result.trace, ArmModel(scenario.detector.arm), scenario.detector.params,
+                            scenario.plant.dt, t_ns)
+    return detected, detection_metrics(detected, scenario.fault, t_ns)
 
 
 def detection_report(result: SimulationResult, scenario: Scenario) -> dict[str, Any]:

@@ -161,11 +161,12 @@ class Progress:
     def on_clock(self, msg: ClockMsg) -> None:
         """Advance the sim time seen; note any change (a resumed plant replays from its checkpoint)."""
         t = from_stamp(msg.clock)
+        now = time.monotonic()
         if t != self._clock:
-            self._clock, self._moved_wall = t, time.monotonic()
+            self._clock, self._moved_wall = t, now
         if t > self.sim_time:
             self.sim_time = t
-            self.last_wall = time.monotonic()
+            self.last_wall = now
             if self.first_wall is None:
                 self.first_wall, self.first_sim = self.last_wall, t
 
