@@ -8,7 +8,7 @@ import math
 import os
 import re
 import signal
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -382,16 +382,21 @@ def test_figures_for_a_two_parameter_grid(tmp_path: Path) -> None:
 # --- resume ---------------------------------------------------------------------------------------
 
 
-class InterruptSecondCall:
-    """The default engine, but Ctrl-C arrives during its second call."""
+class OnSecondCall:
+    """The default engine, but ``stop`` happens during its second call (Ctrl-C unless told otherwise)."""
 
-    def __init__(self) -> None:
+    def __init__(self, stop: Callable[[], None] | None = None) -> None:
         self.calls = 0
+        self.stop = stop or self.ctrl_c
+
+    @staticmethod
+    def ctrl_c() -> None:
+        raise KeyboardInterrupt
 
     def __call__(self, scenarios: Sequence[Scenario], controller: str) -> list[BatchResult]:
         self.calls += 1
         if self.calls == 2:
-            raise KeyboardInterrupt
+            self.stop()
         return simulate_batch(scenarios, controller)
 
 
@@ -399,7 +404,7 @@ def test_an_interrupted_sweep_resumes_to_what_a_fresh_one_gives(tmp_path: Path) 
     campaign = load_campaign(write_campaign(tmp_path, SMALL))
     out = tmp_path / "out"
     with pytest.raises(SweepInterrupted) as stop:
-        run_sweep(campaign, out, engine=InterruptSecondCall(), batch_size=3, progress=None, plots=False)
+        run_sweep(campaign, out, engine=OnSecondCall(), batch_size=3, progress=None, plots=False)
     assert isinstance(stop.value, KeyboardInterrupt)
     assert (stop.value.done, stop.value.total) == (3, 16)
     first = read_rows(out / "results.csv")
@@ -432,7 +437,7 @@ def test_another_campaign_on_the_same_folder_is_refused(tmp_path: Path, capsys: 
 def test_ctrl_c_in_the_command_says_how_far_and_how_to_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                               monkeypatch: pytest.MonkeyPatch) -> None:
     path = write_campaign(tmp_path, {"controllers": ["ftc", "ctc"], "grid": {"fault_injector.fault_time": [0.1]}})
-    monkeypatch.setattr(sweep_runner, "simulate_batch", InterruptSecondCall())
+    monkeypatch.setattr(sweep_runner, "simulate_batch", OnSecondCall())
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 130
     err = capsys.readouterr().err
     assert "interrupted: 1 of 2 runs are done" in err and "run the same command again to resume" in err
@@ -446,26 +451,13 @@ class UnhandledSigtermError(Exception):
     """What SIGTERM raises here unless the sweep handles it (the default would end pytest itself)."""
 
 
-class TermSecondCall:
-    """The default engine, but SIGTERM reaches this process during its second call."""
-
-    def __init__(self) -> None:
-        self.calls = 0
-
-    def __call__(self, scenarios: Sequence[Scenario], controller: str) -> list[BatchResult]:
-        self.calls += 1
-        if self.calls == 2:
-            os.kill(os.getpid(), signal.SIGTERM)
-        return simulate_batch(scenarios, controller)
-
-
 def test_sigterm_in_the_command_says_how_far_and_how_to_resume_as_ctrl_c_does(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     def unhandled(signum: int, frame: object) -> None:
         raise UnhandledSigtermError(signum)
 
     path = write_campaign(tmp_path, {"controllers": ["ftc", "ctc"], "grid": {"fault_injector.fault_time": [0.1]}})
-    monkeypatch.setattr(sweep_runner, "simulate_batch", TermSecondCall())
+    monkeypatch.setattr(sweep_runner, "simulate_batch", OnSecondCall(lambda: os.kill(os.getpid(), signal.SIGTERM)))
     previous = signal.signal(signal.SIGTERM, unhandled)
     try:
         assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 128 + signal.SIGTERM
