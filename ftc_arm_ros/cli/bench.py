@@ -24,37 +24,37 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("bench", help="benchmarks (median wall times, ratios measured in one run)")
     add_config(p)
     p.add_argument("--offline", action="store_true",
-                         help="time the 10-s scenario on the pure core for ctc and ftc (the default)")
+                   help="time the 10-s scenario on the pure core for ctc and ftc (the default)")
     p.add_argument("--graph", action="store_true",
-                         help="real-time factor and CPU per process of the lockstep node graph, separate "
-                              "processes and composed, beside the offline core")
+                   help="real-time factor and CPU per process of the lockstep node graph, separate "
+                        "processes and composed, beside the offline core")
     p.add_argument("--table3", action="store_true",
-                         help="all five methods offline and through the graph: Table 3 beside the paper's, "
-                              "time ratios to ctc, chattering, Fig. 5")
+                   help="all five methods offline and through the graph: Table 3 beside the paper's, "
+                        "time ratios to ctc, chattering, Fig. 5")
     p.add_argument("--offline-only", action="store_true", help="table3: skip the graph runs")
     p.add_argument("--batch", action="store_true",
-                         help="the batch engine: per-run cost of a batch against one scalar run, and the whole "
-                              "ftc_arm sweep command of as many runs")
+                   help="the batch engine: per-run cost of a batch against one scalar run, and the whole "
+                        "ftc_arm sweep command of as many runs")
     p.add_argument("--runs", type=int, default=1000, help="batch: runs per batch (default 1000)")
     p.add_argument("--realtime", action="store_true",
-                         help="realtime sync under load: late steps and command latency p50/p99")
+                   help="realtime sync under load: late steps and command latency p50/p99")
     p.add_argument("--duration", type=float, default=60.0, help="realtime: seconds to run (default 60)")
     p.add_argument("--rate", type=float, default=500.0, help="realtime: plant rate in Hz (default 500)")
     p.add_argument("--no-load", action="store_true", help="realtime: do not load the other cores")
     p.add_argument("--no-pin", action="store_true",
-                         help="realtime: leave plant and controller unpinned (default: last CPU, load elsewhere)")
+                   help="realtime: leave plant and controller unpinned (default: last CPU, load elsewhere)")
     p.add_argument("--plots", type=Path, default=Path("runs/table3"),
-                         help="table3: folder for fig5_comparison.png (default runs/table3)")
+                   help="table3: folder for fig5_comparison.png (default runs/table3)")
     p.add_argument("--repeat", type=int, default=None,
-                         help="runs per case (offline: at least 5, default 7; graph: at least 3, default 3)")
+                   help="runs per case (offline: at least 5, default 7; graph: at least 3, default 3)")
     p.add_argument("--executor", action="append", choices=EXECUTOR_NAMES,
-                         help="graph: executor to measure (repeatable; default: events, with --full both)")
+                   help="graph: executor to measure (repeatable; default: events, with --full both)")
     p.add_argument("--full", action="store_true",
-                         help="graph: every executor and layout (separate, respawn, pinned, composed; about "
-                              "15 minutes here); default: the events executor, separate and composed")
+                   help="graph: every executor and layout (separate, respawn, pinned, composed; about "
+                        "15 minutes here); default: the events executor, separate and composed")
     p.add_argument("--no-record", action="store_true", help="graph: run without the bag recorder")
     p.add_argument("--domain-id", default=None, metavar="N",
-                         help=f"graph, realtime, table3: ROS domain, 0-{MAX_DOMAIN_ID} (default: ROS_DOMAIN_ID)")
+                   help=f"graph, realtime, table3: ROS domain, 0-{MAX_DOMAIN_ID} (default: ROS_DOMAIN_ID)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=command)
 

@@ -22,22 +22,22 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "metrics", help="Tables 2 and 3 (and Figs. 3-5) from recorded bags, one bag per controller run")
     p.add_argument("bags", type=Path, nargs="+", metavar="BAG",
-                           help="rosbag2 folder (or .mcap / .db3 file); one killed mid-run is recovered first")
+                   help="rosbag2 folder (or .mcap / .db3 file); one killed mid-run is recovered first")
     p.add_argument("--controller", choices=CONTROLLER_NAMES, nargs="+",
-                           help="the controller of each bag, in order (default: from run.json beside each bag); "
-                                "refused if run.json or the bag's alpha_hat says otherwise")
+                   help="the controller of each bag, in order (default: from run.json beside each bag); "
+                        "refused if run.json or the bag's alpha_hat says otherwise")
     p.add_argument("--config", type=Path, default=None,
-                           help="ROS parameter file of the scenario the bags ran: fault time if a bag has no "
-                                "schedule, duration and dt its data must cover (default: the config run.json "
-                                "names, else the package's config/paper.yaml)")
+                   help="ROS parameter file of the scenario the bags ran: fault time if a bag has no "
+                        "schedule, duration and dt its data must cover (default: the config run.json "
+                        "names, else the package's config/paper.yaml)")
     p.add_argument("--namespace", default=None, metavar="NS",
-                           help="the arm whose topics to read (default: the one arm the bag holds)")
+                   help="the arm whose topics to read (default: the one arm the bag holds)")
     p.add_argument("--json", action="store_true",
-                           help="print the metrics as JSON (keys in docs/analysis.md: span_s, duration_s, gaps, "
-                                "complete: how much of the run the bag covers)")
+                   help="print the metrics as JSON (keys in docs/analysis.md: span_s, duration_s, gaps, "
+                        "complete: how much of the run the bag covers)")
     p.add_argument("--plots", type=Path, metavar="DIR",
-                           help="write fig3_tracking.png, fig4_alpha_hat.png, fig5_comparison.png and "
-                                "metrics.json into DIR")
+                   help="write fig3_tracking.png, fig4_alpha_hat.png, fig5_comparison.png and "
+                        "metrics.json into DIR")
     p.set_defaults(func=command)
 
 

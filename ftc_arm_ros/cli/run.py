@@ -27,24 +27,24 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("run", help="run the node graph on the scenario, record a bag, print Tables 2 and 3")
     add_config(p)
     p.add_argument("--controller", choices=CONTROLLER_NAMES, default=None,
-                       help="control law (default: the config's ftc_controller.controller)")
+                   help="control law (default: the config's ftc_controller.controller)")
     p.add_argument("--out", type=Path, required=True, help="folder for bag/, logs/ and metrics.json")
     p.add_argument("--composed", action="store_true", help="all nodes in this process on one executor")
     p.add_argument("--domain-id", default=None, metavar="N",
-                       help=f"ROS_DOMAIN_ID for the nodes, 0-{MAX_DOMAIN_ID} (default: the environment's)")
+                   help=f"ROS_DOMAIN_ID for the nodes, 0-{MAX_DOMAIN_ID} (default: the environment's)")
     p.add_argument("--network", action="store_true", help="discover beyond localhost (default: localhost only)")
     p.add_argument("--namespace", default="/", metavar="NS",
-                       help="the arm's namespace, e.g. /arm1: every topic and service moves under it and "
-                            "the arm keeps its own sim clock (NS/clock), so several arms share one domain")
+                   help="the arm's namespace, e.g. /arm1: every topic and service moves under it and "
+                        "the arm keeps its own sim clock (NS/clock), so several arms share one domain")
     p.add_argument("--pin", type=int, metavar="CPU", default=None,
-                       help="separate processes: run arm_plant and ftc_controller (which take turns in "
-                            "lockstep) on this CPU and the other nodes on the others; faster here "
-                            "(docs/benchmarks.md)")
+                   help="separate processes: run arm_plant and ftc_controller (which take turns in "
+                        "lockstep) on this CPU and the other nodes on the others; faster here "
+                        "(docs/benchmarks.md)")
     p.add_argument("--respawn", type=int, metavar="N", default=0,
-                       help="separate processes: restart arm_plant, ftc_controller, fault_injector or "
-                            "trajectory_generator when it dies, up to N times each; it resumes the run from "
-                            "its checkpoint in DIR/checkpoints, which the nodes then write (a cost: see "
-                            "docs/reliability.md); default 0: a death ends the run")
+                   help="separate processes: restart arm_plant, ftc_controller, fault_injector or "
+                        "trajectory_generator when it dies, up to N times each; it resumes the run from "
+                        "its checkpoint in DIR/checkpoints, which the nodes then write (a cost: see "
+                        "docs/reliability.md); default 0: a death ends the run")
     p.set_defaults(func=command)
 
 

@@ -15,25 +15,25 @@ def add_parser(sub: Any) -> None:
         "sweep", help="run a parameter campaign (grid x random samples x controllers) on the offline core "
                       "into results.csv, summary.json and heat maps (docs/campaigns.md)")
     p.add_argument("campaign", type=Path, nargs="?", metavar="CAMPAIGN.yaml",
-                         help="the campaign file: base, controllers, grid, random")
+                   help="the campaign file: base, controllers, grid, random")
     p.add_argument("--out", type=Path, metavar="DIR",
-                         help="folder for results.csv, summary.json, campaign.json and the figures; the same "
-                              "folder and campaign again resumes (done runs are skipped)")
+                   help="folder for results.csv, summary.json, campaign.json and the figures; the same "
+                        "folder and campaign again resumes (done runs are skipped)")
     p.add_argument("--backend", choices=("local", "dask"), default="local",
-                         help="local: batches in this process, in order (default); dask: one task per batch")
+                   help="local: batches in this process, in order (default); dask: one task per batch")
     p.add_argument("--workers", type=int, metavar="N",
-                         help="dask: start a local cluster of N single-threaded worker processes "
-                              "(default: one per CPU)")
+                   help="dask: start a local cluster of N single-threaded worker processes "
+                        "(default: one per CPU)")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                         help="dask: use a running cluster, e.g. tcp://host:8786 (its workers need ftc_arm_ros)")
+                   help="dask: use a running cluster, e.g. tcp://host:8786 (its workers need ftc_arm_ros)")
     p.add_argument("--max-runs", type=int, default=100_000, metavar="N",
-                         help="refuse a campaign of more runs than this (default 100,000)")
+                   help="refuse a campaign of more runs than this (default 100,000)")
     p.add_argument("--json", action="store_true", help="print summary.json at the end")
     p.add_argument("--emit-config", nargs=2, metavar=("DIR", "RUN_ID"),
-                         help="write the ROS parameter file of run RUN_ID (e.g. r000042-ftc) of the sweep in DIR, "
-                              "for ftc_arm run --config FILE (it sets the run's controller)")
+                   help="write the ROS parameter file of run RUN_ID (e.g. r000042-ftc) of the sweep in DIR, "
+                        "for ftc_arm run --config FILE (it sets the run's controller)")
     p.add_argument("-o", "--output", type=Path, metavar="FILE",
-                         help="--emit-config: write to FILE (default: stdout)")
+                   help="--emit-config: write to FILE (default: stdout)")
     p.set_defaults(func=command)
 
 
