@@ -103,7 +103,9 @@ def test_killed_nodes_leave_the_rest_running_and_a_restart_resumes(
     ex = make_executor(context)
     ex.add_node(watcher)
 
-    def wait_for(cond: object, what: str, timeout: float = 30.0) -> None:
+    # a hang guard, not a speed: on a loaded host a restarted controller was first seen by the plant
+    # 22 s after the kill (start-up, discovery), and the 30 s this was once missed it by 40 ms
+    def wait_for(cond: object, what: str, timeout: float = 120.0) -> None:
         deadline = time.monotonic() + timeout
         while not cond():  # type: ignore[operator]
             assert time.monotonic() < deadline, f"timed out: {what}"

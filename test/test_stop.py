@@ -186,7 +186,9 @@ def test_a_full_disk_stops_the_run_loudly_and_keeps_what_was_flushed(small_disk:
     assert code != 0, f"ftc_arm run reported success on a full disk:\n{console[-3000:]}"
     assert "Traceback" not in console, console[-3000:]
     assert "No space left on device" in console, console[-3000:]
-    good = re.search(r"the bag holds every message up to sim t = ([0-9.]+) s", console)
+    # how far the bag is good: up to its last flush, or nothing if the disk filled before the first one
+    # (a composed run on a loaded host wrote more than the 300 kB before its first flush)
+    good = re.search(r"the bag holds every message up to sim t = ([0-9.]+) s|nothing was flushed to it", console)
     assert good is not None, console[-3000:]
     reason = re.search(r"recording to \S+ failed: .*nothing more is recorded", console)
     assert reason is not None, console[-3000:]
@@ -197,6 +199,8 @@ def test_a_full_disk_stops_the_run_loudly_and_keeps_what_was_flushed(small_disk:
     sims = [float(s) for s in re.findall(r"sim t = +([0-9.]+) / 4 s", console)]
     assert sims, f"no progress line:\n{console[-3000:]}"
     assert max(sims) < 4.0, console[-3000:]
+    if good.group(1) is None:
+        return  # nothing was flushed: nothing to recover
     copy = tmp_path / "bag"
     shutil.copytree(out / "bag", copy)
     data = read_bag(recover_bag(copy).recovered, required=["joint_states"])  # the fault came later
