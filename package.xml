@@ -21,6 +21,8 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>launch_xml</exec_depend>
+  <!-- pinocchio (PyPI pin, apt ros-jazzy-pinocchio): dynamics of URDF arms (core/urdf.py). -->
+  <exec_depend>pinocchio</exec_depend>
   <!-- dask[distributed] (the dask backend of ftc_arm sweep): rosdistro has no key for it yet; python3-dask-pip
        follows rosdep's pip naming (PyPI dask[distributed]) and has to be added to rosdistro's
        rosdep/python.yaml (or skipped with skip-keys) before rosdep install resolves it. -->

@@ -30,6 +30,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{PACKAGE}/config/faults", sorted(glob("config/faults/*.yaml"))),
+        (f"share/{PACKAGE}/config/robots", sorted(glob("config/robots/*"))),
         # ros2 launch ftc_arm_ros ftc_arm.launch.xml (or .launch.py) finds them here.
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.xml") + glob("launch/*.launch.py"))),
     ],

@@ -342,8 +342,8 @@ def test_one_detector_per_tuning_in_a_group_and_chunks_change_nothing(monkeypatc
     parts: list[list[int]] = []
 
     class Spy(batch._Detection):
-        def __init__(self, scenarios: Any, dt: float) -> None:
-            super().__init__(scenarios, dt)
+        def __init__(self, scenarios: Any, dt: float, n: int) -> None:
+            super().__init__(scenarios, dt, n)
             parts.append([self.size if runs is None else runs.size for _, runs in self.parts])
 
     monkeypatch.setattr(batch, "_Detection", Spy)
@@ -398,10 +398,10 @@ def test_the_noise_streams_are_the_scalar_sensor_and_disturbance_draws(monkeypat
         want_dist.append(dist.at(0.0))
         dist.commit()
     monkeypatch.setattr(batch, "NOISE_LANE_STEPS", 33)  # blocks of 33 steps: refills within a take
-    s_stream = batch._NoiseStream([11], 4, np.array([[1e-3], [2e-3], [3e-3], [0.0]]), 250)
-    d_stream = batch._NoiseStream([5], 2, np.array([[0.1], [0.2]]), 250)
-    got_sensor = np.concatenate([s_stream.take(m) for m in (10, 40, 200)])[:, :, 0]
-    got_dist = np.concatenate([d_stream.take(m) for m in (125, 125)])[:, :, 0]
+    s_stream = batch._NoiseStream([11], 4, np.array([[1e-3, 2e-3, 3e-3, 0.0]]), 250)  # (streams, width)
+    d_stream = batch._NoiseStream([5], 2, np.array([[0.1, 0.2]]), 250)
+    got_sensor = np.concatenate([s_stream.take(m) for m in (10, 40, 200)])[:, 0]  # (steps, streams, width)
+    got_dist = np.concatenate([d_stream.take(m) for m in (125, 125)])[:, 0]
     np.testing.assert_array_equal(-0.0 + got_sensor, np.array(want_sensor))
     np.testing.assert_array_equal(got_dist, np.array(want_dist))
 
@@ -420,15 +420,15 @@ def random_timelines(rng: np.random.Generator, count: int) -> list[FaultTimeline
 def test_the_batch_timeline_is_the_scalar_timeline() -> None:
     timelines = random_timelines(np.random.default_rng(SEED), 60)
     edges = [to_ns(v) + d for tl in timelines for v in (tl.fault_time,) for d in (-1, 0, 1)]
-    events = [t + d for tl in timelines for t, _, _ in tl.events for d in (-1, 0, 1)]
+    events = [t + d for tl in timelines for t, *_ in tl.events for d in (-1, 0, 1)]
     t_ns = np.unique(np.array([*range(0, 1_000_000_001, 997_000), *edges, *events], dtype=np.int64))
     t_ns = t_ns[t_ns >= 0]
     vec = BatchTimeline(timelines)
     alpha, bias, stuck = vec.alpha(t_ns), vec.bias_at(t_ns), vec.stuck_at(t_ns)
     for i, tl in enumerate(timelines):
-        np.testing.assert_array_equal(alpha[:, :, i], [tl.alpha(int(t)) for t in t_ns], err_msg=tl.profile)
-        np.testing.assert_array_equal(bias[:, :, i], [tl.bias_at(int(t)) for t in t_ns], err_msg=tl.profile)
-        np.testing.assert_array_equal(stuck[:, :, i], [tl.stuck_at(int(t)) for t in t_ns], err_msg=tl.profile)
+        np.testing.assert_array_equal(alpha[:, i], [tl.alpha(int(t)) for t in t_ns], err_msg=tl.profile)  # (S, B, n)
+        np.testing.assert_array_equal(bias[:, i], [tl.bias_at(int(t)) for t in t_ns], err_msg=tl.profile)
+        np.testing.assert_array_equal(stuck[:, i], [tl.stuck_at(int(t)) for t in t_ns], err_msg=tl.profile)
 
 
 def test_time_to_ns_rounds_as_the_scalar_stamps() -> None:

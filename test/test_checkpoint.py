@@ -16,6 +16,7 @@ from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.simulation import applied_torque, make_controller
 from ftc_arm_ros.core.stamps import to_ns
+from ftc_arm_ros.core.types import as_pair
 
 from .conftest import scenario_with
 
@@ -100,7 +101,8 @@ def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, 
     model = ArmModel(sc.plant.arm)
     law = make_controller(sc.controller)
     law.know_fault(sc.fault)
-    x: State = sc.plant.initial_state
+    q1, q2, v1, v2 = sc.plant.initial_state
+    x: State = (q1, q2, v1, v2)
     dt = sc.plant.dt
     out = []
     for k in range(steps):
@@ -117,7 +119,7 @@ def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, 
         t = k * dt
         u = law.command(t, x, sc.trajectory.sample(t))
         out.append(u)
-        tau = applied_torque(sc.fault.alpha(to_ns(t)), u, (0.0, 0.0), (0.0, 0.0))
+        tau = applied_torque(as_pair(sc.fault.alpha(to_ns(t))), u, (0.0, 0.0), (0.0, 0.0))
         x = model.rk4_step(x, tau[0], tau[1], dt)
     return out
 

@@ -3,14 +3,31 @@
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from ftc_arm_ros.core.config import default_config_path, load_scenario, scenario_from_mapping
+from ftc_arm_ros.core.arm import ArmParams
+from ftc_arm_ros.core.comparison import FtsmcGains, MracGains, PidGains
+from ftc_arm_ros.core.config import (
+    ControllerConfig,
+    DetectorConfig,
+    PlantConfig,
+    RecorderConfig,
+    Scenario,
+    default_config_path,
+    load_scenario,
+    scenario_from_mapping,
+)
+from ftc_arm_ros.core.controllers import AdaptationGains, CtcGains
 from ftc_arm_ros.core.errors import ConfigError
-from ftc_arm_ros.core.params import NODE_PARAMS, validate
+from ftc_arm_ros.core.faults import DisturbanceParams, FaultTimeline
+from ftc_arm_ros.core.params import NODE_PARAMS, DetectorParams, validate
+from ftc_arm_ros.core.plant import SensorNoiseParams
+from ftc_arm_ros.core.rls_ftc import RlsGains
+from ftc_arm_ros.core.trajectory import SinusoidalTrajectory
 
 from .conftest import PAPER_YAML, paper_document, params
 
@@ -138,3 +155,59 @@ def test_non_finite_values_are_refused_everywhere() -> None:
         scenario_with(trajectory_generator__duration=math.inf)
     with pytest.raises(ConfigError, match=r"ftc_controller.gamma: an element is not finite"):
         scenario_with(ftc_controller__gamma=[math.nan, 1.0])
+
+
+# --- the shipped files load to what they loaded to before the arm had n joints ----------------------
+
+
+def _paper_at_head(fault: FaultTimeline) -> Scenario:
+    """config/paper.yaml by hand: its values as written, the rest the schema's defaults at HEAD (2-joint)."""
+    return Scenario(
+        plant=PlantConfig(
+            arm=ArmParams(1.0, 0.8, 0.5, 0.4, 9.81, "consistent"), dt=0.001, initial_state=(0.0, 0.0, 0.5, 0.5),
+            disturbance=DisturbanceParams((0.05, 0.03), (3.0, 5.0), (0.0, 0.0), (0.0, 0.0), 0),
+            torque_limit=(0.0, 0.0), sync="lockstep", real_time_factor=0.0, command_timeout=0.05,
+            clock_period=0.01, watchdog_action="hold", max_command=1000.0, lockstep_timeout=1.0,
+            wait_for_readers=("ftc_controller", "bag_recorder"),
+            wait_for_clock_readers=("fault_injector", "bag_recorder"),
+            wait_for_fault_injector=1, sensor_noise=SensorNoiseParams((0.0, 0.0), (0.0, 0.0), 0), robot=None),
+        trajectory=SinusoidalTrajectory((0.5, 0.5), (1.0, 1.0), (0.0, 0.0), (0.0, 0.0)),
+        duration=10.0,
+        fault=fault,
+        controller=ControllerConfig(
+            controller="ftc", arm=ArmParams(1.0, 0.8, 0.5, 0.4, 9.81, "consistent"),
+            gains=CtcGains(lam=(5.0, 5.0), ks=(8.0, 8.0)),
+            adaptation=AdaptationGains(gamma=(50.0, 50.0), bounds=(0.1, 1.0), initial=(1.0, 1.0)),
+            pid=PidGains((40.0, 40.0), (429.2, 3849.8), (10.43, 8.213)),
+            mrac=MracGains((5.0, 5.0), (300.0, 300.0), 10.0, 2.0),
+            ftsmc=FtsmcGains((40.0, 40.0), (0.0, 23.44), (20.0, 20.0), 0.3, 0.002),
+            rls=RlsGains(300.0, 1.0, 2.0, 1.0, 0.05, 0.05, 2, (10000.0, 1000.0)),
+            torque_limit=(0.0, 0.0), alpha_warn=0.9, alpha_error=0.6, state_timeout=1.0,
+            wait_for_readers=("bag_recorder",), model_mass_scale=(1.0, 1.0), robot=None),
+        recorder=RecorderConfig("bag", "mcap", ()),
+        source=None,
+        detector=DetectorConfig(DetectorParams(0.85, 0.05, 0.03, 2.0, 50.0, 1e-3),
+                                ArmParams(1.0, 0.8, 0.5, 0.4, 9.81, "consistent"), robot=None),
+    )
+
+
+SHIPPED_FAULTS: dict[str, FaultTimeline] = {
+    "paper.yaml": FaultTimeline("step", 4_000_000_000, (0.5, 0.7)),
+    "faults/step.yaml": FaultTimeline("step", 4_000_000_000, (0.5, 0.7)),
+    "faults/ramp.yaml": FaultTimeline("ramp", 4_000_000_000, (0.5, 0.7), ramp_duration_ns=2_000_000_000),
+    "faults/intermittent.yaml": FaultTimeline("intermittent", 4_000_000_000, (0.5, 0.7), period_ns=1_000_000_000,
+                                              on_ns=500_000_000),
+    "faults/sequence.yaml": FaultTimeline("sequence", 4_000_000_000, (0.5, 0.7), events=(
+        (4_000_000_000, 0.8, 0.9), (5_500_000_000, 0.5, 0.7), (7_000_000_000, 0.3, 0.6))),
+    "faults/bias.yaml": FaultTimeline("bias", 4_000_000_000, (1.0, 1.0), bias=(2.0, -1.0)),
+    "faults/stuck.yaml": FaultTimeline("stuck", 4_000_000_000, (1.0, 1.0), stuck_joints=(False, True)),
+}
+"""The fault of each file shipped before arms had n joints, from its fault_injector section."""
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_FAULTS))
+def test_each_shipped_paper_file_loads_to_its_values_as_before(name: str) -> None:
+    loaded = load_scenario(default_config_path(name))
+    assert loaded.joints == 2 and loaded.joint_names == ("joint1", "joint2")
+    assert replace(loaded, source=None) == _paper_at_head(SHIPPED_FAULTS[name])
+    assert loaded.fault.to_message() == FaultTimeline.to_message(SHIPPED_FAULTS[name])

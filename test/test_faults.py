@@ -12,7 +12,7 @@ import yaml
 
 from ftc_arm_ros.core.config import default_config_path, load_scenario
 from ftc_arm_ros.core.errors import ConfigError
-from ftc_arm_ros.core.faults import PROFILES, FaultState, FaultTimeline, describe, timeline_from
+from ftc_arm_ros.core.faults import PROFILES, FaultState, FaultTimeline, describe, replay, timeline_from
 from ftc_arm_ros.core.stamps import to_ns
 
 from .conftest import params
@@ -134,3 +134,133 @@ def test_a_config_file_with_a_bad_profile_is_refused_naming_the_parameter(
     with pytest.raises(ConfigError) as exc:
         load_scenario(path)
     assert named in str(exc.value), str(exc.value)
+
+
+# --- n actuators: the same profiles on a 3-joint arm, and the message for n = 2 and n = 3 -------------
+
+A3 = (0.5, 0.7, 0.9)
+
+
+def make3(profile: str, **extra: Any) -> FaultTimeline:
+    return timeline_from({"profile": profile, "fault_time": 4.0, "alpha_fault": A3, **extra}, joints=3)
+
+
+def test_a_three_actuator_step_holds_three_values_and_is_healthy_before() -> None:
+    f = make3("step")
+    assert f.joints == 3 and f.bias == (0.0, 0.0, 0.0) and f.stuck_joints == (False, False, False)
+    assert f.alpha(4 * S - 1) == (1.0, 1.0, 1.0) and f.alpha(4 * S) == A3 and f.alpha(9 * S) == A3
+    assert f.compensation(9 * S) == A3 and f.bias_at(9 * S) == (0.0, 0.0, 0.0)
+    assert f.stuck_at(9 * S) == (False, False, False)
+    series = f.alpha_series([0, 4 * S, 9 * S])
+    assert series.shape == (3, 3)
+    np.testing.assert_array_equal(series, [[1.0, 1.0, 1.0], A3, A3])
+
+
+def test_a_three_actuator_ramp_is_each_actuators_straight_line() -> None:
+    f = make3("ramp", ramp_duration=2.0)
+    for t in np.linspace(4.0, 6.0, 21):
+        expected = [1.0 + (a - 1.0) * (t - 4.0) / 2.0 for a in A3]
+        np.testing.assert_allclose(f.alpha(to_ns(float(t))), expected, rtol=0, atol=1e-12)
+    assert f.alpha(7 * S) == A3
+
+
+def test_a_three_actuator_intermittent_fault_switches_all_three() -> None:
+    f = make3("intermittent", period=0.4, duty=0.25)
+    assert f.alpha(4 * S) == A3 and f.alpha(4 * S + 99_000_000) == A3
+    assert f.alpha(4 * S + 100_000_000) == (1.0, 1.0, 1.0) and f.alpha(4 * S + 400_000_000) == A3
+
+
+def test_a_three_actuator_sequence_has_four_values_per_event() -> None:
+    f = make3("sequence", events=[4.0, 0.8, 0.9, 0.95, 5.5, 0.5, 0.7, 0.6])
+    assert f.events == ((4 * S, 0.8, 0.9, 0.95), (5_500_000_000, 0.5, 0.7, 0.6))
+    assert f.alpha(3 * S) == (1.0, 1.0, 1.0) and f.alpha(4 * S) == (0.8, 0.9, 0.95)
+    assert f.alpha(5_499_999_999) == (0.8, 0.9, 0.95) and f.alpha(9 * S) == (0.5, 0.7, 0.6)
+    with pytest.raises(ConfigError, match=r"fault_injector\.events: 6 values; a sequence is \[t, alpha1, alpha2, "
+                                          r"alpha3, t, .*4 values per event for 3 joints"):
+        make3("sequence", events=[4.0, 0.8, 0.9, 5.5, 0.5, 0.7])
+
+
+def test_three_actuator_bias_and_stuck() -> None:
+    b = make3("bias", bias=[2.0, -1.0, 0.5])
+    assert b.bias_at(4 * S - 1) == (0.0, 0.0, 0.0) and b.bias_at(4 * S) == (2.0, -1.0, 0.5) and b.alpha(5 * S) == A3
+    s = make3("stuck", stuck_joints=[0, 1, 1])
+    assert s.stuck_at(4 * S - 1) == (False, False, False) and s.stuck_at(4 * S) == (False, True, True)
+    assert s.alpha(5 * S) == (0.5, 0.0, 0.0) and s.compensation(5 * S) == (0.5, 1.0, 1.0)
+    assert describe(s) == "joint2 and joint3 stuck (others alpha = [0.5, 0.7, 0.9]) at t = 4 s"
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    ({"alpha_fault": (0.5, 0.7)}, r"alpha_fault: \[0\.5, 0\.7\]; expected 3 values each in \(0, 1\]"),
+    ({"profile": "bias", "bias": [2.0, -1.0]}, r"bias: \[2\.0, -1\.0\]; expected 3 finite torques"),
+    ({"profile": "stuck", "stuck_joints": [0, 1]}, r"stuck_joints: \[0, 1\]; expected one flag per joint "
+                                                   r"\[joint1, joint2, joint3\].*there are 3 joints"),
+])
+def test_a_value_of_the_wrong_length_for_three_actuators_is_refused_naming_n(
+        extra: dict[str, Any], message: str) -> None:
+    values = {"profile": "step", "fault_time": 4.0, "alpha_fault": A3, **extra}
+    with pytest.raises(ConfigError, match=r"^fault_injector\." + message):
+        timeline_from(values, joints=3)
+
+
+def test_a_timeline_made_by_hand_must_be_one_length_and_none_of_any_length_is_none() -> None:
+    f = FaultTimeline(alpha_fault=A3)  # the default bias and stuck flags are "none": none for 3 too
+    assert f.bias == (0.0, 0.0, 0.0) and f.stuck_joints == (False, False, False)
+    with pytest.raises(ConfigError, match=r"FaultTimeline\.bias: \[1\.0, 0\.0\] has 2 values for the 3 actuators"):
+        FaultTimeline(alpha_fault=A3, bias=(1.0, 0.0))
+    with pytest.raises(ConfigError, match=r"FaultTimeline\.events: event 0 .* \(t_ns, alpha1, alpha2, alpha3\)"):
+        FaultTimeline(profile="sequence", alpha_fault=A3, events=((4 * S, 0.5, 0.5),))
+
+
+@pytest.mark.parametrize(("timeline", "data"), [
+    (make("step"), [4.0, 0.5, 0.7]),
+    (make("ramp", ramp_duration=0.5), [4.0, 0.5, 0.7, 0.5]),
+    (make("intermittent", period=0.4, duty=0.25), [4.0, 0.5, 0.7, 0.4, 0.25]),
+    (make("sequence", events=[4.0, 0.8, 0.9, 5.5, 0.5, 0.25]), [4.0, 0.5, 0.7, 4.0, 0.8, 0.9, 5.5, 0.5, 0.25]),
+    (make("bias", bias=[2.0, -1.0]), [4.0, 0.5, 0.7, 2.0, -1.0]),
+    (make("stuck", stuck_joints=[0, 1]), [4.0, 0.5, 0.7, 0.0, 1.0]),
+], ids=PROFILES)
+def test_the_two_joint_schedule_message_keeps_its_layout(timeline: FaultTimeline, data: list[float]) -> None:
+    """[t_f, a1, a2, *the profile's values], as bags recorded before n joints hold it."""
+    assert timeline.to_message() == (timeline.profile, data)
+    assert FaultTimeline.from_message(timeline.profile, data) == timeline
+
+
+@pytest.mark.parametrize(("timeline", "data"), [
+    (make3("step"), [4.0, *A3]),
+    (make3("ramp", ramp_duration=0.5), [4.0, *A3, 0.5]),
+    (make3("intermittent", period=0.4, duty=0.25), [4.0, *A3, 0.4, 0.25]),
+    (make3("sequence", events=[4.0, 0.8, 0.9, 1.0, 5.5, 0.5, 0.25, 0.3]),
+     [4.0, *A3, 4.0, 0.8, 0.9, 1.0, 5.5, 0.5, 0.25, 0.3]),
+    (make3("bias", bias=[2.0, -1.0, 0.5]), [4.0, *A3, 2.0, -1.0, 0.5]),
+    (make3("stuck", stuck_joints=[1, 0, 1]), [4.0, *A3, 1.0, 0.0, 1.0]),
+], ids=PROFILES)
+def test_a_three_joint_schedule_message_is_the_same_layout_with_three_per_joint_values(
+        timeline: FaultTimeline, data: list[float]) -> None:
+    assert timeline.to_message() == (timeline.profile, data)
+    assert FaultTimeline.from_message(timeline.profile, data, joints=3) == timeline
+
+
+@pytest.mark.parametrize(("label", "data", "message"), [
+    ("step", [4.0, 0.5, 0.7, 0.9, 1.0], r"a step schedule has 4 values, got 5 \(for 3 joints\)"),
+    ("bias", [4.0, 0.5, 0.7, 0.9, 1.0, 2.0], r"a bias schedule has 7 values, got 6 \(for 3 joints\)"),
+    ("ramp", [4.0, 0.5], r"expected \[t_f, alpha1, alpha2, alpha3, \.\.\.\] for 3 joints, got 2 values"),
+])
+def test_a_schedule_message_of_the_wrong_size_for_three_joints_is_refused(
+        label: str, data: list[float], message: str) -> None:
+    with pytest.raises(ConfigError, match=r"^schedule: " + message):
+        FaultTimeline.from_message(label, data, joints=3)
+
+
+def test_the_fault_state_and_its_replay_for_three_actuators() -> None:
+    state = FaultState(make3("stuck", stuck_joints=[0, 0, 1]))
+    assert state.applied(3 * S) == ((1.0, 1.0, 1.0), (0.0, 0.0, 0.0), None)
+    assert state.applied(5 * S) == ((0.5, 0.7, 0.0), (0.0, 0.0, 0.0), (False, False, True))
+    assert state.receive((0.9, 0.8, 0.7))
+    state.take()
+    assert state.alpha(5 * S) == (0.9, 0.8, 0.0)  # the override does not revive a stuck actuator
+    restored = FaultState.restore(state.snapshot(), joints=3)
+    assert restored.timeline == state.timeline and restored.override == (0.9, 0.8, 0.7)
+    steps = np.array([3 * S, 5 * S], dtype=np.int64)
+    got = replay(steps, make3("step"), [(4 * S + 1, make3("bias", bias=[1.0, 2.0, 3.0]))])
+    assert got.shape == (2, 3)
+    np.testing.assert_array_equal(got, [[1.0, 1.0, 1.0], A3])

@@ -201,7 +201,7 @@ def test_series_from_trace(paper: Scenario, runs: list[RunSeries], traces: dict[
     assert series_from_trace(tr, "ctc", 4.0, estimates=True, label="mine").alpha_hat is not None
 
 
-def _bag_from_trace(tr: Trace, fault_time: float, alpha_fault: tuple[float, float]) -> BagData:
+def _bag_from_trace(tr: Trace, fault_time: float, alpha_fault: tuple[float, ...]) -> BagData:
     """What a graph run records, built by hand: a /joint_states sample per step plus extra
     ones (another stamp), reference and alpha_hat per step, alpha published twice."""
     ns = np.round(tr.t * 1e9).astype(np.int64)

@@ -5,6 +5,9 @@ config/campaigns/detection.yaml and false_alarms.yaml are the shipped campaigns)
 results.csv. An actuator is faulted in a run when its onset is within the run; it is missed when
 it is faulted and never declared; a false alarm is a run with a declaration before an onset or
 on a healthy actuator. Delays are the median, p95 and worst over the declared faults, in ms.
+One column per actuator of the campaign's arm (its results.csv's ``fault_onset_s_<j>``). Runs
+without detection results (a URDF arm's: the fault detector is the paper arm's) are left out,
+and a sweep with none is refused.
 """
 
 from __future__ import annotations
@@ -23,10 +26,28 @@ def _number(text: str) -> float | None:
     return float(text) if text not in ("", "None", "null") else None
 
 
-def rows(folder: Path) -> list[dict[str, str]]:
-    """The finished runs of a sweep (a run that stopped has no detection)."""
+def actuators(columns: list[str]) -> int:
+    """The arm's actuator count of a results.csv header: its ``fault_onset_s_1`` .. ``fault_onset_s_<n>``."""
+    n = 0
+    while f"fault_onset_s_{n + 1}" in columns:
+        n += 1
+    return n
+
+
+def rows(folder: Path) -> tuple[int, list[dict[str, str]]]:
+    """The actuator count and the finished runs with detection results of a sweep.
+
+    A run that stopped has no detection; nor has a run without a fault detector (``false_alarm`` blank).
+    """
     with (folder / "results.csv").open(newline="") as f:
-        return [r for r in csv.DictReader(f) if r["diverged"] == "false" and not r["reason"]]
+        reader = csv.DictReader(f)
+        n = actuators(list(reader.fieldnames or []))
+        done = [r for r in reader if r["diverged"] == "false" and not r["reason"]]
+    judged = [r for r in done if r["false_alarm"]]
+    if done and not judged:
+        raise SystemExit(f"detection_table.py: {folder}/results.csv has no detection results (the fault detector "
+                         "runs on the paper arm only; a URDF arm's runs leave the detection columns blank)")
+    return n, judged
 
 
 def _delays(values: list[float]) -> str:
@@ -39,16 +60,19 @@ def _delays(values: list[float]) -> str:
 def table(folder: Path) -> str:
     """The markdown table, one row per (profile, controller)."""
     groups: dict[tuple[str, str], list[dict[str, str]]] = defaultdict(list)
-    for r in rows(folder):
+    n, judged = rows(folder)
+    for r in judged:
         groups[(r.get(PROFILE, "step"), r["controller"])].append(r)
-    lines = ["| profile | controller | runs | false alarms | missed (act. 1 / 2) "
-             "| delay act. 1, ms (median / p95 / worst) | delay act. 2, ms |", "|---|---|---|---|---|---|---|"]
+    delay_heads = [f"delay act. {i + 1}, ms" + (" (median / p95 / worst)" if i == 0 else "") for i in range(n)]
+    head = ["profile", "controller", "runs", "false alarms",
+            "missed (act. " + " / ".join(str(i + 1) for i in range(n)) + ")", *delay_heads]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for (profile, controller), rs in groups.items():
         alarms = sum(r["false_alarm"] == "true" for r in rs)
-        missed, faulted = [0, 0], [0, 0]
-        delays: list[list[float]] = [[], []]
+        missed, faulted = [0] * n, [0] * n
+        delays: list[list[float]] = [[] for _ in range(n)]
         for r in rs:
-            for i in range(2):
+            for i in range(n):
                 onset, delay = _number(r[f"fault_onset_s_{i + 1}"]), _number(r[f"detection_delay_s_{i + 1}"])
                 if onset is None:
                     continue
@@ -58,8 +82,8 @@ def table(folder: Path) -> str:
                 elif _number(r[f"detected_at_s_{i + 1}"]) is None:
                     missed[i] += 1
         miss = " / ".join(f"{m} of {n}" if n else "-" for m, n in zip(missed, faulted, strict=True))
-        lines.append(f"| {profile} | `{controller}` | {len(rs)} | {alarms} | {miss} | {_delays(delays[0])} "
-                     f"| {_delays(delays[1])} |")
+        cells = [profile, f"`{controller}`", str(len(rs)), str(alarms), miss, *(_delays(d) for d in delays)]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -65,7 +65,7 @@ def score(scenario: Scenario, name: str) -> dict[str, float] | None:
     return figures if ok else None
 
 
-Budget = tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
+Budget = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 """Per joint: stiffness limit, damping limit and the M_ii(q = 0) they use."""
 
 
@@ -78,7 +78,7 @@ def budget(scenario: Scenario) -> Budget:
     return stiff, damp, (m11, m22)
 
 
-def linear_feedback(gains: PidGains | FtsmcGains, m_diag: tuple[float, float]) -> Budget:
+def linear_feedback(gains: PidGains | FtsmcGains, m_diag: tuple[float, ...]) -> Budget:
     """(stiffness, damping, unused zeros) per joint of a law's nominal linear feedback.
 
     PID: Kp and Kd (before any fault division or MRAC gain). FTSMC: the linear part of

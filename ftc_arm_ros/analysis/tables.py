@@ -58,8 +58,8 @@ def table3(reports: Iterable[Mapping[str, Any]]) -> str:
         ours = [rep.get(k) for k in TABLE3_KEYS]
         name = method_label(rep["controller"])
         lines.append(f"{name + ' (ours)':<26}" + "".join(f"{_num(v):>12}" for v in ours))
-        paper = TABLE3.get(rep["controller"])
-        if paper is not None:
+        paper = TABLE3.get(rep["controller"]) if len(rep.get("rmse_q_joint") or [0, 0]) == 2 else None
+        if paper is not None:  # the paper's rows belong to its 2-joint arm only
             lines.append(f"{name + ' (paper)':<26}" + "".join(f"{_num(v):>12}" for v in paper[1:]))
     return "\n".join(lines + _marks(reports))
 
@@ -68,15 +68,17 @@ def table2(report: Mapping[str, Any]) -> str:
     """Table 2 for one report (meaningful for the FTC, which estimates alpha); marked as table3 is."""
     title = f"Table 2 ({method_label(report['controller'])})"
     lines = [f"{title:<26}{'settling (s)':>14}{'MAE':>10}{'rel. MAE %':>12}"]
-    for j in range(2):
+    joints = len(report["alpha_mae"])
+    for j in range(joints):
         ours = (report["alpha_settling_s"][j], report["alpha_mae"][j], report["alpha_rel_mae_pct"][j])
         lines.append(
             f"{'alpha_hat_' + str(j + 1) + ' (ours)':<26}{_num(ours[0]):>14}{_num(ours[1]):>10}{_pct(ours[2]):>12}"
         )
-        lines.append(
-            f"{'alpha_hat_' + str(j + 1) + ' (paper)':<26}{TABLE2_SETTLING_S[j]:>14.3f}"
-            f"{TABLE2_MAE[j]:>10.4f}{TABLE2_REL_MAE_PCT[j]:>12.1f}"
-        )
+        if joints == len(TABLE2_MAE):  # the paper's rows belong to its 2-joint arm only
+            lines.append(
+                f"{'alpha_hat_' + str(j + 1) + ' (paper)':<26}{TABLE2_SETTLING_S[j]:>14.3f}"
+                f"{TABLE2_MAE[j]:>10.4f}{TABLE2_REL_MAE_PCT[j]:>12.1f}"
+            )
     return "\n".join(lines + _marks([report]))
 
 

@@ -75,6 +75,11 @@ def command(args: argparse.Namespace) -> int:
         raise FtcArmError(f"--namespace: {exc}") from None
     config = (args.config or default_config_path()).resolve()
     scenario = load_scenario(config)
+    robot = scenario.plant.robot or scenario.controller.robot or scenario.detector.robot
+    if robot is not None:  # the nodes would refuse it one by one (core.config: they run the analytic arm only)
+        raise FtcArmError(f"--config: {config.name} has a URDF arm ({robot.name}, {robot.n} joints, "
+                          "robot_description); the ROS graph runs the paper's analytic 2-joint arm only: "
+                          "run it with ftc_arm sim")
     args.controller = args.controller or scenario.controller.controller
     out: Path = args.out
     bag = out / "bag"

@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..core import (
     CONTROLLER_NAMES,
+    Scenario,
     SimulationError,
     default_config_path,
     describe,
@@ -18,6 +20,7 @@ from ..core import (
     result_report,
     simulate,
 )
+from ..core.batch import simulate_batch
 from .common import add_config, print_tables
 
 
@@ -30,19 +33,34 @@ def add_parser(sub: Any) -> None:
         help="control law(s) to run (default: the config's ftc_controller.controller)",
     )
     p.add_argument("--json", action="store_true", help="print the metrics as JSON (keys: docs/analysis.md)")
+    p.add_argument(
+        "--robot", type=Path, default=None, metavar="FILE.urdf",
+        help="run this URDF arm (any fixed-base serial arm) with the config's other values; its per-joint "
+             "lists must have one value per joint of the arm, or one value for all",
+    )
     p.set_defaults(func=command)
+
+
+def _run(scenario: Scenario, name: str) -> dict[str, Any]:
+    """One law's report: the scalar core for the paper's arm, the batch engine (B = 1) for a URDF arm."""
+    if scenario.plant.robot is None:
+        result = simulate(scenario, name)
+        return {**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)}
+    (run,) = simulate_batch([scenario], name)
+    if run.report is None:
+        raise SimulationError(run.reason, at=run.stopped_at_s, unsafe=run.unsafe)
+    return run.report
 
 
 def command(args: argparse.Namespace) -> int:
     """Run each law on the core; a stop in the first steps gets its likely cause."""
-    scenario = load_scenario(args.config or default_config_path())
+    scenario = load_scenario(args.config or default_config_path(), robot=args.robot)
     reports = []
     failed = 0
     # a law that diverges is reported; the others still run
     for name in args.controller or [scenario.controller.controller]:
         try:
-            result = simulate(scenario, name)
-            reports.append({**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)})
+            reports.append(_run(scenario, name))
         except SimulationError as exc:
             failed += 1
             hint = early_stop_hint(scenario, name, exc.at) if exc.unsafe and exc.at is not None else None
@@ -53,7 +71,9 @@ def command(args: argparse.Namespace) -> int:
         out: object = reports[0] if len(reports) == 1 else reports
         print(json.dumps(out, indent=2))
         return 1 if failed else 0
-    print(f"scenario: {scenario.source}  ({scenario.duration:g} s, dt = {scenario.plant.dt:g} s, "
+    robot = scenario.plant.robot
+    arm = "the paper's arm" if robot is None else f"{robot.name} ({robot.n} joints, {robot.source})"
+    print(f"scenario: {scenario.source}  ({arm}; {scenario.duration:g} s, dt = {scenario.plant.dt:g} s, "
           f"{describe(scenario.fault)})")
     print()
     print_tables(reports)

@@ -64,24 +64,24 @@ from .controllers import restore_fields, snapshot_fields
 from .faults import FaultTimeline
 from .stamps import to_ns
 from .trajectory import Reference
-from .types import Pair
+from .types import Joints, Pair, as_pair
 
 
 @dataclass(frozen=True)
 class PidGains:
     """Diagonal PID gains: N m/rad, N m/(rad s), N m s/rad."""
 
-    kp: Pair
-    ki: Pair
-    kd: Pair
+    kp: Joints
+    ki: Joints
+    kd: Joints
 
 
 @dataclass(frozen=True)
 class MracGains:
     """Reference-model bandwidth, adaptation gain and projection limit of MRAC-PID."""
 
-    lam: Pair
-    gamma: Pair
+    lam: Joints
+    gamma: Joints
     theta_max: float
     model_frequency: float
 
@@ -90,9 +90,9 @@ class MracGains:
 class FtsmcGains:
     """Surface slope, reaching gains, terminal power and boundary layer of FTSMC-FC."""
 
-    lam: Pair
-    k1: Pair
-    k2: Pair
+    lam: Joints
+    k1: Joints
+    k2: Joints
     power: float
     boundary: float
 
@@ -135,7 +135,7 @@ class _Sampled:
         """For the FC laws the known timeline's alpha (1 where stuck: nothing to rescale), else 1."""
         fault = self.known_fault
         if self.uses_known_fault and fault is not None:
-            return fault.compensation(to_ns(t))
+            return as_pair(fault.compensation(to_ns(t)))
         return (1.0, 1.0)
 
     @property
@@ -190,7 +190,7 @@ class MracPidController(PidFcController):
     uses_known_fault = False
     STATE_FIELDS: tuple[str, ...] = ("_last_t", "_integral", "_theta", "_model", "_model_t")
 
-    def __init__(self, gains: PidGains, mrac: MracGains, torque_limit: Pair = (0.0, 0.0)) -> None:
+    def __init__(self, gains: PidGains, mrac: MracGains, torque_limit: Joints = (0.0, 0.0)) -> None:
         super().__init__(gains)
         self.mrac = mrac
         self.torque_limit = torque_limit

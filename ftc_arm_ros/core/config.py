@@ -3,28 +3,52 @@
 The same YAML file is handed to the nodes with ``--ros-args --params-file``; this module
 is the one place that turns it into Python objects, checking each value against the
 schema in :mod:`ftc_arm_ros.core.params`.
+
+The arm. A scenario's arm is arm_plant's ``robot_description`` (a URDF, :mod:`.urdf`), or the
+paper's analytic 2-joint arm when that is empty; its joints (n, their names) size every
+per-joint value of every section (:attr:`Scenario.joints`). Which URDF each of arm_plant,
+ftc_controller and fault_detector has is :func:`arm_sources`' rule.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
+from .. import topics
 from . import rosyaml
 from .arm import ArmParams, CoriolisForm
 from .comparison import DEFAULT_FTSMC, DEFAULT_MRAC, DEFAULT_PID, FtsmcGains, MracGains, PidGains
 from .controllers import AdaptationGains, CtcGains
-from .errors import ConfigError
+from .errors import ConfigError, RobotDescriptionError
 from .faults import DisturbanceParams, FaultTimeline, timeline_from
-from .params import NODE_PARAMS, DetectorParams, ParamSpec, ParamValue, validate
+from .params import (
+    ANALYTIC_ARM_KEYS,
+    NODE_PARAMS,
+    PAPER_JOINTS,
+    ROBOT_DESCRIPTION,
+    ArmJoints,
+    DetectorParams,
+    ParamSpec,
+    ParamValue,
+    joint_count,
+    joint_default,
+    validate,
+)
 from .plant import SensorNoiseParams
 from .rls_ftc import DEFAULT_RLS, RlsGains
 from .trajectory import SinusoidalTrajectory
-from .types import Pair
+from .types import Joints, Pair
+
+if TYPE_CHECKING:  # urdf is imported when a URDF is loaded: the paper's arm needs neither it nor pinocchio
+    from .urdf import Robot
 
 WILDCARD = "/**"
+ARM_SECTIONS: tuple[str, ...] = ("arm_plant", "ftc_controller", "fault_detector")
+"""The sections with an arm of their own (robot_description): the plant's, the controller's model, the detector's."""
 
 
 @dataclass(frozen=True)
@@ -32,10 +56,12 @@ class PlantConfig:
     """What arm_plant simulates."""
 
     arm: ArmParams
+    """The analytic arm (link_masses ...); unused (Table 1's) when :attr:`robot` is set."""
     dt: float
-    initial_state: tuple[float, float, float, float]
+    initial_state: tuple[float, ...]
+    """(q_1, ..., q_n, qdot_1, ..., qdot_n) at t = 0."""
     disturbance: DisturbanceParams
-    torque_limit: Pair
+    torque_limit: Joints
     sync: str
     real_time_factor: float
     command_timeout: float
@@ -47,6 +73,8 @@ class PlantConfig:
     wait_for_clock_readers: tuple[str, ...] = ()
     wait_for_fault_injector: int = 0
     sensor_noise: SensorNoiseParams = field(default_factory=SensorNoiseParams)
+    robot: Robot | None = None
+    """The URDF arm simulated; None: the analytic arm :attr:`arm`."""
 
     @property
     def clock_every(self) -> int:
@@ -66,11 +94,16 @@ class ControllerConfig:
     mrac: MracGains = DEFAULT_MRAC
     ftsmc: FtsmcGains = DEFAULT_FTSMC
     rls: RlsGains = DEFAULT_RLS
-    torque_limit: Pair = (0.0, 0.0)
+    torque_limit: Joints = (0.0, 0.0)
     alpha_warn: float = 0.9
     alpha_error: float = 0.6
     state_timeout: float = 1.0
     wait_for_readers: tuple[str, ...] = ()
+    model_mass_scale: tuple[float, ...] = (1.0, 1.0)
+    """The model error: the model's link masses and inertias over the true arm's, per joint.
+    Already applied to :attr:`arm` (m1, m2) or :attr:`robot` (:func:`ftc_arm_ros.core.urdf.scaled`)."""
+    robot: Robot | None = None
+    """The URDF arm of the law's model (model_mass_scale applied); None: the analytic :attr:`arm`."""
 
 
 @dataclass(frozen=True)
@@ -97,6 +130,8 @@ class DetectorConfig:
 
     params: DetectorParams = field(default_factory=DetectorParams)
     arm: ArmParams = field(default_factory=ArmParams)
+    robot: Robot | None = None
+    """The URDF arm of the detector's nominal model; None: the analytic :attr:`arm`."""
 
 
 @dataclass(frozen=True)
@@ -117,14 +152,29 @@ class Scenario:
         """Number of integration steps in ``duration``."""
         return round(self.duration / self.plant.dt)
 
+    @property
+    def joints(self) -> int:
+        """n, the arm's joint count: the plant's URDF's, else the paper arm's 2."""
+        return self.plant.robot.n if self.plant.robot is not None else PAPER_JOINTS
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The arm's joints in order: the plant's URDF's, else the paper arm's joint1, joint2."""
+        return self.plant.robot.joint_names if self.plant.robot is not None else topics.JOINT_NAMES
+
 
 def node_values(node: str, raw: dict[str, Any], where: str | None = None,
-                ros_typed: bool = False) -> dict[str, ParamValue]:
+                ros_typed: bool = False, joints: ArmJoints = PAPER_JOINTS,
+                urdf: bool = False) -> dict[str, ParamValue]:
     """Validate one node's ``ros__parameters`` mapping against its schema.
 
-    Unknown keys and missing required keys are errors; optional keys take their default.
+    Unknown keys and missing required keys are errors; optional keys take their default
+    (:func:`~ftc_arm_ros.core.params.joint_default` on an arm of ``joints``).
     ``ros_typed``: the values are typed as rcl types a file (:mod:`.rosyaml`), so an integer
-    where the schema wants a double is refused, as the node refuses it.
+    where the schema wants a double is refused, as the node refuses it. ``joints``: the arm's
+    n or joint names, the length of every per-joint value. ``urdf``: the section's arm is a
+    URDF, so the analytic arm's keys (link_masses, link_lengths, gravity, coriolis) are
+    ignored, whatever they hold, and take their defaults.
     """
     specs: tuple[ParamSpec, ...] = NODE_PARAMS[node]
     prefix = f"{where or node}."
@@ -137,18 +187,20 @@ def node_values(node: str, raw: dict[str, Any], where: str | None = None,
         )
     values: dict[str, ParamValue] = {}
     for spec in specs:
-        if spec.name not in raw:
+        if urdf and spec.name in ANALYTIC_ARM_KEYS:
+            values[spec.name] = spec.default  # the URDF gives the arm
+        elif spec.name not in raw:
             if spec.required:
                 raise ConfigError(
-                    f"{prefix}{spec.name}: missing; expected {spec.allowed()} ({spec.description})"
+                    f"{prefix}{spec.name}: missing; expected {spec.allowed(joints)} ({spec.description})"
                 )
-            values[spec.name] = spec.default
+            values[spec.name] = joint_default(spec, joints, prefix)
         elif raw[spec.name] is None and spec.kind.endswith("_array"):  # rcl reads [] as "no value"; so do the nodes
-            values[spec.name] = ()
+            values[spec.name] = validate(spec, [], prefix, joints)
         else:
             if ros_typed:
                 _refuse_integers(spec, raw[spec.name], prefix)
-            values[spec.name] = validate(spec, raw[spec.name], prefix)
+            values[spec.name] = validate(spec, raw[spec.name], prefix, joints)
     return values
 
 
@@ -197,14 +249,22 @@ def _sections(document: object, source: str) -> dict[str, dict[str, Any]]:
     return sections
 
 
-def arm_from(v: dict[str, ParamValue]) -> ArmParams:
-    """Arm parameters from validated plant or controller values."""
+def arm_from(v: Mapping[str, ParamValue]) -> ArmParams:
+    """The analytic arm of validated plant, controller or detector values.
+
+    The controller's values hold ``model_mass_scale``: its model's m1, m2 are the link masses
+    times those factors (a factor of 1 leaves its mass untouched, bit for bit).
+    """
     m1, m2 = cast(Pair, v["link_masses"])
     l1, l2 = cast(Pair, v["link_lengths"])
+    if "model_mass_scale" in v:
+        k1, k2 = cast(Pair, v["model_mass_scale"])
+        m1 = m1 * k1 if k1 != 1.0 else m1
+        m2 = m2 * k2 if k2 != 1.0 else m2
     return ArmParams(m1, m2, l1, l2, cast(float, v["gravity"]), cast(CoriolisForm, v["coriolis"]))
 
 
-def check_arm(v: dict[str, ParamValue], node: str) -> None:
+def check_arm(v: Mapping[str, ParamValue], node: str) -> None:
     """Masses and lengths must give a finite, positive-definite inertia matrix at every q.
 
     Each value alone may pass its range (> 0) and still break the model: a mass of 5e-324
@@ -222,8 +282,10 @@ def check_arm(v: dict[str, ParamValue], node: str) -> None:
     except (ValueError, OverflowError, ZeroDivisionError):
         ok = False
     if not ok:
+        scale = cast(Joints, v.get("model_mass_scale", (1.0, 1.0)))
+        scaled = "" if all(k == 1.0 for k in scale) else f" (times model_mass_scale {list(scale)})"
         raise ConfigError(
-            f"{node}.link_masses/link_lengths: {list(cast(Pair, v['link_masses']))} kg and "
+            f"{node}.link_masses/link_lengths: {list(cast(Pair, v['link_masses']))} kg{scaled} and "
             f"{list(cast(Pair, v['link_lengths']))} m give a singular or non-finite inertia matrix; "
             "expected physical sizes (e.g. Table 1: [1.0, 0.8] kg, [0.5, 0.4] m)"
         )
@@ -244,9 +306,13 @@ def check_trajectory(v: dict[str, ParamValue]) -> None:
         )
 
 
-def check_controller(v: dict[str, ParamValue]) -> None:
-    """Rules across ftc_controller parameters that single-value checks cannot see."""
-    check_arm(v, "ftc_controller")
+def check_controller(v: Mapping[str, ParamValue], analytic: bool = True) -> None:
+    """Rules across ftc_controller parameters that single-value checks cannot see.
+
+    ``analytic``: the model is the analytic arm, whose masses and lengths must then make one.
+    """
+    if analytic:
+        check_arm(v, "ftc_controller")
     lo, hi = cast(Pair, v["alpha_bounds"])
     if lo >= hi:
         raise ConfigError(
@@ -258,29 +324,50 @@ def check_controller(v: dict[str, ParamValue]) -> None:
             f"ftc_controller.alpha_error: must be below alpha_warn ({v['alpha_error']} >= {v['alpha_warn']}); "
             "ERROR is the worse state"
         )
-    initial = cast(Pair, v["alpha_initial"])
+    initial = cast(Joints, v["alpha_initial"])
     if not all(lo <= a <= hi for a in initial):
         raise ConfigError(
             f"ftc_controller.alpha_initial: outside alpha_bounds {[lo, hi]} (got {list(initial)})"
         )
 
 
-def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
-    """Typed plant configuration from validated arm_plant values."""
-    q0 = cast(Pair, v["initial_positions"])
-    v0 = cast(Pair, v["initial_velocities"])
+def _no_urdf_without_robot(v: Mapping[str, ParamValue], node: str, robot: Robot | None) -> None:
+    """A robot_description with no robot loaded from it: a node's parameters (the nodes run the analytic arm)."""
+    if robot is None and v.get("robot_description"):
+        raise ConfigError(
+            f"{node}.robot_description: a URDF ({_shown(cast(str, v['robot_description']))}), but this node "
+            "simulates and models the paper's analytic 2-joint arm only; leave it empty here (ftc_arm sim "
+            "runs a URDF arm from a config file)")
+
+
+def _shown(description: str) -> str:
+    """A robot_description in a message: a path as given, URDF text by its first characters."""
+    text = " ".join(description.split())
+    return repr(text if len(text) <= 40 else text[:37] + "...")
+
+
+def plant_from(v: Mapping[str, ParamValue], robot: Robot | None = None) -> PlantConfig:
+    """Typed plant configuration from validated arm_plant values.
+
+    ``robot``: the URDF arm loaded from its robot_description (by :func:`scenario_from_mapping`);
+    None: the analytic arm, and robot_description must be empty.
+    """
+    _no_urdf_without_robot(v, "arm_plant", robot)
+    q0 = cast(Joints, v["initial_positions"])
+    v0 = cast(Joints, v["initial_velocities"])
     return PlantConfig(
-        arm=arm_from(v),
+        arm=arm_from(v) if robot is None else ArmParams(),
+        robot=robot,
         dt=cast(float, v["dt"]),
-        initial_state=(q0[0], q0[1], v0[0], v0[1]),
+        initial_state=(*q0, *v0),
         disturbance=DisturbanceParams(
-            amplitude=cast(Pair, v["disturbance_amplitude"]),
-            frequency=cast(Pair, v["disturbance_frequency"]),
-            phase=cast(Pair, v["disturbance_phase"]),
-            noise_std=cast(Pair, v["disturbance_noise_std"]),
+            amplitude=cast(Joints, v["disturbance_amplitude"]),
+            frequency=cast(Joints, v["disturbance_frequency"]),
+            phase=cast(Joints, v["disturbance_phase"]),
+            noise_std=cast(Joints, v["disturbance_noise_std"]),
             seed=cast(int, v["disturbance_seed"]),
         ),
-        torque_limit=cast(Pair, v["torque_limit"]),
+        torque_limit=cast(Joints, v["torque_limit"]),
         sync=cast(str, v["sync"]),
         real_time_factor=cast(float, v["real_time_factor"]),
         command_timeout=cast(float, v["command_timeout"]),
@@ -292,36 +379,50 @@ def plant_from(v: dict[str, ParamValue]) -> PlantConfig:
         wait_for_clock_readers=cast(tuple[str, ...], v["wait_for_clock_readers"]),
         wait_for_fault_injector=cast(int, v["wait_for_fault_injector"]),
         sensor_noise=SensorNoiseParams(
-            position_std=cast(Pair, v["position_noise_std"]),
-            velocity_std=cast(Pair, v["velocity_noise_std"]),
+            position_std=cast(Joints, v["position_noise_std"]),
+            velocity_std=cast(Joints, v["velocity_noise_std"]),
             seed=cast(int, v["noise_seed"]),
         ),
     )
 
 
-def controller_from(v: dict[str, ParamValue]) -> ControllerConfig:
-    """Typed controller configuration from validated ftc_controller values."""
-    check_controller(v)
+def controller_from(v: Mapping[str, ParamValue], robot: Robot | None = None) -> ControllerConfig:
+    """Typed controller configuration from validated ftc_controller values.
+
+    ``robot``: the URDF arm of the model as loaded (by :func:`scenario_from_mapping`), which
+    model_mass_scale then scales; None: the analytic arm (its m1, m2 scaled by :func:`arm_from`),
+    and robot_description must be empty.
+    """
+    _no_urdf_without_robot(v, "ftc_controller", robot)
+    check_controller(v, analytic=robot is None)
+    scale = cast(Joints, v["model_mass_scale"])
+    if robot is not None and any(k != 1.0 for k in scale):
+        from .urdf import scaled
+
+        robot = scaled(robot, scale)
     return ControllerConfig(
         controller=cast(str, v["controller"]),
-        arm=arm_from(v),
-        gains=CtcGains(lam=cast(Pair, v["lambda"]), ks=cast(Pair, v["ks"])),
+        arm=arm_from(v) if robot is None else ArmParams(),
+        robot=robot,
+        model_mass_scale=scale,
+        gains=CtcGains(lam=cast(Joints, v["lambda"]), ks=cast(Joints, v["ks"])),
         adaptation=AdaptationGains(
-            gamma=cast(Pair, v["gamma"]), bounds=cast(Pair, v["alpha_bounds"]),
-            initial=cast(Pair, v["alpha_initial"]),
+            gamma=cast(Joints, v["gamma"]), bounds=cast(Pair, v["alpha_bounds"]),
+            initial=cast(Joints, v["alpha_initial"]),
         ),
-        pid=PidGains(kp=cast(Pair, v["pid_kp"]), ki=cast(Pair, v["pid_ki"]), kd=cast(Pair, v["pid_kd"])),
-        mrac=MracGains(lam=cast(Pair, v["lambda"]), gamma=cast(Pair, v["mrac_gamma"]),
+        pid=PidGains(kp=cast(Joints, v["pid_kp"]), ki=cast(Joints, v["pid_ki"]), kd=cast(Joints, v["pid_kd"])),
+        mrac=MracGains(lam=cast(Joints, v["lambda"]), gamma=cast(Joints, v["mrac_gamma"]),
                        theta_max=cast(float, v["mrac_theta_max"]),
                        model_frequency=cast(float, v["mrac_model_frequency"])),
-        torque_limit=cast(Pair, v["torque_limit"]),
-        ftsmc=FtsmcGains(lam=cast(Pair, v["smc_lambda"]), k1=cast(Pair, v["smc_k1"]), k2=cast(Pair, v["smc_k2"]),
+        torque_limit=cast(Joints, v["torque_limit"]),
+        ftsmc=FtsmcGains(lam=cast(Joints, v["smc_lambda"]), k1=cast(Joints, v["smc_k1"]),
+                         k2=cast(Joints, v["smc_k2"]),
                          power=cast(float, v["smc_power"]), boundary=cast(float, v["smc_boundary"])),
         rls=RlsGains(bandwidth=cast(float, v["rls_bandwidth"]), weight=cast(float, v["rls_weight"]),
                      forgetting_time=cast(float, v["rls_forgetting_time"]),
                      bias_variance=cast(float, v["rls_bias_variance"]),
                      reset_ratio=cast(float, v["rls_reset_ratio"]), reset_floor=cast(float, v["rls_reset_floor"]),
-                     reset_steps=cast(int, v["rls_reset_steps"]), integral_gain=cast(Pair, v["integral_gain"])),
+                     reset_steps=cast(int, v["rls_reset_steps"]), integral_gain=cast(Joints, v["integral_gain"])),
         alpha_warn=cast(float, v["alpha_warn"]),
         alpha_error=cast(float, v["alpha_error"]),
         state_timeout=cast(float, v["state_timeout"]),
@@ -329,54 +430,175 @@ def controller_from(v: dict[str, ParamValue]) -> ControllerConfig:
     )
 
 
-def trajectory_from(v: dict[str, ParamValue]) -> SinusoidalTrajectory:
+def trajectory_from(v: Mapping[str, ParamValue]) -> SinusoidalTrajectory:
     """The sinusoidal reference from validated trajectory_generator values."""
     return SinusoidalTrajectory(
-        amplitude=cast(Pair, v["amplitude"]),
-        frequency=cast(Pair, v["frequency"]),
-        phase=cast(Pair, v["phase"]),
-        offset=cast(Pair, v["offset"]),
+        amplitude=cast(Joints, v["amplitude"]),
+        frequency=cast(Joints, v["frequency"]),
+        phase=cast(Joints, v["phase"]),
+        offset=cast(Joints, v["offset"]),
     )
 
 
-def trajectory_config_from(v: dict[str, ParamValue]) -> TrajectoryConfig:
+def trajectory_config_from(v: Mapping[str, ParamValue]) -> TrajectoryConfig:
     """Typed trajectory_generator configuration from its validated values."""
     return TrajectoryConfig(source=trajectory_from(v), duration=cast(float, v["duration"]),
                             point_period=cast(float, v["point_period"]))
 
 
-def detector_from(v: dict[str, ParamValue]) -> DetectorConfig:
-    """Typed detector configuration from validated fault_detector values (their combination checked)."""
-    check_arm(v, "fault_detector")
+def detector_from(v: Mapping[str, ParamValue], robot: Robot | None = None) -> DetectorConfig:
+    """Typed detector configuration from validated fault_detector values (their combination checked).
+
+    ``robot``: the URDF arm of its nominal model (by :func:`scenario_from_mapping`); None: the
+    analytic arm, and robot_description must be empty.
+    """
+    _no_urdf_without_robot(v, "fault_detector", robot)
+    if robot is None:
+        check_arm(v, "fault_detector")
     return DetectorConfig(
         params=DetectorParams(
             alpha_threshold=cast(float, v["alpha_threshold"]), residual_floor=cast(float, v["residual_floor"]),
             hold_time=cast(float, v["hold_time"]), learning_time=cast(float, v["learning_time"]),
             filter_bandwidth=cast(float, v["filter_bandwidth"]), prior_weight=cast(float, v["prior_weight"]),
         ),
-        arm=arm_from(v),
+        arm=arm_from(v) if robot is None else ArmParams(),
+        robot=robot,
     )
 
 
-def fault_from(v: dict[str, ParamValue]) -> FaultTimeline:
-    """The fault timeline of validated fault_injector values; :class:`ConfigError` if they do not combine."""
-    return timeline_from(v)
+def fault_from(v: Mapping[str, ParamValue], joints: ArmJoints = PAPER_JOINTS) -> FaultTimeline:
+    """The fault timeline of validated fault_injector values on an arm of ``joints``; ConfigError if they do not fit."""
+    return timeline_from(v, joints=joint_count(joints))
 
 
-def scenario_from_mapping(document: object, source: str = "<config>", ros_typed: bool = False) -> Scenario:
-    """Build a :class:`Scenario` from an already parsed parameter document (``ros_typed``: see :func:`node_values`)."""
+def arm_sources(sections: Mapping[str, Mapping[str, Any]]) -> dict[str, str]:
+    """The robot_description of arm_plant, ftc_controller and fault_detector, as a config file means them.
+
+    The rule (the one place it is written): arm_plant's own value is the plant's arm, '' the
+    paper's analytic arm. ftc_controller and fault_detector have their own when they set a
+    non-empty one, and arm_plant's otherwise (unset, '' or no section): a URDF set on the plant
+    alone is the arm of all three. Values are checked as strings; paths are as written.
+    """
+    own = {node: cast(str, validate(ROBOT_DESCRIPTION, sections.get(node, {}).get(ROBOT_DESCRIPTION.name, ""),
+                                    f"{node}."))
+           for node in ARM_SECTIONS}
+    plant = own["arm_plant"]
+    return {node: own[node] or plant for node in ARM_SECTIONS}
+
+
+def _robot_source(node: str, description: str, base: Path | None) -> str | Path:
+    """URDF text as it is, or the .urdf file a path names (relative to ``base``); ConfigError if there is none."""
+    if description.lstrip().startswith("<"):
+        return description
+    given = Path(description).expanduser()
+    path = given if given.is_absolute() or base is None else base / given
+    if not path.is_file():
+        folder = "the working directory" if base is None else f"the config file folder {base}"
+        relative = "" if given.is_absolute() else f" ({description!r}, relative to {folder})"
+        raise ConfigError(f"{node}.robot_description: no such file {str(path)!r}{relative}; "
+                          "expected a .urdf file or URDF text starting with '<'")
+    return path.resolve()
+
+
+def _load_robot(node: str, source: str | Path) -> Robot:
+    """:func:`ftc_arm_ros.core.urdf.load_robot`, its refusal a ConfigError naming ``node``.robot_description."""
+    from .urdf import load_robot
+
+    try:
+        return load_robot(source)
+    except RobotDescriptionError as exc:  # names the file, or "robot_description" for text: the key says that
+        detail = exc.reason if isinstance(source, str) else str(exc)
+        raise ConfigError(f"{node}.robot_description: {detail}") from exc
+    except ImportError as exc:  # no pinocchio, and how to install it
+        raise ConfigError(f"{node}.robot_description: {exc}") from exc
+
+
+def _load_robots(sources: Mapping[str, str], base: Path | None) -> dict[str, Robot | None]:
+    """Each arm section's URDF arm (None: the analytic arm), a file or text shared by several loaded once."""
+    loaded: dict[str | Path, Robot] = {}
+    robots: dict[str, Robot | None] = {}
+    for node in ARM_SECTIONS:
+        if not sources[node]:
+            robots[node] = None
+            continue
+        source = _robot_source(node, sources[node], base)
+        if source not in loaded:
+            loaded[source] = _load_robot(node, source)
+        robots[node] = loaded[source]
+    return robots
+
+
+def _arm_label(robot: Robot | None) -> str:
+    return "the paper's analytic arm" if robot is None else f"{robot.name} from {robot.source}"
+
+
+def _check_same_joints(robots: Mapping[str, Robot | None]) -> None:
+    """The controller's and the detector's arm must have the plant's joints, in its order.
+
+    They are compared with the plant joint by joint (a command per joint, alpha_hat per
+    actuator). An analytic arm's joints are joint1, joint2: a URDF model of the analytic plant
+    is accepted if it names its joints so (config/robots/paper_2dof.urdf), any other is refused.
+    """
+    plant = robots["arm_plant"]
+    want = plant.joint_names if plant is not None else topics.JOINT_NAMES
+    for node in ARM_SECTIONS[1:]:
+        robot = robots[node]
+        have = robot.joint_names if robot is not None else topics.JOINT_NAMES
+        if have != want:
+            raise ConfigError(
+                f"{node}.robot_description: {_arm_label(robot)} has joints {list(have)}, arm_plant's arm "
+                f"({_arm_label(plant)}) has {list(want)}; a model is compared with the plant joint by joint, so it "
+                "needs the plant's joints in the plant's order")
+
+
+def _with_robot(sections: dict[str, dict[str, Any]], robot: str | Path) -> dict[str, dict[str, Any]]:
+    """``sections`` with ``robot`` as every arm section's robot_description.
+
+    ``robot``: a .urdf path (relative to the working directory) or URDF text.
+    """
+    text = isinstance(robot, str) and robot.lstrip().startswith("<")
+    description = str(robot) if text else str(Path(robot).expanduser().absolute())
+    if not text and not Path(description).is_file():
+        raise ConfigError(f"robot {str(robot)!r}: no such file ({description!r}); expected the .urdf file of the arm "
+                          "to run (relative to the working directory) or URDF text starting with '<'")
+    return {node: {**body, ROBOT_DESCRIPTION.name: description} if node in ARM_SECTIONS else body
+            for node, body in sections.items()}  # a fault_detector without a section has arm_plant's
+
+
+def scenario_from_mapping(document: object, source: str = "<config>", ros_typed: bool = False,
+                          robot: str | Path | None = None, base: Path | None = None) -> Scenario:
+    """Build a :class:`Scenario` from an already parsed parameter document (``ros_typed``: see :func:`node_values`).
+
+    The plant's arm (:func:`arm_sources`) is loaded first: its joints size every per-joint
+    value. ``robot``: a URDF (a .urdf path or its text) replacing the robot_description of
+    arm_plant, ftc_controller and fault_detector, to run another arm with the document's other
+    values. ``base``: the folder a relative robot_description path is relative to (the config
+    file's; None: the working directory).
+    """
     sections = _sections(document, source)
     for required in ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector"):
         if required not in sections:
             raise ConfigError(f"{source}: missing node section {required!r}")
-    plant_values = node_values("arm_plant", sections["arm_plant"], ros_typed=ros_typed)
-    check_arm(plant_values, "arm_plant")
-    plant = plant_from(plant_values)
-    traj_values = node_values("trajectory_generator", sections["trajectory_generator"], ros_typed=ros_typed)
+    if robot is not None:
+        sections = _with_robot(sections, robot)
+    robots = _load_robots(arm_sources(sections), base)
+    _check_same_joints(robots)
+    plant_robot = robots["arm_plant"]
+    joints: ArmJoints = PAPER_JOINTS if plant_robot is None else plant_robot.joint_names
+
+    def values(node: str) -> dict[str, ParamValue]:
+        return node_values(node, sections.get(node, {}), ros_typed=ros_typed, joints=joints,
+                           urdf=robots.get(node) is not None)
+
+    plant_values = values("arm_plant")
+    if plant_robot is None:
+        check_arm(plant_values, "arm_plant")
+    plant = plant_from(plant_values, plant_robot)
+    traj_values = values("trajectory_generator")
     check_trajectory(traj_values)
     traj = trajectory_config_from(traj_values)
-    rec = node_values("bag_recorder", sections.get("bag_recorder", {}), ros_typed=ros_typed)
-    detector = detector_from(node_values("fault_detector", sections.get("fault_detector", {}), ros_typed=ros_typed))
+    rec = values("bag_recorder")
+    detector = detector_from(values("fault_detector"), robots["fault_detector"])
     duration = traj.duration
     if duration < plant.dt:
         raise ConfigError(
@@ -386,8 +608,8 @@ def scenario_from_mapping(document: object, source: str = "<config>", ros_typed:
         plant=plant,
         trajectory=traj.source,
         duration=duration,
-        fault=fault_from(node_values("fault_injector", sections["fault_injector"], ros_typed=ros_typed)),
-        controller=controller_from(node_values("ftc_controller", sections["ftc_controller"], ros_typed=ros_typed)),
+        fault=fault_from(values("fault_injector"), joints),
+        controller=controller_from(values("ftc_controller"), robots["ftc_controller"]),
         recorder=RecorderConfig(
             output=cast(str, rec["output"]),
             storage=cast(str, rec["storage"]),
@@ -397,11 +619,17 @@ def scenario_from_mapping(document: object, source: str = "<config>", ros_typed:
     )
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and check a parameter file; errors name the file, key, value and what is allowed."""
+def load_scenario(path: str | Path, robot: str | Path | None = None) -> Scenario:
+    """Read and check a parameter file; errors name the file, key, value and what is allowed.
+
+    A relative robot_description path is relative to the file's folder. ``robot``: run this URDF
+    arm (a .urdf path, relative to the working directory, or URDF text) with the file's other
+    values: it replaces the robot_description of every section (``ftc_arm sim --robot``); the
+    file's per-joint values must then fit its joints.
+    """
     p = Path(path)
     document = rosyaml.load(p, what="config file").document()  # typed as rcl types it for the nodes
-    scenario = scenario_from_mapping(document, str(p), ros_typed=True)
+    scenario = scenario_from_mapping(document, str(p), ros_typed=True, robot=robot, base=p.parent)
     return replace(scenario, source=p)
 
 

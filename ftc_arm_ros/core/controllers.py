@@ -53,6 +53,7 @@ from .arm import ArmModel, State
 from .errors import CheckpointError
 from .faults import FaultTimeline
 from .trajectory import Reference
+from .types import Joints, as_pair
 
 
 class ControlLaw(Protocol):
@@ -117,17 +118,17 @@ def restore_fields(law: object, fields: tuple[str, ...], state: Mapping[str, Any
 class CtcGains:
     """Lambda and Ks diagonals of eq. (8) and (11)."""
 
-    lam: tuple[float, float]
-    ks: tuple[float, float]
+    lam: Joints
+    ks: Joints
 
 
 @dataclass(frozen=True)
 class AdaptationGains:
     """Gamma diagonal, projection interval and start value of alpha_hat (eq. 13-14)."""
 
-    gamma: tuple[float, float]
+    gamma: Joints
     bounds: tuple[float, float] = (0.1, 1.0)
-    initial: tuple[float, float] = (1.0, 1.0)
+    initial: Joints = (1.0, 1.0)
 
 
 class CtcController:
@@ -204,11 +205,11 @@ class FtcController(CtcController):
     STATE_FIELDS: tuple[str, ...] = ("_alpha", "_last_t", "frozen_steps")
 
     def __init__(self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains,
-                 torque_limit: tuple[float, float] = (0.0, 0.0)) -> None:
+                 torque_limit: Joints = (0.0, 0.0)) -> None:
         super().__init__(model, gains)
         self.adaptation = adaptation
         self.torque_limit = torque_limit
-        self._alpha = adaptation.initial
+        self._alpha = as_pair(adaptation.initial)
         self._last_t: float | None = None
         self.frozen_steps = [0, 0]
         """Samples per joint at which the adaptation was frozen by the torque limit."""
@@ -220,7 +221,7 @@ class FtcController(CtcController):
 
     def reset(self) -> None:
         """Return alpha_hat to its start value."""
-        self._alpha = self.adaptation.initial
+        self._alpha = as_pair(self.adaptation.initial)
         self._last_t = None
 
     def carry_over(self, previous: Any) -> None:

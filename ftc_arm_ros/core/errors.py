@@ -56,3 +56,15 @@ class CheckpointError(FtcArmError, ValueError):
     The message names the file and says what to do (use the same configuration, or start
     afresh with ``resume: 0`` or by deleting the file).
     """
+
+
+class RobotDescriptionError(FtcArmError, ValueError):
+    """A URDF cannot be turned into an arm: unreadable, not XML, or a joint this package cannot drive.
+
+    ``source`` names the file (or ``robot_description`` for URDF text) and ``reason`` the joint or
+    element at fault and what to use instead; the message is one line, ``<source>: <reason>``.
+    """
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source, self.reason = source, reason
+        super().__init__(f"{source}: {reason}")

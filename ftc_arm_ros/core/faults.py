@@ -23,15 +23,37 @@ import numpy as np
 
 from .errors import ConfigError
 from .stamps import to_ns
-from .types import Pair
+from .types import Joints, Pair
 
 PROFILES: tuple[str, ...] = ("step", "ramp", "intermittent", "sequence", "bias", "stuck")
 """The fault profiles, in the order the docs list them."""
 
 HEALTHY: Pair = (1.0, 1.0)
+"""Every actuator of the paper's 2-joint arm healthy (:func:`healthy` for n joints)."""
 NO_BIAS: Pair = (0.0, 0.0)
+"""No torque bias on the paper's 2-joint arm (:func:`no_bias` for n joints)."""
 MAX_TIME_S = 1e9
 """Fault times and durations stay below this (about 31 years of sim time), so whole nanoseconds hold them."""
+
+Event = tuple[int, *tuple[float, ...]]
+"""One event of a sequence: ``(t_ns, alpha_1, ..., alpha_n)``."""
+
+
+def healthy(joints: int) -> Joints:
+    """Effectiveness 1 on each of ``joints`` actuators."""
+    return HEALTHY if joints == 2 else (1.0,) * joints
+
+
+def no_bias(joints: int) -> Joints:
+    """A torque bias of 0 on each of ``joints`` actuators."""
+    return NO_BIAS if joints == 2 else (0.0,) * joints
+
+
+def _listed(name: str, joints: int) -> str:
+    """``alpha1, alpha2`` for 2 joints, ``alpha1, ..., alpha7`` for 7: one name per joint."""
+    if joints <= 3:
+        return ", ".join(f"{name}{i + 1}" for i in range(joints))
+    return f"{name}1, ..., {name}{joints}"
 
 
 def _seconds(value: object, key: str, what: str) -> float:
@@ -44,22 +66,48 @@ def _seconds(value: object, key: str, what: str) -> float:
 
 @dataclass(frozen=True)
 class FaultTimeline:
-    """What happens to the two actuators over time; every time in whole nanoseconds.
+    """What happens to the arm's n actuators over time; every time in whole nanoseconds.
 
     ``fault_time_ns < 0`` means no fault at all. ``on_ns`` is the faulted part of each
     intermittent period (``duty * period`` rounded to the nanosecond). ``events`` (sequence)
-    are ``(t_ns, alpha1, alpha2)`` with increasing times, none before the fault time.
+    are ``(t_ns, alpha_1, ..., alpha_n)`` with increasing times, none before the fault time.
+
+    n is ``len(alpha_fault)`` (:attr:`joints`); ``bias`` and ``stuck_joints`` hold one value per
+    actuator too. Their defaults are the paper arm's "none" (two zeros, two False): a "none" of
+    another length is taken as none for n actuators, any other length is refused.
     """
 
     profile: str = "step"
     fault_time_ns: int = 4_000_000_000
-    alpha_fault: Pair = (0.5, 0.7)
+    alpha_fault: Joints = (0.5, 0.7)
     ramp_duration_ns: int = 0
     period_ns: int = 0
     on_ns: int = 0
-    events: tuple[tuple[int, float, float], ...] = ()
-    bias: Pair = (0.0, 0.0)
-    stuck_joints: tuple[bool, bool] = (False, False)
+    events: tuple[Event, ...] = ()
+    bias: Joints = (0.0, 0.0)
+    stuck_joints: tuple[bool, ...] = (False, False)
+
+    def __post_init__(self) -> None:
+        n = len(self.alpha_fault)
+        if n < 1:
+            raise ConfigError("FaultTimeline.alpha_fault: () has no actuator; expected one value per joint")
+        if len(self.bias) != n and not any(self.bias):
+            object.__setattr__(self, "bias", no_bias(n))
+        if len(self.stuck_joints) != n and not any(self.stuck_joints):
+            object.__setattr__(self, "stuck_joints", (False,) * n)
+        for name, value in (("bias", self.bias), ("stuck_joints", self.stuck_joints)):
+            if len(value) != n:
+                raise ConfigError(f"FaultTimeline.{name}: {list(value)} has {len(value)} values for the {n} "
+                                  f"actuators of alpha_fault {list(self.alpha_fault)}; expected one per joint")
+        for i, event in enumerate(self.events):
+            if len(event) != n + 1:
+                raise ConfigError(f"FaultTimeline.events: event {i} {list(event)} has {len(event)} values; "
+                                  f"expected (t_ns, {_listed('alpha', n)}) for the {n} actuators")
+
+    @property
+    def joints(self) -> int:
+        """Number of actuators n (the arm's joint count)."""
+        return len(self.alpha_fault)
 
     @property
     def fault_time(self) -> float:
@@ -70,62 +118,64 @@ class FaultTimeline:
         """True from the first instant t >= fault_time (a faulted profile may still be at alpha 1)."""
         return 0 <= self.fault_time_ns <= t_ns
 
-    def alpha(self, t_ns: int) -> Pair:
-        """The true effectiveness at ``t_ns`` (0 for a stuck actuator)."""
+    def alpha(self, t_ns: int) -> Joints:
+        """The true effectiveness at ``t_ns`` (0 for a stuck actuator), one per actuator."""
         if not self.active(t_ns):
-            return HEALTHY
+            return healthy(self.joints)
         since = t_ns - self.fault_time_ns
-        a: Pair
+        a: Joints
         if self.profile == "ramp":
             frac = min(since / self.ramp_duration_ns, 1.0)
-            a = (1.0 + (self.alpha_fault[0] - 1.0) * frac, 1.0 + (self.alpha_fault[1] - 1.0) * frac)
+            a = tuple(1.0 + (af - 1.0) * frac for af in self.alpha_fault)
         elif self.profile == "intermittent":
-            a = self.alpha_fault if since % self.period_ns < self.on_ns else HEALTHY
+            a = self.alpha_fault if since % self.period_ns < self.on_ns else healthy(self.joints)
         elif self.profile == "sequence":
-            a = HEALTHY
-            for t_e, a1, a2 in self.events:
-                if t_e > t_ns:
+            a = healthy(self.joints)
+            for event in self.events:
+                if event[0] > t_ns:
                     break
-                a = (a1, a2)
+                a = event[1:]
         else:  # step, bias, stuck: alpha_fault from the fault on
             a = self.alpha_fault
         if self.profile == "stuck":
-            return (0.0 if self.stuck_joints[0] else a[0], 0.0 if self.stuck_joints[1] else a[1])
+            return tuple(0.0 if s else x for s, x in zip(self.stuck_joints, a, strict=True))
         return a
 
-    def bias_at(self, t_ns: int) -> Pair:
-        """The torque bias b(t) in N m."""
-        return self.bias if self.profile == "bias" and self.active(t_ns) else (0.0, 0.0)
+    def bias_at(self, t_ns: int) -> Joints:
+        """The torque bias b(t) in N m, one per actuator."""
+        return self.bias if self.profile == "bias" and self.active(t_ns) else no_bias(self.joints)
 
-    def stuck_at(self, t_ns: int) -> tuple[bool, bool]:
+    def stuck_at(self, t_ns: int) -> tuple[bool, ...]:
         """Which actuators are stuck at ``t_ns``."""
         if self.profile == "stuck" and self.active(t_ns):
             return self.stuck_joints
-        return (False, False)
+        return (False,) * self.joints
 
-    def compensation(self, t_ns: int) -> Pair:
+    def compensation(self, t_ns: int) -> Joints:
         """The alpha a fault-compensated law divides by: the truth, and 1 where nothing can be done."""
-        a = self.alpha(t_ns)
-        return (a[0] if a[0] > 0.0 else 1.0, a[1] if a[1] > 0.0 else 1.0)
+        return tuple(a if a > 0.0 else 1.0 for a in self.alpha(t_ns))
 
     def alpha_series(self, t_ns: Sequence[int] | np.ndarray) -> np.ndarray:
-        """Alpha at each of ``t_ns``, shape (n, 2)."""
-        return np.array([self.alpha(int(t)) for t in t_ns], dtype=float).reshape(-1, 2)
+        """Alpha at each of ``t_ns``, shape (N, n)."""
+        return np.array([self.alpha(int(t)) for t in t_ns], dtype=float).reshape(-1, self.joints)
 
     # --- the /fault_injector/schedule message ----------------------------------------------
 
     def to_message(self) -> tuple[str, list[float]]:
-        """(label, data) of the schedule message: ``[t_f, a1, a2, *the profile's values]``.
+        """(label, data) of the schedule message: ``[t_f, a_1, ..., a_n, *the profile's values]``.
 
-        The label names the profile; ``step`` is three values, as the message always had.
+        The label names the profile; the profile's values are: ramp ``[duration]``, intermittent
+        ``[period, duty]``, sequence ``[t, a_1, ..., a_n]`` per event, bias ``[b_1, ..., b_n]``,
+        stuck ``[s_1, ..., s_n]`` (0 or 1), step none. For the paper's arm (n = 2) this is the
+        layout the message always had (a step is three values).
         """
-        head = [self.fault_time, self.alpha_fault[0], self.alpha_fault[1]]
+        head = [self.fault_time, *self.alpha_fault]
         if self.profile == "ramp":
             return self.profile, [*head, self.ramp_duration_ns * 1e-09]
         if self.profile == "intermittent":
             return self.profile, [*head, self.period_ns * 1e-09, self.on_ns / self.period_ns]
         if self.profile == "sequence":
-            return self.profile, head + [v for t, a1, a2 in self.events for v in (t * 1e-9, a1, a2)]
+            return self.profile, head + [v for e in self.events for v in (e[0] * 1e-9, *e[1:])]
         if self.profile == "bias":
             return self.profile, head + list(self.bias)
         if self.profile == "stuck":
@@ -133,24 +183,27 @@ class FaultTimeline:
         return "step", head
 
     @classmethod
-    def from_message(cls, label: str, data: Sequence[float]) -> FaultTimeline:
-        """The timeline a schedule message carries; :class:`ConfigError` naming what is wrong.
+    def from_message(cls, label: str, data: Sequence[float], joints: int = 2) -> FaultTimeline:
+        """The timeline a schedule message for ``joints`` actuators carries; :class:`ConfigError` naming what is wrong.
 
         An empty label is ``step`` (bags recorded before the profiles). Intermittent carries
         the duty as a fraction: ``on_ns`` is rounded from it exactly as the parameters are.
+        The message does not say n (a sequence's length fits several), so the reader gives it.
         """
         profile = label or "step"
         values = [float(v) for v in data]
+        n = joints
         if profile not in PROFILES:
             raise ConfigError(f"schedule: unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
-        if len(values) < 3:
-            raise ConfigError(f"schedule: expected [t_f, alpha1, alpha2, ...], got {len(values)} values")
-        extra = values[3:]
-        expected = {"step": 0, "ramp": 1, "intermittent": 2, "bias": 2, "stuck": 2}
+        if len(values) < 1 + n:
+            raise ConfigError(f"schedule: expected [t_f, {_listed('alpha', n)}, ...] for {n} joints, "
+                              f"got {len(values)} values")
+        extra = values[1 + n:]
+        expected = {"step": 0, "ramp": 1, "intermittent": 2, "bias": n, "stuck": n}
         if profile in expected and len(extra) != expected[profile]:
-            raise ConfigError(f"schedule: a {profile} schedule has {3 + expected[profile]} values, "
-                              f"got {len(values)}")
-        params: dict[str, Any] = {"profile": profile, "fault_time": values[0], "alpha_fault": values[1:3]}
+            raise ConfigError(f"schedule: a {profile} schedule has {1 + n + expected[profile]} values, "
+                              f"got {len(values)}" + ("" if n == 2 else f" (for {n} joints)"))
+        params: dict[str, Any] = {"profile": profile, "fault_time": values[0], "alpha_fault": values[1:1 + n]}
         if profile == "ramp":
             params["ramp_duration"] = extra[0]
         elif profile == "intermittent":
@@ -163,25 +216,26 @@ class FaultTimeline:
             if not all(v in (0.0, 1.0) for v in extra):
                 raise ConfigError(f"schedule: stuck joints {extra} are not 0 or 1")
             params["stuck_joints"] = [int(v) for v in extra]
-        return timeline_from(params, where="schedule.")
+        return timeline_from(params, where="schedule.", joints=n)
 
 
-def timeline_from(values: Mapping[str, Any], where: str = "fault_injector.") -> FaultTimeline:
-    """Check a fault_injector parameter set and build its timeline; :class:`ConfigError` says what is wrong.
+def timeline_from(values: Mapping[str, Any], where: str = "fault_injector.", joints: int = 2) -> FaultTimeline:
+    """Check a fault_injector parameter set for ``joints`` actuators and build its timeline.
 
-    Keys: ``profile``, ``fault_time``, ``alpha_fault`` and the profile's own (``ramp_duration``;
-    ``period``, ``duty``; ``events``; ``bias``; ``stuck_joints``); keys another profile uses
-    are ignored. Ranges of single values are the schema's; this checks what only the
-    combination decides.
+    :class:`ConfigError` says what is wrong. Keys: ``profile``, ``fault_time``, ``alpha_fault``
+    and the profile's own (``ramp_duration``; ``period``, ``duty``; ``events``; ``bias``;
+    ``stuck_joints``); keys another profile uses are ignored. Ranges of single values are the
+    schema's; this checks what only the combination decides, and the lengths against n.
     """
+    n = joints
     profile = str(values.get("profile", "step"))
     if profile not in PROFILES:
         raise ConfigError(f"{where}profile: unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
     t_f = _seconds(values["fault_time"], f"{where}fault_time", "a fault time (< 0 = no fault)")
-    a = tuple(float(v) for v in values["alpha_fault"])
-    if len(a) != 2 or not all(0.0 < v <= 1.0 for v in a):
-        raise ConfigError(f"{where}alpha_fault: {list(a)}; expected 2 values each in (0, 1]")
-    alpha_fault: Pair = (a[0], a[1])
+    alpha_fault = tuple(float(v) for v in values["alpha_fault"])
+    if len(alpha_fault) != n or not all(0.0 < v <= 1.0 for v in alpha_fault):
+        raise ConfigError(f"{where}alpha_fault: {list(alpha_fault)}; expected {n} values each in (0, 1], "
+                          "one per joint of the arm")
     fault_ns = to_ns(t_f) if t_f >= 0.0 else -1
     out: dict[str, Any] = {"profile": profile, "fault_time_ns": fault_ns, "alpha_fault": alpha_fault}
     if profile == "ramp":
@@ -204,38 +258,46 @@ def timeline_from(values: Mapping[str, Any], where: str = "fault_injector.") -> 
                               "period with a faulted and a healthy part")
         out["period_ns"], out["on_ns"] = period_ns, on_ns
     elif profile == "sequence":
-        out["events"] = _events(values.get("events", ()), fault_ns, where)
+        out["events"] = _events(values.get("events", ()), fault_ns, where, n)
     elif profile == "bias":
-        b = tuple(float(v) for v in values.get("bias", (0.0, 0.0)))
-        if len(b) != 2 or not all(math.isfinite(v) for v in b):
-            raise ConfigError(f"{where}bias: {list(b)}; expected 2 finite torques in N m")
-        out["bias"] = (b[0], b[1])
+        b = tuple(float(v) for v in values.get("bias", no_bias(n)))
+        if len(b) != n or not all(math.isfinite(v) for v in b):
+            raise ConfigError(f"{where}bias: {list(b)}; expected {n} finite torques in N m, one per joint")
+        out["bias"] = b
     elif profile == "stuck":
-        s = list(values.get("stuck_joints", (0, 0)))
-        if len(s) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v in (0, 1) for v in s):
-            raise ConfigError(f"{where}stuck_joints: {s}; expected one flag per joint [joint1, joint2], "
-                              "each 0 (free) or 1 (stuck); there are two joints")
+        s = list(values.get("stuck_joints", (0,) * n))
+        if len(s) != n or not all(isinstance(v, int) and not isinstance(v, bool) and v in (0, 1) for v in s):
+            raise ConfigError(f"{where}stuck_joints: {s}; expected one flag per joint [{_listed('joint', n)}], "
+                              f"each 0 (free) or 1 (stuck); there are {'two' if n == 2 else n} joints")
         if not any(s):
             raise ConfigError(f"{where}stuck_joints: {s}; a stuck fault needs at least one joint set to 1")
-        out["stuck_joints"] = (bool(s[0]), bool(s[1]))
+        out["stuck_joints"] = tuple(bool(v) for v in s)
+    if "bias" not in out:
+        out["bias"] = no_bias(n)
+    if "stuck_joints" not in out:
+        out["stuck_joints"] = (False,) * n
     return FaultTimeline(**out)
 
 
-def _events(raw: Sequence[Any], fault_ns: int, where: str) -> tuple[tuple[int, float, float], ...]:
+def _events(raw: Sequence[Any], fault_ns: int, where: str, joints: int) -> tuple[Event, ...]:
     flat = [float(v) for v in raw]
     key = f"{where}events"
-    if not flat or len(flat) % 3:
-        raise ConfigError(f"{key}: {len(flat)} values; a sequence is [t, alpha1, alpha2, t, alpha1, alpha2, ...] "
-                          "with at least one event")
-    events: list[tuple[int, float, float]] = []
-    for i in range(0, len(flat), 3):
-        t, a1, a2 = flat[i:i + 3]
-        n = i // 3
+    width = joints + 1
+    if not flat or len(flat) % width:
+        names = _listed("alpha", joints)
+        raise ConfigError(f"{key}: {len(flat)} values; a sequence is [t, {names}, t, {names}, ...] "
+                          "with at least one event" + ("" if joints == 2 else f" ({width} values per event "
+                                                                              f"for {joints} joints)"))
+    events: list[Event] = []
+    for i in range(0, len(flat), width):
+        t, alphas = flat[i], tuple(flat[i + 1:i + width])
+        n = i // width
         if not (math.isfinite(t) and 0.0 <= t < MAX_TIME_S):
             raise ConfigError(f"{key}: event {n} at t = {t:g} s; event times are sim times >= 0 "
                               f"and below {MAX_TIME_S:g} s")
-        if not (0.0 < a1 <= 1.0 and 0.0 < a2 <= 1.0):
-            raise ConfigError(f"{key}: event {n} sets alpha [{a1:g}, {a2:g}]; each must be in (0, 1]")
+        if not all(0.0 < a <= 1.0 for a in alphas):
+            raise ConfigError(f"{key}: event {n} sets alpha [{', '.join(f'{a:g}' for a in alphas)}]; "
+                              "each must be in (0, 1]")
         t_ns = to_ns(t)
         if events and t_ns <= events[-1][0]:
             raise ConfigError(f"{key}: event {n} at t = {t:g} s is not after event {n - 1} "
@@ -243,13 +305,14 @@ def _events(raw: Sequence[Any], fault_ns: int, where: str) -> tuple[tuple[int, f
         if fault_ns >= 0 and t_ns < fault_ns:
             raise ConfigError(f"{key}: event {n} at t = {t:g} s is before fault_time "
                               f"{fault_ns * 1e-9:g} s; a sequence starts at its fault")
-        events.append((t_ns, a1, a2))
+        events.append((t_ns, *alphas))
     return tuple(events)
 
 
-def step_fault(alpha_fault: Pair = (0.5, 0.7), fault_time: float = 4.0) -> FaultTimeline:
-    """The paper's fault (eq. 6): alpha_fault from fault_time on (< 0: never)."""
-    return timeline_from({"profile": "step", "fault_time": fault_time, "alpha_fault": alpha_fault})
+def step_fault(alpha_fault: Joints = (0.5, 0.7), fault_time: float = 4.0) -> FaultTimeline:
+    """The paper's fault (eq. 6): alpha_fault from fault_time on (< 0: never), one alpha per actuator."""
+    return timeline_from({"profile": "step", "fault_time": fault_time, "alpha_fault": alpha_fault},
+                         joints=len(alpha_fault))
 
 
 def describe(timeline: FaultTimeline) -> str:
@@ -264,7 +327,7 @@ def describe(timeline: FaultTimeline) -> str:
         return (f"intermittent alpha = {a} for {timeline.on_ns * 1e-9:g} s of every "
                 f"{timeline.period_ns * 1e-9:g} s {at}")
     if timeline.profile == "sequence":
-        steps = ", ".join(f"{list((a1, a2))} at {t * 1e-9:g} s" for t, a1, a2 in timeline.events)
+        steps = ", ".join(f"{list(e[1:])} at {e[0] * 1e-9:g} s" for e in timeline.events)
         return f"sequence of alpha {steps}"
     if timeline.profile == "bias":
         return f"bias {list(timeline.bias)} N m with alpha = {a} {at}"
@@ -275,10 +338,10 @@ def describe(timeline: FaultTimeline) -> str:
 
 
 NO_FAULT = FaultTimeline(fault_time_ns=-1)
-"""A timeline without a fault (what ``clear`` sets)."""
+"""A timeline without a fault for the paper's 2-joint arm (what ``clear`` sets)."""
 
 
-FaultChange = FaultTimeline | Pair
+FaultChange = FaultTimeline | Joints
 """What can arrive mid-run: a new timeline (the schedule) or an effectiveness set at run time."""
 
 
@@ -295,7 +358,7 @@ class FaultState:
 
     def __init__(self, timeline: FaultTimeline) -> None:
         self.timeline = timeline
-        self.override: Pair | None = None
+        self.override: Joints | None = None
         self._latest = timeline
         self._pending: list[FaultChange] = []
 
@@ -324,22 +387,25 @@ class FaultState:
         """What arrived and takes effect from the next step."""
         return tuple(self._pending)
 
-    def applied(self, t_ns: int) -> tuple[Pair, Pair, tuple[bool, bool] | None]:
+    def applied(self, t_ns: int) -> tuple[Joints, Joints, tuple[bool, ...] | None]:
         """(alpha, bias, stuck or None) at ``t_ns``: the same as :meth:`alpha`, ``bias_at``, ``stuck_at``.
 
         In one call, with the healthy arm answered at once: the plant asks at every step.
         """
         timeline = self.timeline
         if not timeline.active(t_ns):
-            return (HEALTHY if self.override is None else self.override), NO_BIAS, None
+            n = timeline.joints
+            return (healthy(n) if self.override is None else self.override), no_bias(n), None
         stuck = timeline.stuck_at(t_ns)
-        return self.alpha(t_ns), timeline.bias_at(t_ns), (stuck if stuck[0] or stuck[1] else None)
+        return self.alpha(t_ns), timeline.bias_at(t_ns), (stuck if any(stuck) else None)
 
-    def alpha(self, t_ns: int) -> Pair:
+    def alpha(self, t_ns: int) -> Joints:
         """The effectiveness at ``t_ns`` (0 where stuck)."""
         stuck = self.timeline.stuck_at(t_ns)
         a = self.timeline.alpha(t_ns) if self.override is None else self.override
-        return (0.0 if stuck[0] else a[0], 0.0 if stuck[1] else a[1])
+        if not any(stuck):
+            return a
+        return tuple(0.0 if s else x for s, x in zip(stuck, a, strict=True))
 
     def snapshot(self) -> dict[str, Any]:
         """JSON-able: the timeline in force, the override and the pending changes."""
@@ -354,17 +420,17 @@ class FaultState:
                 "pending": [enc(c) for c in self._pending]}
 
     @classmethod
-    def restore(cls, state: Mapping[str, Any]) -> FaultState:
-        """The state a :meth:`snapshot` describes."""
+    def restore(cls, state: Mapping[str, Any], joints: int = 2) -> FaultState:
+        """The state a :meth:`snapshot` of ``joints`` actuators describes."""
         def dec(d: Mapping[str, Any]) -> FaultChange:
             if "alpha" in d:
-                return (float(d["alpha"][0]), float(d["alpha"][1]))
-            return FaultTimeline.from_message(str(d["timeline"]), d["data"])
+                return tuple(float(a) for a in d["alpha"])
+            return FaultTimeline.from_message(str(d["timeline"]), d["data"], joints)
         timeline = dec(state["timeline"])
         assert isinstance(timeline, FaultTimeline)
         out = cls(timeline)
         o = state["override"]
-        out.override = None if o is None else (float(o[0]), float(o[1]))
+        out.override = None if o is None else tuple(float(a) for a in o)
         latest = dec(state["latest"])
         assert isinstance(latest, FaultTimeline)
         out._latest = latest
@@ -374,7 +440,7 @@ class FaultState:
 
 def replay(step_ns: Sequence[int] | np.ndarray, initial: FaultTimeline,
            changes: Sequence[tuple[int, FaultChange]]) -> np.ndarray:
-    """Alpha at each step of a recorded run, shape (n, 2), by :class:`FaultState`'s rule.
+    """Alpha at each step of a recorded run, shape (N, n), by :class:`FaultState`'s rule.
 
     ``changes`` are (time received, change) in the order received; a change received at or
     before a step's time is in force at that step. (The analysis knows only when the recorder
@@ -382,7 +448,7 @@ def replay(step_ns: Sequence[int] | np.ndarray, initial: FaultTimeline,
     run, to within a few steps for a change made at run time.)
     """
     state = FaultState(initial)
-    out = np.ones((len(step_ns), 2))
+    out = np.ones((len(step_ns), initial.joints))
     i = 0
     for k, t in enumerate(step_ns):
         while i < len(changes) and changes[i][0] <= t:
@@ -397,10 +463,10 @@ def replay(step_ns: Sequence[int] | np.ndarray, initial: FaultTimeline,
 class DisturbanceParams:
     """d_i(t) = amplitude_i sin(frequency_i t + phase_i) + N(0, noise_std_i^2) per step."""
 
-    amplitude: tuple[float, float] = (0.0, 0.0)
-    frequency: tuple[float, float] = (0.0, 0.0)
-    phase: tuple[float, float] = (0.0, 0.0)
-    noise_std: tuple[float, float] = (0.0, 0.0)
+    amplitude: Joints = (0.0, 0.0)
+    frequency: Joints = (0.0, 0.0)
+    phase: Joints = (0.0, 0.0)
+    noise_std: Joints = (0.0, 0.0)
     seed: int = 0
 
 

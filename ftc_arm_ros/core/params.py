@@ -19,6 +19,21 @@ from .faults import PROFILES
 
 ParamKind = Literal["double", "double_array", "string", "string_array", "integer", "integer_array"]
 ParamValue = float | int | str | tuple[float, ...] | tuple[str, ...] | tuple[int, ...]
+ArmJoints = int | tuple[str, ...]
+"""The arm a per-joint value is for: its joint count n, or its joint names (n of them, named in messages)."""
+PAPER_JOINTS = 2
+"""The joint count of the paper's arm, which every default is written for."""
+
+
+def joint_count(joints: ArmJoints) -> int:
+    """The joint count of an :data:`ArmJoints`."""
+    return joints if isinstance(joints, int) else len(joints)
+
+
+def _arm_phrase(joints: ArmJoints) -> str:
+    """``n = 7`` or ``n = 3: base_yaw, shoulder_pitch, elbow_pitch``: the arm in a message."""
+    n = joint_count(joints)
+    return f"n = {n}" if isinstance(joints, int) else f"n = {n}: {', '.join(joints)}"
 
 
 @dataclass(frozen=True)
@@ -39,18 +54,26 @@ class ParamSpec:
     required: bool = True
     node_names: bool = False
     """string_array only: each element must be a valid ROS node name (relative or absolute)."""
+    per_joint: bool = False
+    """An array with one value per joint of the arm: n values for an n-joint arm (``length`` is then
+    the paper arm's 2, what the default and the nodes have)."""
 
-    def allowed(self) -> str:
-        """Human-readable description of the accepted values."""
+    def expected_length(self, joints: ArmJoints = PAPER_JOINTS) -> int | None:
+        """How many elements an array must have on an arm of ``joints`` (None: any number)."""
+        return joint_count(joints) if self.per_joint else self.length
+
+    def allowed(self, joints: ArmJoints = PAPER_JOINTS) -> str:
+        """Human-readable description of the accepted values (on an arm of ``joints``)."""
         if self.choices is not None:
             return "one of " + ", ".join(repr(c) for c in self.choices)
+        length = self.expected_length(joints)
         what = {
             "double": "a number",
-            "double_array": f"a list of {self.length} numbers" if self.length else "a list of numbers",
+            "double_array": f"a list of {length} numbers" if length else "a list of numbers",
             "string": "a string",
             "string_array": "a list of node names" if self.node_names else "a list of strings",
             "integer": "an integer",
-            "integer_array": f"a list of {self.length} integers" if self.length else "a list of integers",
+            "integer_array": f"a list of {length} integers" if length else "a list of integers",
         }[self.kind]
         bounds = []
         if self.low is not None:
@@ -59,7 +82,30 @@ class ParamSpec:
             bounds.append(("< " if self.high_open else "<= ") + f"{self.high:g}")
         if bounds:
             what += (" each " if self.kind.endswith("_array") else " ") + " and ".join(bounds)
+        if self.per_joint:
+            what += ", one per joint of the arm"
+            if not isinstance(joints, int):
+                what += f" ({len(joints)} joints: {', '.join(joints)})"
         return what
+
+
+def joint_default(spec: ParamSpec, joints: ArmJoints = PAPER_JOINTS, where: str = "") -> ParamValue:
+    """The value of a parameter left unset, on an arm of ``joints``.
+
+    Every default is written for the paper's 2-joint arm. On another arm a per-joint default
+    whose elements are all equal stands for any n (``[5, 5]`` is ``[5] * n``); one whose
+    elements differ (``integral_gain`` [10000, 1000]) cannot be guessed and is refused:
+    :class:`ConfigError` naming ``where`` + the key, the default and n.
+    """
+    n = joint_count(joints)
+    default = spec.default
+    if not spec.per_joint or n == PAPER_JOINTS:
+        return default
+    assert isinstance(default, tuple)
+    if len(set(default)) == 1:
+        return (default[0],) * n  # type: ignore[return-value]
+    raise ConfigError(f"{where}{spec.name}: the default {list(default)} is for the paper's 2-joint arm; "
+                      f"set one value per joint ({_arm_phrase(joints)})")
 
 
 def _in_range(spec: ParamSpec, x: float) -> bool:
@@ -74,15 +120,17 @@ def _is_number(x: object) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def validate(spec: ParamSpec, value: object, where: str = "") -> ParamValue:
+def validate(spec: ParamSpec, value: object, where: str = "", joints: ArmJoints = PAPER_JOINTS) -> ParamValue:
     """Return ``value`` normalised to the spec's type, or raise :class:`ConfigError`.
 
-    ``where`` prefixes the parameter name in messages (e.g. ``"ftc_controller."``).
+    ``where`` prefixes the parameter name in messages (e.g. ``"ftc_controller."``). ``joints``:
+    the arm a per-joint array is for (its n, or its joint names, which the message then lists);
+    the paper's 2-joint arm unless given.
     """
     key = f"{where}{spec.name}"
 
     def refuse(reason: str) -> ConfigError:
-        return ConfigError(f"{key}: {reason} (got {value!r}); expected {spec.allowed()}")
+        return ConfigError(f"{key}: {reason} (got {value!r}); expected {spec.allowed(joints)}")
 
     if spec.kind == "double":
         if not _is_number(value):
@@ -119,7 +167,8 @@ def validate(spec: ParamSpec, value: object, where: str = "") -> ParamValue:
                 if not v.strip("/"):
                     raise refuse("an empty node name")
         return tuple(str(v) for v in value)
-    if spec.length is not None and len(value) != spec.length:
+    length = spec.expected_length(joints)
+    if length is not None and len(value) != length:
         raise refuse(f"wrong length {len(value)}")
     if spec.kind == "integer_array":
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
@@ -143,23 +192,52 @@ def _pair(
     description: str,
     **limits: float | bool,
 ) -> ParamSpec:
+    """Two numbers that are not one per joint (an interval [min, max])."""
     return ParamSpec(name, "double_array", default, description, length=2, **limits)  # type: ignore[arg-type]
 
 
-ARM_MODEL_PARAMS: tuple[ParamSpec, ...] = (
-    _pair("link_masses", (1.0, 0.8), "Link masses m1, m2 in kg (Table 1)", low=0.0, low_open=True),
-    _pair("link_lengths", (0.5, 0.4), "Link lengths l1, l2 in m (Table 1)", low=0.0, low_open=True),
+def _joints(
+    name: str,
+    default: tuple[float, float],
+    description: str,
+    **limits: float | bool,
+) -> ParamSpec:
+    """One number per joint of the arm; ``default`` is the paper arm's (see :func:`joint_default`)."""
+    return ParamSpec(name, "double_array", default, description, length=PAPER_JOINTS, per_joint=True,
+                     **limits)  # type: ignore[arg-type]
+
+
+_URDF_GIVES = "; unused for a URDF arm (robot_description), whose URDF gives it"
+
+ANALYTIC_ARM_PARAMS: tuple[ParamSpec, ...] = (
+    _joints("link_masses", (1.0, 0.8), "Link masses m1, m2 in kg (Table 1)" + _URDF_GIVES, low=0.0, low_open=True),
+    _joints("link_lengths", (0.5, 0.4), "Link lengths l1, l2 in m (Table 1)" + _URDF_GIVES, low=0.0, low_open=True),
     ParamSpec(
-        "gravity", "double", 9.81, "Gravitational acceleration in m/s^2 (acts along -y of the arm plane)",
+        "gravity", "double", 9.81, "Gravitational acceleration in m/s^2 (acts along -y of the arm plane)" + _URDF_GIVES,
         low=0.0, read_only=True,
     ),
     ParamSpec(
         "coriolis", "string", "consistent",
         "Coriolis matrix: 'consistent' (Christoffel form of M, energy-conserving) or 'paper' "
-        "(eq. 3 as printed, twice the consistent h)",
+        "(eq. 3 as printed, twice the consistent h)" + _URDF_GIVES,
         choices=("consistent", "paper"), read_only=True, required=False,
     ),
 )
+"""The paper's analytic 2-joint arm (Table 1): what an empty robot_description stands for."""
+ANALYTIC_ARM_KEYS: frozenset[str] = frozenset(s.name for s in ANALYTIC_ARM_PARAMS)
+"""Keys a URDF arm ignores: its URDF gives its masses, lengths and gravity."""
+
+ROBOT_DESCRIPTION = ParamSpec(
+    "robot_description", "string", "",
+    "The arm as URDF: its XML text; in a config file also a path to a .urdf file, relative to the file's "
+    "folder (a value not starting with '<' is a path). Empty: the paper's analytic 2-joint arm of "
+    "link_masses, link_lengths, gravity and coriolis. In a config file an ftc_controller or fault_detector "
+    "that leaves it empty has arm_plant's (ftc_arm_ros.core.config.arm_sources); the ROS nodes run the "
+    "analytic arm only and refuse a URDF",
+    read_only=True, required=False,
+)
+
+ARM_MODEL_PARAMS: tuple[ParamSpec, ...] = (*ANALYTIC_ARM_PARAMS, ROBOT_DESCRIPTION)
 
 def _checkpoint_params(what: str) -> tuple[ParamSpec, ...]:
     """``checkpoint`` and ``resume``: how a node killed mid-run carries on when restarted."""
@@ -186,8 +264,8 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     *ARM_MODEL_PARAMS,
     ParamSpec("dt", "double", STEP_S, "Integration step in s (RK4, torque held over the step)",
               low=0.0, high=0.1, low_open=True, read_only=True),
-    _pair("initial_positions", (0.0, 0.0), "Initial joint angles q(0) in rad"),
-    _pair("initial_velocities", (0.0, 0.0), "Initial joint velocities qdot(0) in rad/s"),
+    _joints("initial_positions", (0.0, 0.0), "Initial joint angles q(0) in rad"),
+    _joints("initial_velocities", (0.0, 0.0), "Initial joint velocities qdot(0) in rad/s"),
     ParamSpec("sync", "string", "lockstep",
               "'lockstep': step only when the command for the current step arrived; "
               "'realtime': step on a wall-clock timer holding the latest command",
@@ -195,13 +273,13 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("real_time_factor", "double", 0.0,
               "Sim seconds per wall second in realtime sync; 0 in lockstep = as fast as possible",
               low=0.0, required=False),
-    _pair("torque_limit", (0.0, 0.0), "Applied-torque saturation per joint in N m; 0 = no limit",
+    _joints("torque_limit", (0.0, 0.0), "Applied-torque saturation per joint in N m; 0 = no limit",
           low=0.0, required=False),
-    _pair("disturbance_amplitude", (0.0, 0.0), "Amplitude of the sinusoidal disturbance d_i in N m",
+    _joints("disturbance_amplitude", (0.0, 0.0), "Amplitude of the sinusoidal disturbance d_i in N m",
           low=0.0),
-    _pair("disturbance_frequency", (0.0, 0.0), "Angular frequency of d_i in rad/s", low=0.0),
-    _pair("disturbance_phase", (0.0, 0.0), "Phase of d_i in rad"),
-    _pair("disturbance_noise_std", (0.0, 0.0),
+    _joints("disturbance_frequency", (0.0, 0.0), "Angular frequency of d_i in rad/s", low=0.0),
+    _joints("disturbance_phase", (0.0, 0.0), "Phase of d_i in rad"),
+    _joints("disturbance_noise_std", (0.0, 0.0),
           "Standard deviation of seeded Gaussian noise added to d_i per step, N m", low=0.0,
           required=False),
     ParamSpec("disturbance_seed", "integer", 0, "Seed of the disturbance noise", low=0.0,
@@ -238,10 +316,10 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "Lockstep: wall seconds waiting for the command before the controller is reported "
               "silent (a log line and /diagnostics WARN; sim time keeps waiting)",
               low=0.0, low_open=True, required=False),
-    _pair("position_noise_std", (0.0, 0.0),
+    _joints("position_noise_std", (0.0, 0.0),
           "Standard deviation of the seeded Gaussian noise on the measured joint positions in "
           "joint_states, rad (ground_truth carries the true state)", low=0.0, required=False),
-    _pair("velocity_noise_std", (0.0, 0.0),
+    _joints("velocity_noise_std", (0.0, 0.0),
           "Standard deviation of the seeded Gaussian noise on the measured joint velocities in "
           "joint_states, rad/s", low=0.0, required=False),
     ParamSpec("noise_seed", "integer", 0, "Seed of the sensor noise (the same seed gives the same noise "
@@ -265,29 +343,29 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (docs/comparison_methods.md), or "
               "'ftc_rls' (least-squares effectiveness estimate with covariance resetting, docs/estimator.md)",
               choices=CONTROLLER_NAMES),
-    _pair("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s; at most 400: "
+    _joints("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s; at most 400: "
           f"the sampled ftc loop diverges from 827 at dt = 1 ms ({GAIN_BOUNDS})",
           low=0.0, low_open=True, high=400.0),
-    _pair("ks", (1.0, 1.0), "Diagonal of Ks, the robust gain of eq. (11), N m s/rad; at most 10: "
+    _joints("ks", (1.0, 1.0), "Diagonal of Ks, the robust gain of eq. (11), N m s/rad; at most 10: "
           f"dt ks (M^-1)_22 < 2 - dt lambda puts the sampled limit at 23 ({GAIN_BOUNDS})",
           low=0.0, low_open=True, high=10.0),
-    _pair("gamma", (1.0, 1.0), "Diagonal of Gamma, the adaptation gain of eq. (14); at most 100: the "
+    _joints("gamma", (1.0, 1.0), "Diagonal of Gamma, the adaptation gain of eq. (14); at most 100: the "
           f"sampled adaptation diverges from 276 on the paper scenario at dt = 1 ms ({GAIN_BOUNDS})",
           low=0.0, low_open=True, high=100.0),
     _pair("alpha_bounds", (0.1, 1.0), "Projection interval [min, max] of alpha_hat",
           low=0.0, high=1.0, low_open=True),
-    _pair("alpha_initial", (1.0, 1.0), "alpha_hat at start", low=0.0, high=1.0, low_open=True,
+    _joints("alpha_initial", (1.0, 1.0), "alpha_hat at start", low=0.0, high=1.0, low_open=True,
           required=False),
-    _pair("pid_kp", (400.0, 400.0), "PID+FC and MRAC-PID: proportional gain, N m/rad; at most 8000: "
+    _joints("pid_kp", (400.0, 400.0), "PID+FC and MRAC-PID: proportional gain, N m/rad; at most 8000: "
           f"kp < 2 kd / dt is the sampled limit, 16400 for joint 2 ({GAIN_BOUNDS})",
           low=0.0, high=8000.0, required=False),
-    _pair("pid_ki", (800.0, 800.0), "PID+FC and MRAC-PID: integral gain, N m/(rad s); at most 15000: "
+    _joints("pid_ki", (800.0, 800.0), "PID+FC and MRAC-PID: integral gain, N m/(rad s); at most 15000: "
           f"joint 2 diverges from 38500 (joint 1's own limit is kp kd / M_11, {GAIN_BOUNDS})",
           low=0.0, high=15000.0, required=False),
-    _pair("pid_kd", (10.0, 10.0), "PID+FC and MRAC-PID: derivative gain, N m s/rad; at most 11: "
+    _joints("pid_kd", (10.0, 10.0), "PID+FC and MRAC-PID: derivative gain, N m s/rad; at most 11: "
           f"dt kd (M^-1)_22 < 2 puts the sampled limit at 23 ({GAIN_BOUNDS})",
           low=0.0, high=11.0, required=False),
-    _pair("mrac_gamma", (1.0, 1.0), "MRAC-PID: adaptation gain of theta; at most 300, the shipped "
+    _joints("mrac_gamma", (1.0, 1.0), "MRAC-PID: adaptation gain of theta; at most 300, the shipped "
           f"value: MRAC-PID diverges from 386 ({GAIN_BOUNDS})",
           low=0.0, high=300.0, required=False),
     ParamSpec("mrac_theta_max", "double", 10.0,
@@ -297,13 +375,13 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "MRAC-PID: natural frequency of the critically damped reference model, rad/s; at most "
               f"350: its semi-implicit Euler step is stable for w dt < 0.83 ({GAIN_BOUNDS})",
               low=0.0, low_open=True, high=350.0, required=False),
-    _pair("smc_lambda", (5.0, 5.0), "FTSMC-FC: slope of the sliding surface sigma = edot + Lambda e, 1/s; "
+    _joints("smc_lambda", (5.0, 5.0), "FTSMC-FC: slope of the sliding surface sigma = edot + Lambda e, 1/s; "
           f"at most 500: (smc_lambda + smc_k1) dt < 2 is the sampled limit ({GAIN_BOUNDS})",
           low=0.0, low_open=True, high=500.0, required=False),
-    _pair("smc_k1", (10.0, 10.0), "FTSMC-FC: linear reaching gain, 1/s; at most 500: "
+    _joints("smc_k1", (10.0, 10.0), "FTSMC-FC: linear reaching gain, 1/s; at most 500: "
           f"(smc_lambda + smc_k1) dt < 2 is the sampled limit ({GAIN_BOUNDS})",
           low=0.0, high=500.0, required=False),
-    _pair("smc_k2", (10.0, 10.0), "FTSMC-FC: terminal (power) reaching gain; at most 500: its chattering "
+    _joints("smc_k2", (10.0, 10.0), "FTSMC-FC: terminal (power) reaching gain; at most 500: its chattering "
           f"passes arm_plant's max_command of 1000 N m from 1231 ({GAIN_BOUNDS})",
           low=0.0, high=500.0, required=False),
     ParamSpec("smc_power", "double", 0.5, "FTSMC-FC: terminal power rho of |sigma|^rho",
@@ -336,15 +414,19 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("rls_reset_steps", "integer", 2,
               "ftc_rls: consecutive samples beyond the reset threshold before a reset",
               low=1.0, high=1000.0, required=False),
-    _pair("integral_gain", (10000.0, 1000.0),
+    _joints("integral_gain", (10000.0, 1000.0),
           "ftc_rls: K_I of the disturbance estimate d_hat_dot = K_I s per joint, N m/rad; at most 10000: "
           f"joint 2's sampled integral loop diverges from about 25000 on the paper scenario at dt = 1 ms "
           f"({GAIN_BOUNDS})",
           low=0.0, high=10000.0, required=False),
-    _pair("torque_limit", (0.0, 0.0),
+    _joints("torque_limit", (0.0, 0.0),
           "Command limit per joint in N m (0 = none): ftc, ftc_rls and mrac_pid clip their command to it "
           "and freeze their adaptation (ftc_rls: its integral) while they do (anti-windup)",
           low=0.0, required=False),
+    _joints("model_mass_scale", (1.0, 1.0),
+            "The controller's model error: its model's link masses and inertias are the arm's (link_masses, or "
+            "robot_description's URDF) times these, one factor per joint's link (1 = the true arm)",
+            low=0.0, low_open=True, required=False),
     ParamSpec("alpha_warn", "double", 0.9,
               "/diagnostics: an actuator whose alpha_hat is below this is WARN (degraded)",
               low=0.0, high=1.0, required=False),
@@ -365,10 +447,10 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
-    _pair("amplitude", (0.0, 0.0), "Amplitude A_i of q_d,i = offset_i + A_i sin(w_i t + phase_i), rad"),
-    _pair("frequency", (1.0, 1.0), "Angular frequency w_i in rad/s", low=0.0),
-    _pair("phase", (0.0, 0.0), "Phase in rad"),
-    _pair("offset", (0.0, 0.0), "Offset in rad"),
+    _joints("amplitude", (0.0, 0.0), "Amplitude A_i of q_d,i = offset_i + A_i sin(w_i t + phase_i), rad"),
+    _joints("frequency", (1.0, 1.0), "Angular frequency w_i in rad/s", low=0.0),
+    _joints("phase", (0.0, 0.0), "Phase in rad"),
+    _joints("offset", (0.0, 0.0), "Offset in rad"),
     ParamSpec("duration", "double", RUN_S, "Length of the scenario in s", low=0.0, low_open=True),
     ParamSpec("point_period", "double", 0.01,
               "Spacing in s of the JointTrajectory points (quintic interpolation between them)",
@@ -376,7 +458,7 @@ TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 FAULT_PARAMS: tuple[ParamSpec, ...] = (
-    _pair("alpha_fault", (0.5, 0.7), "Effectiveness alpha_i after the fault (eq. 6)",
+    _joints("alpha_fault", (0.5, 0.7), "Effectiveness alpha_i after the fault (eq. 6)",
           low=0.0, high=1.0, low_open=True),
     ParamSpec("fault_time", "double", 4.0, "Sim time t_f of the scheduled fault in s; < 0 = none",
               low=-1e9, high=1e9, low_open=True, high_open=True),
@@ -394,11 +476,12 @@ FAULT_PARAMS: tuple[ParamSpec, ...] = (
               low=0.0, high=1.0, low_open=True, high_open=True, required=False),
     ParamSpec("events", "double_array", (),
               "sequence: [t, alpha1, alpha2, t, alpha1, alpha2, ...] with t increasing from fault_time "
-              "and each alpha in (0, 1]; each event's alpha holds from its t", required=False),
-    _pair("bias", (0.0, 0.0), "bias: torque added to each actuator from fault_time, N m", required=False),
+              "and each alpha in (0, 1]; each event's alpha holds from its t (n alphas per event on an "
+              "n-joint arm)", required=False),
+    _joints("bias", (0.0, 0.0), "bias: torque added to each actuator from fault_time, N m", required=False),
     ParamSpec("stuck_joints", "integer_array", (0, 0),
               "stuck: one flag per joint, 1 = that actuator keeps delivering the torque it had at fault_time",
-              length=2, low=0.0, high=1.0, required=False),
+              length=PAPER_JOINTS, per_joint=True, low=0.0, high=1.0, required=False),
     *_checkpoint_params("the active fault, the schedule and the run-time values of alpha_fault and fault_time"),
 )
 

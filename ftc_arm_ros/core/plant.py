@@ -22,7 +22,7 @@ import numpy as np
 from .arm import ArmModel, State
 from .faults import Disturbance, FaultState, FaultTimeline
 from .stamps import to_ns
-from .types import Pair
+from .types import Joints, Pair
 
 
 def saturate(x: float, limit: float) -> float:
@@ -35,7 +35,7 @@ def saturate(x: float, limit: float) -> float:
 class Actuation(NamedTuple):
     """What the actuators did over one step (a NamedTuple: one is made per step, cheaply)."""
 
-    alpha: Pair
+    alpha: Joints
     """The effectiveness applied (0 where stuck)."""
     output: Pair
     """The actuators' own output, alpha_i u_i + b_i (or the held value of a stuck one)."""
@@ -49,8 +49,8 @@ class Actuation(NamedTuple):
 class SensorNoiseParams:
     """Seeded Gaussian noise on the measured joint positions (rad) and velocities (rad/s)."""
 
-    position_std: Pair = (0.0, 0.0)
-    velocity_std: Pair = (0.0, 0.0)
+    position_std: Joints = (0.0, 0.0)
+    velocity_std: Joints = (0.0, 0.0)
     seed: int = 0
 
     @property
@@ -113,8 +113,8 @@ class Plant:
     (:class:`~ftc_arm_ros.core.faults.FaultState`): a step first takes what arrived.
     """
 
-    def __init__(self, model: ArmModel, dt: float, torque_limit: Pair, disturbance: Disturbance,
-                 faults: FaultTimeline, initial: State, max_command: float = math.inf) -> None:
+    def __init__(self, model: ArmModel, dt: float, torque_limit: Joints, disturbance: Disturbance,
+                 faults: FaultTimeline, initial: tuple[float, ...], max_command: float = math.inf) -> None:
         self.model = model
         self.max_command = max_command
         self.dt = dt
@@ -122,7 +122,8 @@ class Plant:
         self.disturbance = disturbance
         self.faults = FaultState(faults)
         self.k = 0
-        self.x: State = initial
+        q1, q2, v1, v2 = initial  # the paper's arm: (q1, q2, qdot1, qdot2)
+        self.x: State = (q1, q2, v1, v2)
         self.tau: Pair = (0.0, 0.0)
         """The torque applied over the step that ended at :attr:`x` (zero at k = 0)."""
         self.output: Pair = (0.0, 0.0)

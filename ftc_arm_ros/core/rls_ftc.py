@@ -54,7 +54,7 @@ from typing import Any
 from .arm import ArmModel, State
 from .controllers import AdaptationGains, CtcController, CtcGains, restore_fields, snapshot_fields
 from .trajectory import Reference
-from .types import Pair
+from .types import Joints, Pair, as_pair
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,7 @@ class RlsGains:
     reset_ratio: float = 0.05
     reset_floor: float = 0.05
     reset_steps: int = 2
-    integral_gain: Pair = (10000.0, 1000.0)
+    integral_gain: Joints = (10000.0, 1000.0)
     """K_I of d_hat_dot = K_I s per joint, N m s/rad per s."""
 
 
@@ -89,7 +89,7 @@ class RlsFtcController(CtcController):
     )
 
     def __init__(self, model: ArmModel, gains: CtcGains, adaptation: AdaptationGains, rls: RlsGains = DEFAULT_RLS,
-                 torque_limit: Pair = (0.0, 0.0)) -> None:
+                 torque_limit: Joints = (0.0, 0.0)) -> None:
         super().__init__(model, gains)
         self.adaptation = adaptation
         self.rls = rls
@@ -121,7 +121,7 @@ class RlsFtcController(CtcController):
 
     def reset(self) -> None:
         """Return to the start: alpha_hat initial, no bias, start covariance, no history."""
-        self._alpha: Pair = self.adaptation.initial
+        self._alpha: Pair = as_pair(self.adaptation.initial)
         self._bias: Pair = (0.0, 0.0)
         self._cov = self._cov0
         self._dhat: Pair = (0.0, 0.0)

@@ -6,17 +6,22 @@ import bisect
 import math
 from dataclasses import dataclass
 
+from .types import Joints
+
 Reference = tuple[float, float, float, float, float, float]  # q_d1, q_d2, v_d1, v_d2, a_d1, a_d2
 
 
 @dataclass(frozen=True)
 class SinusoidalTrajectory:
-    """q_d,i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i), frequency in rad/s."""
+    """q_d,i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i), frequency in rad/s, one of each per joint.
 
-    amplitude: tuple[float, float]
-    frequency: tuple[float, float]
-    phase: tuple[float, float] = (0.0, 0.0)
-    offset: tuple[float, float] = (0.0, 0.0)
+    :meth:`sample` is the paper arm's (two joints).
+    """
+
+    amplitude: Joints
+    frequency: Joints
+    phase: Joints = (0.0, 0.0)
+    offset: Joints = (0.0, 0.0)
 
     def sample(self, t: float) -> Reference:
         """Position, velocity and acceleration of both joints at time t."""

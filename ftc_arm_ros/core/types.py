@@ -1,11 +1,22 @@
-"""Type aliases the whole package shares: a pair of per-joint numbers and a float array."""
+"""Type aliases the whole package shares: per-joint numbers, a pair and a float array."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 
+Joints = tuple[float, ...]
+"""One number per joint of the arm (torques, gains, effectiveness values): n of them for an n-joint arm."""
 Pair = tuple[float, float]
-"""One number per joint (torques, gains, effectiveness values)."""
+"""Two numbers: one per joint of the paper's 2-joint arm (the scalar core), or an interval [min, max]."""
 FloatArray = NDArray[np.float64]
 """A numpy array of float64 (time series, matrices)."""
+
+
+def as_pair(values: Joints) -> Pair:
+    """A per-joint tuple of the paper's 2-joint arm as the scalar core's Pair (the same two floats).
+
+    ValueError for any other number of joints: the scalar core drives the paper's arm only.
+    """
+    first, second = values
+    return first, second

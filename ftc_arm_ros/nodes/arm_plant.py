@@ -51,7 +51,7 @@ from ..core.config import check_arm, plant_from
 from ..core.faults import NO_FAULT, Disturbance, FaultState, describe
 from ..core.params import PLANT_PARAMS
 from ..core.plant import Plant, SensorNoise
-from ..core.types import Pair
+from ..core.types import Joints, Pair
 from .checkpoints import open_checkpoint
 from .diagnostics import diagnostic, diagnostics_publisher
 from .drops import DropCounter
@@ -92,7 +92,7 @@ class ArmPlant(Node):
         self.plant = Plant(self.model, c.dt, c.torque_limit, Disturbance(c.disturbance), NO_FAULT, c.initial_state,
                            c.max_command)
         self.sensor = SensorNoise(c.sensor_noise)
-        self.alpha: Pair = (1.0, 1.0)
+        self.alpha: Joints = (1.0, 1.0)
         """The effectiveness applied over the latest step."""
         self._heard_schedule = False
         self.waiting = False
@@ -195,7 +195,8 @@ class ArmPlant(Node):
         if changed & {"position_noise_std", "velocity_noise_std"}:  # same stream, new scale
             self.sensor.params = self.config.sensor_noise
         if changed & {"initial_positions", "initial_velocities"} and not self.started and self.resumed_at is None:
-            plant.x = self.config.initial_state
+            q1, q2, v1, v2 = self.config.initial_state  # the paper's arm
+            plant.x = (q1, q2, v1, v2)
 
     def waiting_for(self) -> list[str]:
         """What the first step still waits for, in words (empty: ready)."""

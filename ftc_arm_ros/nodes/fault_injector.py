@@ -43,7 +43,7 @@ from ..core.errors import CheckpointError, ConfigError
 from ..core.faults import describe
 from ..core.params import FAULT_PARAMS, ParamValue
 from ..core.stamps import stamp_ns
-from ..core.types import Pair
+from ..core.types import Joints
 from .checkpoints import open_checkpoint
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters, ros_parameter
@@ -65,7 +65,7 @@ class FaultInjector(Node):
         self.params = SchemaParameters(self, FAULT_PARAMS, check=self._check)
         self.params.on_change = self._on_params
         self.timeline = fault_from(self.params.values)
-        self.alpha: Pair | None = None
+        self.alpha: Joints | None = None
         """The alpha last announced (None: nothing announced by this node: [1, 1] from a fresh start)."""
         self.active = False
         self._alpha_pub = self.create_publisher(Float64MultiArray, topics.ACTUATOR_EFFECTIVENESS, LATCHED_QOS)
@@ -95,7 +95,7 @@ class FaultInjector(Node):
         return self.timeline.fault_time
 
     @property
-    def alpha_fault(self) -> Pair:
+    def alpha_fault(self) -> Joints:
         """Effectiveness the fault sets."""
         return self.timeline.alpha_fault
 
@@ -147,9 +147,9 @@ class FaultInjector(Node):
                 "use the inject service for a fault now, or a later time"
             )
 
-    def _publish_alpha(self, alpha: Pair) -> None:
+    def _publish_alpha(self, alpha: Joints) -> None:
         self.alpha = alpha
-        self._alpha_pub.publish(Float64MultiArray(data=[alpha[0], alpha[1]]))
+        self._alpha_pub.publish(Float64MultiArray(data=list(alpha)))
 
     def _publish_schedule(self) -> None:
         label, data = self.timeline.to_message()

@@ -9,7 +9,7 @@ figures. The names below are the public API.
 from ..core.batch import BatchResult
 from .campaign import DEFAULT_MAX_RUNS, Campaign, build_scenario, campaign_from_mapping, load_campaign, run_document
 from .errors import BackendError, CampaignError, ResumeError, SweepError, SweepInterrupted
-from .results import CAMPAIGN_JSON, RESULTS_CSV, SUMMARY_JSON, metric_columns
+from .results import CAMPAIGN_JSON, RESULTS_CSV, SUMMARY_JSON, detection_columns, metric_columns
 from .runner import BATCH_SIZE, Engine, SweepResult, emit_config, load_resolved, run_sweep, scalar_engine
 
 __all__ = [
@@ -29,6 +29,7 @@ __all__ = [
     "SweepResult",
     "build_scenario",
     "campaign_from_mapping",
+    "detection_columns",
     "emit_config",
     "load_campaign",
     "load_resolved",

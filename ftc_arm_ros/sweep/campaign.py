@@ -32,7 +32,7 @@ from ..core.config import Scenario, _refuse_integers, default_config_path, scena
 from ..core.detector import check_sample_period
 from ..core.errors import ConfigError
 from ..core.metrics import TIME_SLACK
-from ..core.params import CONTROLLER_NAMES, NODE_PARAMS, ParamSpec, validate
+from ..core.params import CONTROLLER_NAMES, NODE_PARAMS, PAPER_JOINTS, ParamSpec, validate
 from .errors import CampaignError
 
 FORMAT = 1
@@ -135,12 +135,15 @@ def spec_of(path: object, where: str) -> ParamSpec:
     return specs[name]
 
 
-def check_value(spec: ParamSpec, value: object, where: str, path: str) -> None:
-    """Refuse a value as a config file would: the schema's message, integers for doubles included."""
+def check_value(spec: ParamSpec, value: object, where: str, path: str, joints: int = PAPER_JOINTS) -> None:
+    """Refuse a value as a config file would: the schema's message, integers for doubles included.
+
+    ``joints``: the base arm's joint count, which sizes the per-joint lists.
+    """
     node = path.split(".", 1)[0]
     try:
         _refuse_integers(spec, value, f"{node}.")
-        validate(spec, value, f"{node}.")
+        validate(spec, value, f"{node}.", joints=joints)
     except ConfigError as exc:
         hint = ""
         if spec.kind.endswith("_array") and not isinstance(value, list) and where.startswith("grid"):
@@ -155,7 +158,8 @@ def _width(spec: ParamSpec, values: Sequence[Any]) -> int:
     return max([1, *(len(v) for v in values if isinstance(v, list))])
 
 
-def _distribution(path: str, spec: ParamSpec, raw: object, where: str) -> tuple[Distribution, int]:
+def _distribution(path: str, spec: ParamSpec, raw: object, where: str,
+                  joints: int = PAPER_JOINTS) -> tuple[Distribution, int]:
     """A checked distribution and its CSV width."""
     if not isinstance(raw, dict) or len(raw) != 1 or next(iter(raw)) not in DISTRIBUTIONS:
         raise CampaignError(f"{where}: expected one of {{uniform: [lo, hi]}}, {{integers: [lo, hi]}}, "
@@ -165,7 +169,7 @@ def _distribution(path: str, spec: ParamSpec, raw: object, where: str) -> tuple[
         if not isinstance(args, list) or not args:
             raise CampaignError(f"{where}: choice: expected a non-empty list of values (got {args!r})")
         for value in args:
-            check_value(spec, value, f"{where}: choice: ", path)
+            check_value(spec, value, f"{where}: choice: ", path, joints)
         _no_duplicates(args, f"{where}: choice")
         return Distribution("choice", tuple(args)), _width(spec, args)
     if not isinstance(args, list) or len(args) != 2:
@@ -195,7 +199,7 @@ def _distribution(path: str, spec: ParamSpec, raw: object, where: str) -> tuple[
     low = [int(a) for a in los] if kind == "integers" else [float(a) for a in los]
     for label, bound in (("low", low), ("high", top)):
         try:
-            validate(spec, bound if array else bound[0], f"{node}.")
+            validate(spec, bound if array else bound[0], f"{node}.", joints=joints)
         except ConfigError as exc:
             drawn = " (the highest integer drawn: high - 1)" if kind == "integers" and label == "high" else ""
             raise CampaignError(f"{where}: {kind}: the {label} bound{drawn} is refused: {exc}") from None
@@ -293,12 +297,15 @@ class Campaign:
 
     A *point* is one (grid combination, sample): ``point = grid_index * samples + sample``, the
     grid in file order with its last parameter varying fastest. Row ids are ``r<point>-<controller>``,
-    stable for a given campaign, so a rerun skips what is done.
+    stable for a given campaign, so a rerun skips what is done. ``joints``: the base arm's joint
+    count (the paper arm's 2 unless told), which sizes results.csv's per-joint columns.
     """
 
     def __init__(self, base: Document, controllers: Sequence[str], grid: Sequence[tuple[str, Sequence[Any]]],
-                 random: RandomPart | None, source: Path | None = None, base_path: Path | None = None) -> None:
+                 random: RandomPart | None, source: Path | None = None, base_path: Path | None = None,
+                 joints: int = PAPER_JOINTS) -> None:
         self.base = base
+        self.joints = joints
         self.controllers = tuple(controllers)
         self.grid = tuple((p, tuple(v)) for p, v in grid)
         self.random = random
@@ -402,7 +409,7 @@ class Campaign:
         return {**self._identity(), "fingerprint": self.fingerprint,
                 "campaign_file": str(self.source) if self.source else None,
                 "base": str(self.base_path) if self.base_path else None,
-                "grid_points": self.grid_points, "samples": self.samples, "runs": self.runs,
+                "grid_points": self.grid_points, "samples": self.samples, "runs": self.runs, "joints": self.joints,
                 "run_ids": f"{self.run_id(0, self.controllers[0])} .. "
                            f"{self.run_id(self.points - 1, self.controllers[-1])}",
                 "varied": [{"parameter": v.path, "columns": v.columns(), "categorical": v.categorical}
@@ -410,7 +417,13 @@ class Campaign:
 
     @classmethod
     def from_resolved(cls, data: Mapping[str, Any], where: str = "campaign.json") -> Campaign:
-        """The campaign a campaign.json describes; refused if the draws or fingerprint no longer match."""
+        """The campaign a campaign.json describes; refused if the draws or fingerprint no longer match.
+
+        Without ``joints`` (a campaign.json written before it was kept) the arm is the paper's 2-joint one.
+        """
+        joints = data.get("joints", PAPER_JOINTS)
+        if not isinstance(joints, int) or isinstance(joints, bool) or joints < 1:
+            raise CampaignError(f"{where}: joints: {joints!r}; expected the base arm's joint count, an integer >= 1")
         try:
             if data.get("format") != FORMAT:
                 raise CampaignError(f"{where}: format {data.get('format')!r}; this ftc_arm reads format {FORMAT}")
@@ -421,7 +434,7 @@ class Campaign:
             campaign = cls(cast(Document, data["base_document"]), data["controllers"],
                            [(p, v) for p, v in data["grid"]], random,
                            Path(data["campaign_file"]) if data.get("campaign_file") else None,
-                           Path(data["base"]) if data.get("base") else None)
+                           Path(data["base"]) if data.get("base") else None, joints)
         except (KeyError, TypeError, ValueError, StopIteration) as exc:
             if isinstance(exc, CampaignError):
                 raise
@@ -453,6 +466,23 @@ def _resolve_base(raw: object, campaign_dir: Path) -> Path:
     raise CampaignError(f"base: {raw}: no such file (looked in {', '.join(str(p) for p in candidates)})")
 
 
+def _absolute_robot_paths(base: Document, folder: Path) -> Document:
+    """The base with each robot_description path made absolute (relative to the base file's folder).
+
+    Each run's document is built from the base and may be written out (``--emit-config``) or run
+    from another directory: a relative path would then name another file, or none.
+    """
+    out: Document = {}
+    for section, body in base.items():
+        params = dict(body.get(rosyaml.PARAMS_KEY) or {})
+        value = params.get("robot_description")
+        if isinstance(value, str) and value.strip() and not value.lstrip().startswith("<") \
+                and not Path(value).is_absolute():
+            params["robot_description"] = str((folder / value).resolve())
+        out[section] = {**body, rosyaml.PARAMS_KEY: params}
+    return out
+
+
 def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir: Path | None = None,
                           max_runs: int = DEFAULT_MAX_RUNS) -> Campaign:
     """Check a parsed campaign and build it; :class:`CampaignError` says what is refused."""
@@ -466,6 +496,11 @@ def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir:
     base_path = _resolve_base(raw["base"], here) if "base" in raw else default_config_path()
     try:
         base = cast(Document, rosyaml.load(base_path, what="base parameter file").document())
+    except ConfigError as exc:
+        raise CampaignError(f"base: {exc}") from None
+    base = _absolute_robot_paths(base, base_path.parent)
+    try:
+        joints = scenario_from_mapping(base, str(base_path), ros_typed=True).joints
     except ConfigError as exc:
         raise CampaignError(f"base: {exc}") from None
 
@@ -489,11 +524,11 @@ def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir:
         if not isinstance(values, list) or not values:
             raise CampaignError(f"grid: {path}: expected a non-empty list of values (got {values!r})")
         for value in values:
-            check_value(spec, value, f"grid: {path}: ", path)
+            check_value(spec, value, f"grid: {path}: ", path, joints)
         _no_duplicates(values, f"grid: {path}")
         grid.append((path, values))
 
-    random = _random_part(raw.get("random"), {p for p, _ in grid})
+    random = _random_part(raw.get("random"), {p for p, _ in grid}, joints)
     grid_points = math.prod(len(v) for _, v in grid)
     samples = random.samples if random is not None else 1
     runs = grid_points * samples * len(controllers)
@@ -501,12 +536,13 @@ def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir:
         raise CampaignError(f"{runs:,} runs ({grid_points:,} grid points x {samples:,} samples x "
                             f"{len(controllers)} controllers) are more than --max-runs {max_runs:,}; "
                             "shrink the campaign or raise --max-runs")
-    campaign = Campaign(base, controllers, grid, random, Path(source) if source != "<campaign>" else None, base_path)
+    campaign = Campaign(base, controllers, grid, random, Path(source) if source != "<campaign>" else None, base_path,
+                        joints)
     check_first_runs(campaign)
     return campaign
 
 
-def _random_part(raw: object, gridded: set[str]) -> RandomPart | None:
+def _random_part(raw: object, gridded: set[str], joints: int = PAPER_JOINTS) -> RandomPart | None:
     if raw is None:
         return None
     if not isinstance(raw, dict):
@@ -524,7 +560,7 @@ def _random_part(raw: object, gridded: set[str]) -> RandomPart | None:
         spec = spec_of(path, "random: ")
         if path in gridded:
             raise CampaignError(f"random: {path}: also in grid; vary a parameter in one of them")
-        dist, _ = _distribution(path, spec, body, f"random: {path}")
+        dist, _ = _distribution(path, spec, body, f"random: {path}", joints)
         parameters.append((path, dist))
     if not parameters:
         raise CampaignError("random: no parameter to draw; add node.param: {uniform: [lo, hi]} "

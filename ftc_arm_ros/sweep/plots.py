@@ -10,11 +10,15 @@ The only module of :mod:`ftc_arm_ros.sweep` that imports matplotlib; like
   [0.5, 0.7]) is an axis label, in the grid's order; a cell without a completed run is grey,
   marked with its diverged count.
 - ``distribution_<metric>.png`` for rmse_q, peak_q, alpha_settling_s and detection_delay_s (one
-  panel per joint): a box plot per controller of the completed runs that have the value.
+  panel per joint of the campaign's arm, titled with its number and URDF name: a row of them up
+  to three joints, a grid of three columns beyond): a box plot per controller of the completed
+  runs that have the value (a detector's metric: of those that had a detector; no
+  detection_delay_s figure when no run had one, e.g. a URDF arm's campaign).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,26 +31,34 @@ from matplotlib.colors import Colormap, LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.typing import RcKeyType
 
+from ..core.config import scenario_from_mapping
+from ..core.errors import ConfigError
 from .campaign import Campaign, grid_axes
-from .results import STATUS_COMPLETED, STATUS_DIVERGED, ControllerColumns
+from .results import (
+    DETECTION_METRICS,
+    LIST_METRICS,
+    STATUS_COMPLETED,
+    STATUS_DIVERGED,
+    ControllerColumns,
+    key_columns,
+)
 
 DPI = 130
 HEATMAP_METRICS = ("rmse_q", "peak_q", "ss_mae_q")
-DISTRIBUTION_METRICS: dict[str, tuple[str, ...]] = {
-    "rmse_q": ("rmse_q",),
-    "peak_q": ("peak_q",),
-    "alpha_settling_s": ("alpha_settling_s_1", "alpha_settling_s_2"),
-    "detection_delay_s": ("detection_delay_s_1", "detection_delay_s_2"),
-}
+DISTRIBUTION_METRICS = ("rmse_q", "peak_q", "alpha_settling_s", "detection_delay_s")
+"""The metrics with a distribution figure: a panel for a scalar, one per joint for a per-joint list."""
+PANEL_COLUMNS = 3
+"""Per-joint panels in a row at most: an arm of more joints gets a grid of rows of these."""
 LABELS = {
     "rmse_q": "RMSE(q) after t_f, rad",
     "peak_q": "Peak |e_q| after t_f, rad",
     "ss_mae_q": "SS MAE(q), rad",
-    "alpha_settling_s_1": "alpha_hat_1 settling time after t_f, s",
-    "alpha_settling_s_2": "alpha_hat_2 settling time after t_f, s",
-    "detection_delay_s_1": "actuator 1 fault detected after its onset, s",
-    "detection_delay_s_2": "actuator 2 fault detected after its onset, s",
 }
+JOINT_LABELS = {
+    "alpha_settling_s": "alpha_hat_{j} settling time after t_f, s",
+    "detection_delay_s": "actuator {j} fault detected after its onset, s",
+}
+"""The axis labels of a per-joint metric's panels, ``{j}`` the joint's number (from 1)."""
 ANNOTATE_CELLS = 144
 """Cells up to which each heat-map cell shows its value."""
 _RC: dict[RcKeyType, Any] = {"font.size": 9, "axes.titlesize": 10, "axes.titleweight": "bold",
@@ -78,15 +90,40 @@ def label(value: Any) -> str:
     return str(value)
 
 
+def column_label(key: str, j: int | None = None) -> str:
+    """The axis label of a metric (``j``: the joint's number, from 1, of a per-joint one)."""
+    if j is None:
+        return LABELS.get(key, key)
+    return JOINT_LABELS[key].format(j=j) if key in JOINT_LABELS else f"{key}_{j}"
+
+
+def joint_names(campaign: Campaign) -> tuple[str, ...] | None:
+    """The base arm's joint names (its URDF's, or the paper arm's), None if it no longer loads (a URDF moved)."""
+    try:
+        names = scenario_from_mapping(campaign.base, "base", ros_typed=True).joint_names
+    except ConfigError:
+        return None
+    return tuple(names) if len(names) == campaign.joints else None
+
+
+def _detected(campaign: Campaign, data: Mapping[str, ControllerColumns]) -> bool:
+    """Some completed run had a fault detector (a URDF arm's runs have none)."""
+    return any(bool(data[c].judged().any()) for c in campaign.controllers if c in data)
+
+
 def write_figures(campaign: Campaign, data: Mapping[str, ControllerColumns], out: Path) -> list[Path]:
     """Every figure the campaign's shape allows, into ``out``; returns their paths."""
     written: list[Path] = []
+    names = joint_names(campaign)
+    detected = _detected(campaign, data)
     with matplotlib.rc_context(_RC):
         if len(grid_axes(campaign)) == 2:
             for metric in HEATMAP_METRICS:
                 written.extend(_heatmaps(campaign, data, metric, out))
-        for name, columns in DISTRIBUTION_METRICS.items():
-            written.append(_distribution(campaign, data, name, columns, out))
+        for key in DISTRIBUTION_METRICS:
+            if key in DETECTION_METRICS and not detected:
+                continue
+            written.append(_distribution(campaign, data, key, names, out))
     return written
 
 
@@ -177,16 +214,29 @@ def _heatmaps(campaign: Campaign, data: Mapping[str, ControllerColumns], metric:
     return written
 
 
-def _distribution(campaign: Campaign, data: Mapping[str, ControllerColumns], name: str, columns: Sequence[str],
-                  out: Path) -> Path:
+def panel_grid(panels: int) -> tuple[int, int]:
+    """(rows, columns) of a figure's panels: one row up to :data:`PANEL_COLUMNS`, then rows of that many."""
+    columns = min(panels, PANEL_COLUMNS)
+    return math.ceil(panels / columns), columns
+
+
+def _distribution(campaign: Campaign, data: Mapping[str, ControllerColumns], key: str,
+                  names: Sequence[str] | None, out: Path) -> Path:
     controllers = [c for c in campaign.controllers if c in data]
-    fig = _figure(max(4.0, 1.2 * len(controllers) + 2.0) * len(columns), 4.0)
-    axes = fig.subplots(1, len(columns), squeeze=False)[0]
-    for ax, column in zip(axes, columns, strict=True):
+    joints = campaign.joints
+    columns = key_columns(key, joints)
+    per_joint = key in LIST_METRICS
+    rows, width = panel_grid(len(columns))
+    fig = _figure(max(4.0, 1.2 * len(controllers) + 2.0) * width, 4.0 * rows)
+    grid = fig.subplots(rows, width, squeeze=False)
+    axes = [ax for row in grid for ax in row]
+    for ax in axes[len(columns):]:
+        ax.remove()
+    for j, (ax, column) in enumerate(zip(axes, columns, strict=False), start=1):
         series, ticks = [], []
         for controller in controllers:
             cols = data[controller]
-            values = cols.values(column)
+            values = cols.statistic_values(column, joints)
             have = values[~np.isnan(values)]
             status = np.frombuffer(cols.status, dtype=np.int8)
             failed = int(np.count_nonzero(status == STATUS_DIVERGED))
@@ -203,7 +253,9 @@ def _distribution(campaign: Campaign, data: Mapping[str, ControllerColumns], nam
         flat = flat[flat > 0]
         if flat.size and flat.max() / flat.min() > 100:
             ax.set_yscale("log")
-        ax.set_ylabel(LABELS.get(column, column))
+        ax.set_ylabel(column_label(key, j if per_joint else None))
+        if per_joint:
+            ax.set_title(f"joint {j}: {names[j - 1]}" if names is not None else f"joint {j}")
         ax.grid(True, axis="y", alpha=0.3)
-    fig.suptitle(f"{name} per controller (whiskers: 5th-95th percentile)")
-    return _save(fig, out / f"distribution_{name}.png")
+    fig.suptitle(f"{key} per controller (whiskers: 5th-95th percentile)")
+    return _save(fig, out / f"distribution_{key}.png")

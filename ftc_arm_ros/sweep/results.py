@@ -2,6 +2,8 @@
 
 Cells: floats as Python's ``repr`` (they read back to the same float), integers as written,
 booleans ``true``/``false``, None (a settling time never reached, a diverged run's metrics) empty.
+Per-joint lists have one column per joint of the campaign's arm (:attr:`Campaign.joints`):
+``rmse_q_joint_1`` .. ``rmse_q_joint_<n>``; the paper's 2-joint arm gives ``_1``, ``_2``.
 """
 
 from __future__ import annotations
@@ -23,8 +25,9 @@ from typing import IO, Any
 
 import numpy as np
 
+from ..core.params import PAPER_JOINTS
 from .campaign import RUN_ID, Campaign
-from .errors import ResumeError
+from .errors import ResumeError, SweepError
 
 RESULTS_CSV = "results.csv"
 SUMMARY_JSON = "summary.json"
@@ -39,31 +42,46 @@ METRIC_KEYS = (*SCALAR_METRICS, *JOINT_METRICS, *TIME_METRICS, *ESTIMATION_METRI
 """The keys of ``core.simulation.result_report`` (but ``controller``, a column of its own), in its order,
 then those of ``core.simulation.detection_report``."""
 LIST_METRICS = frozenset((*JOINT_METRICS, *ESTIMATION_METRICS, "detection_delay_s"))
-"""Per-joint lists: two columns each, ``_1`` and ``_2``."""
+"""Per-joint lists: a column per joint, ``_1`` .. ``_<n>`` (:func:`key_columns`)."""
 FLAG_METRICS = frozenset(("false_alarm",))
 """Booleans (``true``/``false``): read back as 1.0 / 0.0, summarised as a rate, not as statistics."""
 DETECTION_TIMES = ("detected_at_s", "fault_onset_s")
 """Per joint, a :class:`~ftc_arm_ros.core.batch.BatchResult`'s detection and fault onset times (not
 report keys): what tells a missed fault (an onset, no detection) from an early detection."""
-JOINTS = 2
+DETECTED_FLAG = "false_alarm"
+"""The detection key every run with detection results has: a completed run without it had no
+fault detector (so far the detector is the paper arm's; a URDF arm's runs leave the detection
+cells blank), and is neither a miss nor a missing value of the detection statistics."""
 
 
-def metric_columns() -> list[str]:
-    """The metric columns of results.csv, per-joint lists as ``_1``, ``_2``."""
-    out: list[str] = []
-    for key in METRIC_KEYS:
-        out.extend([f"{key}_{j + 1}" for j in range(JOINTS)] if key in LIST_METRICS else [key])
-    return out
+def joint_columns(key: str, joints: int) -> list[str]:
+    """The columns of a per-joint list: ``key_1`` .. ``key_<joints>``."""
+    return [f"{key}_{j + 1}" for j in range(joints)]
 
 
-def detection_columns() -> list[str]:
-    """The detection-time columns of results.csv, after the metrics: ``detected_at_s_1`` .. ``fault_onset_s_2``."""
-    return [f"{key}_{j + 1}" for key in DETECTION_TIMES for j in range(JOINTS)]
+def key_columns(key: str, joints: int = PAPER_JOINTS) -> list[str]:
+    """The columns of one metric key: one for a scalar, :func:`joint_columns` for a per-joint list."""
+    return joint_columns(key, joints) if key in LIST_METRICS else [key]
 
 
-def summary_columns() -> list[str]:
+def metric_columns(joints: int = PAPER_JOINTS) -> list[str]:
+    """The metric columns of results.csv for an arm of ``joints`` (the paper arm's 2 by default)."""
+    return [c for key in METRIC_KEYS for c in key_columns(key, joints)]
+
+
+def detection_columns(joints: int = PAPER_JOINTS) -> list[str]:
+    """The detection-time columns of results.csv, after the metrics: ``detected_at_s_1`` .. ``fault_onset_s_<n>``."""
+    return [c for key in DETECTION_TIMES for c in joint_columns(key, joints)]
+
+
+def summary_columns(joints: int = PAPER_JOINTS) -> list[str]:
     """The metric columns summary.json gives statistics of: every one but the flags."""
-    return [c for c in metric_columns() if c not in FLAG_METRICS]
+    return [c for c in metric_columns(joints) if c not in FLAG_METRICS]
+
+
+def detection_metric_columns(joints: int = PAPER_JOINTS) -> frozenset[str]:
+    """The metric columns a fault detector gives: their statistics are over the runs that had one."""
+    return frozenset(c for key in DETECTION_METRICS for c in key_columns(key, joints))
 
 
 TAIL_COLUMNS = ("diverged", "stopped_at_s", "reason")
@@ -72,7 +90,7 @@ TAIL_COLUMNS = ("diverged", "stopped_at_s", "reason")
 def header(campaign: Campaign) -> list[str]:
     """results.csv's columns: run_id, controller, the varied parameters, the metrics, detection times, the outcome."""
     return ["run_id", "controller", *(c for v in campaign.varied for c in v.columns()),
-            *metric_columns(), *detection_columns(), *TAIL_COLUMNS]
+            *metric_columns(campaign.joints), *detection_columns(campaign.joints), *TAIL_COLUMNS]
 
 
 def cell(value: Any) -> str:
@@ -94,22 +112,35 @@ def value_cells(value: Any, width: int) -> list[str]:
     return [cell(items[i]) if i < len(items) else "" for i in range(width)]
 
 
-def metric_cells(report: Mapping[str, Any] | None) -> list[str]:
-    """The metric cells of a report (all blank without one); keys beyond METRIC_KEYS are not written."""
+def joint_cells(key: str, value: Any, joints: int) -> list[str]:
+    """A per-joint list's cells (all blank for None); :class:`SweepError` if it has not one value per joint."""
+    if value is None:
+        return [""] * joints
+    if not isinstance(value, (list, tuple)) or len(value) != joints:
+        size = f"{len(value)} values" if isinstance(value, (list, tuple)) else f"{type(value).__name__} {value!r}"
+        raise SweepError(f"the engine's {key} has {size}; the campaign's arm has {joints} joints (one value each)")
+    return [cell(v) for v in value]
+
+
+def metric_cells(report: Mapping[str, Any] | None, joints: int) -> list[str]:
+    """The metric cells of a report (all blank without one); keys beyond METRIC_KEYS are not written.
+
+    A key the report does not have is blank (a URDF arm's run has no detection keys).
+    """
     out: list[str] = []
     for key in METRIC_KEYS:
         value = None if report is None else report.get(key)
         if key in LIST_METRICS:
-            out.extend(value_cells(value, JOINTS))
+            out.extend(joint_cells(key, value, joints))
         else:
             out.append(cell(value))
     return out
 
 
-def detection_cells(detected_at_s: Sequence[float | None] | None, fault_onset_s: Sequence[float | None] | None
-                    ) -> list[str]:
+def detection_cells(detected_at_s: Sequence[float | None] | None, fault_onset_s: Sequence[float | None] | None,
+                    joints: int) -> list[str]:
     """The cells of :func:`detection_columns` (blank where the engine gave none)."""
-    return [*value_cells(detected_at_s, JOINTS), *value_cells(fault_onset_s, JOINTS)]
+    return [*joint_cells("detected_at_s", detected_at_s, joints), *joint_cells("fault_onset_s", fault_onset_s, joints)]
 
 
 def _number(text: str) -> float:
@@ -228,15 +259,37 @@ class ControllerColumns:
         keep = np.frombuffer(self.status, dtype=np.int8) == STATUS_COMPLETED
         return np.asarray(data[keep], dtype=np.float64)
 
+    def judged(self) -> np.ndarray[Any, np.dtype[np.bool_]]:
+        """Over the completed runs: those with detection results (see :data:`DETECTED_FLAG`)."""
+        return np.asarray(~np.isnan(self.values(DETECTED_FLAG)), dtype=np.bool_)
 
-def read_results(path: Path) -> dict[str, ControllerColumns]:
-    """results.csv back, per controller (in the campaign's order of first appearance), streamed."""
-    columns = [*metric_columns(), *detection_columns()]
+    def detection_values(self, column: str) -> np.ndarray[Any, np.dtype[np.float64]]:
+        """A column over the completed runs with detection results (a run without a detector is left out)."""
+        return np.asarray(self.values(column)[self.judged()], dtype=np.float64)
+
+    def statistic_values(self, column: str, joints: int) -> np.ndarray[Any, np.dtype[np.float64]]:
+        """A metric's values as summary.json's statistics take them (``missing`` counts their NaNs).
+
+        :meth:`detection_values` for a detector's metric (:func:`detection_metric_columns`), else :meth:`values`.
+        """
+        return self.detection_values(column) if column in detection_metric_columns(joints) else self.values(column)
+
+
+def read_results(path: Path, joints: int) -> dict[str, ControllerColumns]:
+    """results.csv of a campaign on an arm of ``joints`` back, per controller (in order of first appearance), streamed.
+
+    A header without the campaign's columns is a :class:`ResumeError` naming the first missing one.
+    """
+    columns = [*metric_columns(joints), *detection_columns(joints)]
     out: dict[str, ControllerColumns] = {}
     with path.open(newline="", encoding="utf-8") as f:
         reader = csv.reader(f)
         head = next(reader, None) or []
         at = {name: i for i, name in enumerate(head)}
+        lacking = [c for c in (*columns, "diverged", "reason") if c not in at]
+        if lacking:
+            raise ResumeError(f"{path}: no column {lacking[0]!r}; not the results.csv of a campaign on an arm of "
+                              f"{joints} joints")
         index = [at[c] for c in columns]
         i_div, i_reason = at["diverged"], at["reason"]
         for row in _complete_rows(reader, len(head)):
@@ -275,28 +328,30 @@ def _rate(count: int, of: int) -> float | None:
     return count / of if of else None
 
 
-def detection_summary(cols: ControllerColumns) -> dict[str, Any]:
+def detection_summary(cols: ControllerColumns, joints: int) -> dict[str, Any]:
     """summary.json's ``detection`` of one controller, over its completed runs that have detection results.
 
-    ``false_alarm_rate``: the share of those runs with a false alarm. An actuator is *faulted* when
-    its fault onset lies within the run; ``missed_rate``: the share of faulted actuators never
-    detected (all joints; ``missed_rate_joint`` per joint). ``detection_delay_s``: per joint, the
-    median, p95 and worst delay of the detections that came after the onset (as in ``metrics``).
+    ``runs``: how many (0 when none had a fault detector, e.g. a URDF arm's: then every rate is
+    None and nothing counts as missed). ``false_alarm_rate``: the share of those runs with a false
+    alarm. An actuator is *faulted* when its fault onset lies within the run; ``missed_rate``: the
+    share of faulted actuators never detected (all joints; ``missed_rate_joint`` per joint).
+    ``detection_delay_s``: per joint, the median, p95 and worst delay of the detections that came
+    after the onset (as in ``metrics``). Per-joint lists have ``joints`` entries.
     """
-    flag = cols.values("false_alarm")
-    judged = ~np.isnan(flag)
-    runs = int(np.count_nonzero(judged))
-    false_alarms = int(np.count_nonzero(flag[judged] == 1.0))
+    flag = cols.detection_values(DETECTED_FLAG)
+    runs = int(flag.size)
+    false_alarms = int(np.count_nonzero(flag == 1.0))
     faulted, missed = [], []
-    for j in range(1, JOINTS + 1):
-        onset = ~np.isnan(cols.values(f"fault_onset_s_{j}")) & judged
+    for onset_column, detected_column in zip(joint_columns("fault_onset_s", joints),
+                                             joint_columns("detected_at_s", joints), strict=True):
+        onset = ~np.isnan(cols.detection_values(onset_column))
         faulted.append(int(np.count_nonzero(onset)))
-        missed.append(int(np.count_nonzero(onset & np.isnan(cols.values(f"detected_at_s_{j}")))))
+        missed.append(int(np.count_nonzero(onset & np.isnan(cols.detection_values(detected_column)))))
     return {
         "runs": runs, "false_alarms": false_alarms, "false_alarm_rate": _rate(false_alarms, runs),
         "faulted": faulted, "missed": missed, "missed_rate": _rate(sum(missed), sum(faulted)),
         "missed_rate_joint": [_rate(m, f) for m, f in zip(missed, faulted, strict=True)],
-        "detection_delay_s": [_stats(cols.values(f"detection_delay_s_{j}")) for j in range(1, JOINTS + 1)],
+        "detection_delay_s": [_stats(cols.detection_values(c)) for c in joint_columns("detection_delay_s", joints)],
     }
 
 
@@ -308,9 +363,12 @@ def summary(campaign: Campaign, data: Mapping[str, ControllerColumns]) -> dict[s
 
     Statistics are over the completed runs that have the value; ``missing`` counts completed runs
     without it (a settling time never reached, a relative error of a stuck joint, a fault never
-    detected). ``failure_rate`` = diverged / (runs - refused): of the runs that ran, those that
-    diverged. ``detection``: the detector's false-alarm and missed rates (:func:`detection_summary`).
+    detected); a detector's metrics are over the completed runs that had a detector
+    (:meth:`ControllerColumns.statistic_values`). ``failure_rate`` = diverged / (runs - refused):
+    of the runs that ran, those that diverged. ``detection``: the detector's false-alarm and
+    missed rates (:func:`detection_summary`). Per-joint entries: one per joint of the campaign's arm.
     """
+    joints = campaign.joints
     per: dict[str, Any] = {}
     for controller in campaign.controllers:
         cols = data.get(controller)
@@ -326,8 +384,8 @@ def summary(campaign: Campaign, data: Mapping[str, ControllerColumns]) -> dict[s
         per[controller] = {
             "runs": runs, "completed": runs - diverged - refused, "diverged": diverged, "refused": refused,
             "failure_rate": diverged / ran if ran else None,
-            "metrics": {c: _stats(cols.values(c)) for c in summary_columns()},
-            "detection": detection_summary(cols),
+            "metrics": {c: _stats(cols.statistic_values(c, joints)) for c in summary_columns(joints)},
+            "detection": detection_summary(cols, joints),
         }
     done = sum(v["runs"] for v in per.values())
     return {"fingerprint": campaign.fingerprint, "runs": campaign.runs, "done": done,

@@ -90,6 +90,8 @@ class BatchTask:
     """Each varied parameter and its CSV width (see :class:`~.campaign.Varied`)."""
     runs: tuple[tuple[str, dict[str, Any]], ...]
     """(run id, varied values) of each run."""
+    joints: int
+    """The campaign's arm's joint count (:attr:`~.campaign.Campaign.joints`): the per-joint columns."""
 
 
 def _one_line(text: str) -> str:
@@ -99,7 +101,9 @@ def _one_line(text: str) -> str:
 def run_batch(task: BatchTask, engine: Engine) -> list[list[str]]:
     """Build the batch's scenarios, run the engine on those the config accepts, return the CSV rows.
 
-    A run the config refuses is a row with ``diverged`` false and reason ``refused: <why>``.
+    A run the config refuses is a row with ``diverged`` false and reason ``refused: <why>``. The
+    per-joint cells are ``task.joints`` wide (the config refuses a run's arm of another joint
+    count: its per-joint lists are the base's).
     """
     rows: list[list[str] | None] = [None] * len(task.runs)
     scenarios: list[Scenario] = []
@@ -109,10 +113,12 @@ def run_batch(task: BatchTask, engine: Engine) -> list[list[str]]:
         run_id, values = task.runs[i]
         cells = [c for path, width in task.layout for c in value_cells(values[path], width)]
         if result is None:
-            outcome = [*metric_cells(None), *detection_cells(None, None), cell(False), cell(None)]
+            outcome = [*metric_cells(None, task.joints), *detection_cells(None, None, task.joints), cell(False),
+                       cell(None)]
         else:
             stopped = None if result.stopped_at_s is None else float(result.stopped_at_s)
-            outcome = [*metric_cells(result.report), *detection_cells(result.detected_at_s, result.fault_onset_s),
+            outcome = [*metric_cells(result.report, task.joints),
+                       *detection_cells(result.detected_at_s, result.fault_onset_s, task.joints),
                        cell(bool(result.diverged)), cell(stopped)]
         return [run_id, task.controller, *cells, *outcome, _one_line(reason)]
 
@@ -166,7 +172,7 @@ def tasks(campaign: Campaign, done: set[str], batch_size: int = BATCH_SIZE) -> I
     for controller, runs in plan(campaign, batch_size):
         todo = tuple(r for r in runs if r[0] not in done)
         if todo:
-            yield BatchTask(controller, campaign.base, layout, todo)
+            yield BatchTask(controller, campaign.base, layout, todo, campaign.joints)
 
 
 class Progress:
@@ -292,7 +298,7 @@ def run_sweep(campaign: Campaign, out: str | Path, *, engine: Engine | None = No
         done = len(results.done)
     finally:
         results.close()
-    data = read_results(folder / RESULTS_CSV)
+    data = read_results(folder / RESULTS_CSV, campaign.joints)
     content = summary(campaign, data)
     write_json(folder / SUMMARY_JSON, content)
     figures: list[Path] = []

@@ -1,0 +1,105 @@
+"""AnalyticArm over a batch against the scalar ArmModel it vectorises: lane i is ArmModel(params[i]) bit for bit.
+
+The truth here is the scalar model (test_arm.py checks it against the Christoffel symbols, energy
+and the paper's equations); the batch must give its floats exactly, not merely close ones.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ftc_arm_ros.core.arm import ArmModel, ArmParams
+from ftc_arm_ros.core.arms import AnalyticArm, Arm, analytic_arm, rk4_step
+from ftc_arm_ros.core.errors import ConfigError
+
+pytestmark = pytest.mark.unit
+
+B = 64
+
+
+def random_params(rng: np.random.Generator, size: int) -> list[ArmParams]:
+    """Each lane its own arm, the two Coriolis forms alternating."""
+    return [ArmParams(m1=float(rng.uniform(0.3, 3.0)), m2=float(rng.uniform(0.2, 2.0)),
+                      l1=float(rng.uniform(0.2, 1.0)), l2=float(rng.uniform(0.1, 0.8)),
+                      g=float(rng.uniform(0.0, 12.0)), coriolis="paper" if i % 2 else "consistent")
+            for i in range(size)]
+
+
+def random_states(rng: np.random.Generator, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (rng.uniform(-math.pi, math.pi, (size, 2)), rng.uniform(-5.0, 5.0, (size, 2)),
+            rng.uniform(-20.0, 20.0, (size, 2)))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_lane_is_the_scalar_model_exactly(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    params = random_params(rng, B)
+    arm = AnalyticArm(params)
+    q, v, tau = random_states(rng, B)
+    m, bias = arm.terms(q, v)
+    mass, bias_alone, gravity, acc = arm.mass_matrix(q), arm.bias(q, v), arm.gravity(q), arm.acceleration(q, v, tau)
+    for i, p in enumerate(params):
+        model = ArmModel(p)
+        q1, q2, v1, v2 = float(q[i, 0]), float(q[i, 1]), float(v[i, 0]), float(v[i, 1])
+        m11, m12, m22, cq1, cq2, g1, g2 = model.terms(q1, q2, v1, v2)
+        # .tolist() gives Python floats: == is exact equality, lane by lane
+        assert m[i].tolist() == [[m11, m12], [m12, m22]], f"lane {i}"
+        assert mass[i].tolist() == [[m11, m12], [m12, m22]], f"lane {i}"
+        assert bias[i].tolist() == [cq1 + g1, cq2 + g2], f"lane {i}"
+        assert bias_alone[i].tolist() == [cq1 + g1, cq2 + g2], f"lane {i}"
+        assert gravity[i].tolist() == [g1, g2], f"lane {i}"
+        assert acc[i].tolist() == list(model.acceleration(q1, q2, v1, v2, float(tau[i, 0]), float(tau[i, 1]))), \
+            f"lane {i}"
+
+
+@pytest.mark.parametrize("dt", [1e-3, 0.005])
+def test_rk4_step_repeats_the_scalar_steps_exactly(dt: float) -> None:
+    rng = np.random.default_rng(11)
+    params = random_params(rng, B)
+    arm = AnalyticArm(params)
+    q, v, tau = random_states(rng, B)
+    tau *= 0.1  # 2 N m at most: no light lane is flung to a non-finite state (NaN != NaN)
+    models = [ArmModel(p) for p in params]
+    states = [(float(q[i, 0]), float(q[i, 1]), float(v[i, 0]), float(v[i, 1])) for i in range(B)]
+    for _ in range(200):  # 200 steps: any difference in grouping would show and grow
+        q, v = rk4_step(arm, q, v, tau, dt)
+        states = [m.rk4_step(x, float(tau[i, 0]), float(tau[i, 1]), dt)
+                  for i, (m, x) in enumerate(zip(models, states, strict=True))]
+    assert np.isfinite(q).all() and np.isfinite(v).all()
+    for i, x in enumerate(states):
+        assert [*q[i].tolist(), *v[i].tolist()] == list(x), f"lane {i}"
+
+
+def test_the_coriolis_form_is_per_lane() -> None:
+    # "paper" prints h = m2 l1 l2 sin q2, twice the consistent form's: C qdot doubles, M and G do not move
+    q, v = np.array([[0.3, 1.1], [0.3, 1.1]]), np.array([[0.7, -1.9], [0.7, -1.9]])
+    arm = AnalyticArm([ArmParams(coriolis="consistent"), ArmParams(coriolis="paper")])
+    m, bias = arm.terms(q, v)
+    c = bias - arm.gravity(q)
+    assert np.array_equal(m[0], m[1])
+    np.testing.assert_allclose(c[1], 2.0 * c[0], rtol=1e-12)
+
+
+def test_it_is_an_arm_of_two_joints_and_b_lanes() -> None:
+    arm = AnalyticArm([ArmParams()] * 3)
+    assert isinstance(arm, Arm)
+    assert (arm.n, arm.size, arm.joint_names) == (2, 3, ("joint1", "joint2"))
+    assert arm.mass_matrix(np.zeros((3, 2))).shape == (3, 2, 2)
+    assert analytic_arm(ArmParams()).size == 1
+    assert analytic_arm([ArmParams(), ArmParams(m1=2.0)]).params == (ArmParams(), ArmParams(m1=2.0))
+    assert AnalyticArm([ArmParams()]) == AnalyticArm((ArmParams(),))  # equal by their parameters
+
+
+def test_bad_shapes_and_lanes_are_refused_by_name() -> None:
+    arm = AnalyticArm([ArmParams()] * 3)
+    with pytest.raises(ValueError, match=r"^q must have shape \(3, 2\) \(lanes, joints\), got \(2, 2\)$"):
+        arm.mass_matrix(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"^tau must have shape \(3, 2\)"):
+        rk4_step(arm, np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(2), 1e-3)
+    with pytest.raises(ConfigError, match=r"^params: .*at least one lane"):
+        AnalyticArm([])
+    with pytest.raises(TypeError, match=r"^params\[1\] must be an ArmParams, got dict$"):
+        AnalyticArm([ArmParams(), {"m1": 1.0}])  # type: ignore[list-item]
