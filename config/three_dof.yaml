@@ -61,6 +61,20 @@
     alpha_fault: [0.5, 0.7, 1.0]
     fault_time: 4.0
 
+# The fault detector (docs/detection.md) on this arm, against the nominal URDF model
+# (learning_time 0). Learning fits the URDF's base parameters (pinocchio's joint torque
+# regressor: 15 for the 3-DoF arm, 43 for the Panda); over 2 s of this motion that fit drifts
+# on weakly excited joints (Panda joint 7: a residual of 0.26 N m against commands below
+# 0.05 N m), so it is off here (docs/arms.md). The floor is twice the unmodelled disturbance's
+# amplitude (0.05 N m on every joint), which the small wrist joints see at its full size.
+/**/fault_detector:
+  ros__parameters:
+    alpha_threshold: 0.85
+    residual_floor: 0.1              # N m
+    hold_time: 0.03                  # s
+    learning_time: 0.0               # s: the nominal URDF model (see above)
+    filter_bandwidth: 50.0           # rad/s
+
 /**/bag_recorder:
   ros__parameters:
     output: bag

@@ -1,4 +1,4 @@
-"""ftc_arm sweep on arms of n joints: a column per joint, summaries and figures per joint, no detector on a URDF arm.
+"""ftc_arm sweep on arms of n joints: a column per joint, summaries and figures per joint, a detector per actuator.
 
 The 3-joint campaign runs config/three_dof.yaml (short: 0.5 s, the fault at 0.2 s) through the
 batch engine; its rows are checked against the engine run on scenarios loaded from a text-edited
@@ -132,18 +132,21 @@ def test_the_rows_equal_the_batch_engine_on_the_same_scenario(swept: tuple[Campa
         for key, value in truth.report.items():
             if key in ("controller", "exec_time_s"):  # a column of its own; a wall time
                 continue
-            if isinstance(value, list):
+            if isinstance(value, bool):
+                assert row[key] == ("true" if value else "false"), (row["run_id"], key)
+            elif isinstance(value, list):
                 assert len(value) == 3, key
                 assert [number(row[f"{key}_{j}"]) for j in (1, 2, 3)] == [cell_of(v) for v in value], (row["run_id"],
                                                                                                     key)
             else:
                 assert number(row[key]) == cell_of(value), (row["run_id"], key)
             compared += 1
-        assert compared >= 11  # 4 scalars, 4 per-joint tracking lists, 3 estimation lists
-        # a URDF arm has no fault detector (yet): no detection keys, blank detection cells
-        assert "false_alarm" not in truth.report and truth.detected_at_s is None
-        assert all(row[c] == "" for c in row if c.startswith(("detection_delay_s", "detected_at_s", "fault_onset_s",
-                                                                "false_alarm")))
+        assert compared >= 13  # 4 scalars, 4 per-joint tracking lists, 3 estimation lists, 2 detection keys
+        # the detector's times per actuator (a URDF arm's detector fits its base parameters)
+        assert truth.detected_at_s is not None and truth.fault_onset_s is not None
+        assert [number(row[f"detected_at_s_{j}"]) for j in (1, 2, 3)] == truth.detected_at_s
+        assert [number(row[f"fault_onset_s_{j}"]) for j in (1, 2, 3)] == truth.fault_onset_s
+        assert [number(row[f"fault_onset_s_{j}"]) is not None for j in (1, 2, 3)] == [a != 1.0 for a in ALPHAS[point]]
 
 
 def test_a_report_with_another_joint_count_is_refused_not_cut(tmp_path: Path) -> None:
@@ -191,7 +194,7 @@ def test_a_two_joint_campaign_keeps_its_columns(tmp_path: Path) -> None:
 # --- summary.json ------------------------------------------------------------------------------------
 
 
-def test_the_summary_has_three_entries_per_joint_and_no_detector(swept: tuple[Campaign, SweepResult]) -> None:
+def test_the_summary_has_three_entries_per_joint(swept: tuple[Campaign, SweepResult]) -> None:
     _, result = swept
     summary = json.loads((result.out / "summary.json").read_text())
     assert summary == json.loads(json.dumps(result.summary)) and summary["complete"] and summary["done"] == 4
@@ -207,15 +210,11 @@ def test_the_summary_has_three_entries_per_joint_and_no_detector(swept: tuple[Ca
             values = np.array([float(r[column]) for r in mine])
             assert metrics[column] == {"median": float(np.median(values)), "p95": float(np.percentile(values, 95)),
                                        "worst": float(np.max(values)), "n": 2, "missing": 0}, column
-        # no detector on a URDF arm: nothing judged, nothing missed, no rate; not a crash
+        # each run's detector judged it: the faulted actuators per joint are those the grid faults
         detection = stats["detection"]
-        assert (detection["runs"], detection["false_alarms"], detection["false_alarm_rate"],
-                detection["missed_rate"]) == (0, 0, None, None)
-        assert detection["faulted"] == detection["missed"] == [0, 0, 0]
-        assert detection["missed_rate_joint"] == [None, None, None]
-        none = {"median": None, "p95": None, "worst": None, "n": 0, "missing": 0}
-        assert detection["detection_delay_s"] == [none] * 3
-        assert [metrics[f"detection_delay_s_{j}"] for j in (1, 2, 3)] == [none] * 3
+        assert detection["runs"] == 2
+        assert detection["faulted"] == [sum(a[j] != 1.0 for a in ALPHAS) for j in range(3)]
+        assert len(detection["missed_rate_joint"]) == len(detection["detection_delay_s"]) == 3
         assert "false_alarm" not in metrics
 
 
@@ -232,8 +231,9 @@ def png_size(path: Path) -> tuple[int, int]:
 def test_the_figures_have_a_panel_per_joint(swept: tuple[Campaign, SweepResult]) -> None:
     campaign, result = swept
     names = {p.name for p in result.figures}
-    assert names == {"distribution_rmse_q.png", "distribution_peak_q.png", "distribution_alpha_settling_s.png"}
-    assert all(p.is_file() and p.stat().st_size > 1000 for p in result.figures)  # no detector: no delay figure
+    assert names == {"distribution_rmse_q.png", "distribution_peak_q.png", "distribution_alpha_settling_s.png",
+                     "distribution_detection_delay_s.png"}
+    assert all(p.is_file() and p.stat().st_size > 1000 for p in result.figures)
     one = png_size(result.out / "distribution_rmse_q.png")
     per_joint = png_size(result.out / "distribution_alpha_settling_s.png")
     assert per_joint == (3 * one[0], one[1])  # three panels in a row, each as wide as the scalar's one
@@ -289,11 +289,11 @@ def test_a_rerun_of_a_three_joint_campaign_resumes(swept: tuple[Campaign, SweepR
 # --- tools/detection_table.py --------------------------------------------------------------------
 
 
-def test_the_detection_table_refuses_a_sweep_without_a_detector(swept: tuple[Campaign, SweepResult]) -> None:
+def test_the_detection_table_of_a_three_joint_sweep_has_three_actuators(swept: tuple[Campaign, SweepResult]) -> None:
     _, result = swept
-    with pytest.raises(SystemExit, match=r"^detection_table.py: .*has no detection results \(the fault detector "
-                                         r"runs on the paper arm only"):
-        detection_table.table(result.out)
+    lines = detection_table.table(result.out).splitlines()
+    assert "missed (act. 1 / 2 / 3)" in lines[0] and "delay act. 3, ms" in lines[0]
+    assert len(lines) == 2 + len(CONTROLLERS)
 
 
 def test_the_detection_table_has_a_column_per_actuator(tmp_path: Path) -> None:

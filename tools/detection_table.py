@@ -45,8 +45,8 @@ def rows(folder: Path) -> tuple[int, list[dict[str, str]]]:
         done = [r for r in reader if r["diverged"] == "false" and not r["reason"]]
     judged = [r for r in done if r["false_alarm"]]
     if done and not judged:
-        raise SystemExit(f"detection_table.py: {folder}/results.csv has no detection results (the fault detector "
-                         "runs on the paper arm only; a URDF arm's runs leave the detection columns blank)")
+        raise SystemExit(f"detection_table.py: {folder}/results.csv has no detection results (its runs' "
+                         "detection columns are blank: written by an engine without the fault detector)")
     return n, judged
 
 

@@ -24,9 +24,9 @@ so the states are the scalar ones bit for bit; only the means (RMSE, MAE) move i
 summed segment by segment rather than in numpy's order.
 
 Any arm. Runs are grouped by (dt, number of steps, arm): the paper's arm, or a URDF arm's
-joints. A URDF arm's run has the same report keys, per joint for its n joints. The fault
-detector's torque balance is the paper arm's five base parameters (core/detector.py): a URDF
-arm's runs have no detection keys (and ``detected_at_s`` None) until it takes a URDF regressor.
+joints. A URDF arm's run has the same report keys, per joint for its n joints; its detector
+fits the arm's base parameters from pinocchio's joint torque regressor
+(:class:`~ftc_arm_ros.core.urdf.BaseRegressor`) instead of the paper arm's five.
 
 Fault detection. Each group runs :class:`~ftc_arm_ros.core.detector.FaultDetector` over its B
 runs inside the step loop, one detector per distinct ``scenario.detector.params`` (usually one),
@@ -90,7 +90,7 @@ from .laws import LAWS, BatchLaw, Sample, no_limit, rows
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
 from .params import CONTROLLER_NAMES
 from .types import FloatArray
-from .urdf import UrdfArm
+from .urdf import BaseRegressor, UrdfArm
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
@@ -480,28 +480,26 @@ class _Detection:
     """The runs' fault detectors, stepped with the batch, and each run's fault onset on its samples.
 
     One :class:`~ftc_arm_ros.core.detector.FaultDetector` per distinct ``scenario.detector.params``
-    (one for the whole group in the usual case), each over its runs' nominal arms: the detector
-    is elementwise over its batch axis, so a run's lane computes the floats of a detector of
-    that run alone, which is what ``detect_trace`` runs on the scalar trace. The detector knows
-    the paper arm's torque balance only: for a URDF arm ``enabled`` is False and the runs have
-    no detection keys.
+    (one for the whole group in the usual case), each over its runs' nominal arms (the paper's
+    models, or a URDF arm's base-parameter regressor): the detector is elementwise over its
+    batch axis, so a run's lane computes the floats of a detector of that run alone, which is
+    what ``detect_trace`` runs on the scalar trace.
     """
 
     def __init__(self, scenarios: Sequence[Scenario], dt: float, n: int) -> None:
         self.size = len(scenarios)
         self.n = n
-        self.enabled = all(s.plant.robot is None and s.detector.robot is None for s in scenarios)
         lanes: dict[DetectorParams, list[int]] = {}
         for i, s in enumerate(scenarios):
             lanes.setdefault(s.detector.params, []).append(i)
-        self.parts: list[tuple[FaultDetector, IntArray | None]] = [] if not self.enabled else [
-            (FaultDetector([ArmModel(scenarios[i].detector.arm) for i in runs], params, dt),
+        self.parts: list[tuple[FaultDetector, IntArray | None]] = [
+            (FaultDetector(_nominal([scenarios[i] for i in runs]), params, dt),
              None if len(runs) == self.size else np.array(runs, dtype=np.int64))
             for params, runs in lanes.items()
         ]
         self.onset_ns = np.full((self.size, n), -1, dtype=np.int64)
         """Per run and actuator, the first sample time (ns) the timeline makes it unhealthy; -1: not yet."""
-        self._pending = np.array([s.fault.fault_time_ns >= 0 for s in scenarios], dtype=bool) & self.enabled
+        self._pending = np.array([s.fault.fault_time_ns >= 0 for s in scenarios], dtype=bool)
         """Runs with a fault whose onsets are not all found yet."""
 
     def update(self, t_ns: int, y: FloatArray, u_prev: FloatArray | None) -> None:
@@ -547,6 +545,14 @@ class _Detection:
         samples = sorted({t for t in self.onset_ns[i].tolist() if t >= 0})
         score = detection_metrics(detected, timeline, samples)
         return score.report_keys(), detected, score.onset_s
+
+
+def _nominal(scenarios: Sequence[Scenario]) -> list[ArmModel] | BaseRegressor:
+    """The detectors' nominal arms: the paper's models, or a URDF arm's base-parameter regressor."""
+    robots = [s.detector.robot for s in scenarios]
+    if all(r is None for r in robots):
+        return [ArmModel(s.detector.arm) for s in scenarios]
+    return BaseRegressor([r for r in robots if r is not None])
 
 
 # --- the batch loop --------------------------------------------------------------------------
@@ -667,8 +673,6 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
             results.append(BatchResult(controller, None, True, s.at, s.reason, s.unsafe))
         elif metrics.post_error[i]:
             results.append(BatchResult(controller, None, False, None, metrics.post_error[i]))
-        elif not detection.enabled:
-            results.append(BatchResult(controller, metrics.report(i, controller), False, None))
         else:
             keys, detected, onset = detection.scored(i, scenarios[i].fault, detected_ns[i])
             results.append(BatchResult(controller, {**metrics.report(i, controller), **keys}, False, None,

@@ -45,6 +45,13 @@ Each joint's test uses only that joint's command and torque balance, which is wh
 faulted actuator: a fault on actuator 1 changes the motion of both joints, but the torque the
 learnt model sees at joint 2 still equals the command of joint 2.
 
+Any arm. The torque balance is a :class:`TorqueRegressor`: the paper arm's five base
+parameters above (:class:`PaperRegressor`, what a list of ``ArmModel`` gives), or a URDF
+arm's base parameters through pinocchio's joint torque regressor
+(:class:`~ftc_arm_ros.core.urdf.BaseRegressor`: 6 for paper_2dof.urdf, 15 for the 3-DoF arm,
+43 for the Panda). The rule above is the same for n joints and P parameters; the ridge's
+rho_i = prior_weight trace(A_i) / P.
+
 One implementation serves a single run and a ROS node (B = 1) and the batch engine (B = 1000);
 every operation is elementwise over the batch, so run b of a batch computes the same floats as a
 detector of that run alone.
@@ -56,7 +63,7 @@ import math
 import operator
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -110,6 +117,51 @@ def regressor(q: FloatArray, qdot: FloatArray, acc: FloatArray, kc: FloatArray) 
     return y
 
 
+class TorqueRegressor(Protocol):
+    """tau = Y(q, qdot, qddot) theta for B lanes: what the detector fits and tests."""
+
+    @property
+    def n(self) -> int:
+        """Joints (actuators)."""
+        ...
+
+    @property
+    def size(self) -> int:
+        """Lanes B."""
+        ...
+
+    @property
+    def parameters(self) -> int:
+        """P, the length of theta."""
+        ...
+
+    @property
+    def theta_nom(self) -> FloatArray:
+        """(B, P): each lane's nominal parameters, which the ridge pulls toward."""
+        ...
+
+    def __call__(self, q: FloatArray, qdot: FloatArray, qddot: FloatArray) -> FloatArray:
+        """Y of every lane, (B, n, P)."""
+        ...
+
+
+class PaperRegressor:
+    """The paper arm's :func:`regressor` and base parameters of B nominal models."""
+
+    n = 2
+    parameters = N_PARAMS
+
+    def __init__(self, nominal: Sequence[ArmModel]) -> None:
+        base = [base_parameters(m) for m in nominal]
+        self.theta_nom: FloatArray = np.array([t for t, _ in base], dtype=float)
+        self.kc: FloatArray = np.array([k for _, k in base], dtype=float)
+        self.size = len(nominal)
+
+    def __call__(self, q: FloatArray, qdot: FloatArray, qddot: FloatArray) -> FloatArray:
+        """Y (B, 2, 5)."""
+        return regressor(q, qdot, qddot, self.kc)
+
+
 def _dot(y: FloatArray, theta: FloatArray) -> FloatArray:
     """Y . theta over the last axis: five terms added left to right, the same floats for any batch size.
 
@@ -117,6 +169,8 @@ def _dot(y: FloatArray, theta: FloatArray) -> FloatArray:
     not a reduction over the strided last axis, which costs 2.5 times as much at B = 1000.)
     """
     p = y * theta
+    if p.shape[-1] != N_PARAMS:  # a URDF arm's base parameters: no other detector to agree with bit for bit
+        return np.asarray(p.sum(axis=-1), dtype=np.float64)
     out: FloatArray = p[..., 0] + p[..., 1]  # left to right, as a reduction over 5 terms adds them
     out += p[..., 2]
     out += p[..., 3]
@@ -159,48 +213,52 @@ def check_sample_period(params: DetectorParams, dt: object) -> float:
 class FaultDetector:
     """The detector of B runs stepped together (B = 1 for one run or a node); see the module doc."""
 
-    def __init__(self, nominal: Sequence[ArmModel], params: DetectorParams, dt: float) -> None:
-        if len(nominal) == 0:
+    def __init__(self, nominal: Sequence[ArmModel] | TorqueRegressor, params: DetectorParams, dt: float) -> None:
+        """``nominal``: one ArmModel per run (the paper's arm) or a :class:`TorqueRegressor` of B lanes."""
+        regress = PaperRegressor(nominal) if isinstance(nominal, Sequence) else nominal
+        if regress.size == 0:
             raise ConfigError("fault_detector: no nominal model given; expected one ArmModel per run")
         self.params = params
         self.dt = check_sample_period(params, dt)
-        self.batch = len(nominal)
-        base = [base_parameters(m) for m in nominal]
-        self._theta_nom: FloatArray = np.array([t for t, _ in base], dtype=float)
-        self._kc: FloatArray = np.array([k for _, k in base], dtype=float)
+        self.batch = regress.size
+        self.joints = regress.n
+        self._p = regress.parameters
+        self._regress = regress
+        self._theta_nom: FloatArray = np.asarray(regress.theta_nom, dtype=np.float64)
         self.hold_steps = hold_steps(params.hold_time, self.dt)
         self._learning_ns = round(params.learning_time * 1e9)
         self._reset()
 
     def _reset(self) -> None:
-        b = self.batch
+        b, n, p = self.batch, self.joints, self._p
         self._t0_ns: int | None = None
         self._prev_t_ns: int | None = None
         self._gap = False
-        self._q_prev: FloatArray = np.zeros((b, 2))
-        self._qdot_prev: FloatArray = np.zeros((b, 2))
+        self._q_prev: FloatArray = np.zeros((b, n))
+        self._qdot_prev: FloatArray = np.zeros((b, n))
         self._filtered = False
-        self._yf: FloatArray = np.zeros((b, 2, N_PARAMS))
-        self._uf: FloatArray = np.zeros((b, 2))
-        self._a: FloatArray = np.zeros((b, 2, N_PARAMS, N_PARAMS))
-        self._c: FloatArray = np.zeros((b, 2, N_PARAMS))
+        self._yf: FloatArray = np.zeros((b, n, p))
+        self._uf: FloatArray = np.zeros((b, n))
+        self._a: FloatArray = np.zeros((b, n, p, p))
+        self._c: FloatArray = np.zeros((b, n, p))
         self._learned = self._learning_ns == 0
-        self._theta_hat: FloatArray = np.repeat(self._theta_nom[:, None, :], 2, axis=1)
-        self._count: IntArray = np.zeros((b, 2), dtype=np.int64)
-        self._detected_at_ns: IntArray = np.full((b, 2), -1, dtype=np.int64)
-        self._level: IntArray = np.zeros((b, 2), dtype=np.int64)
-        self._alpha: FloatArray = np.full((b, 2), np.nan)
-        self._residual: FloatArray = np.full((b, 2), np.nan)
+        self._theta_hat: FloatArray = np.repeat(self._theta_nom[:, None, :], n, axis=1)
+        self._count: IntArray = np.zeros((b, n), dtype=np.int64)
+        self._detected_at_ns: IntArray = np.full((b, n), -1, dtype=np.int64)
+        self._level: IntArray = np.zeros((b, n), dtype=np.int64)
+        self._alpha: FloatArray = np.full((b, n), np.nan)
+        self._residual: FloatArray = np.full((b, n), np.nan)
 
     # --- inputs --------------------------------------------------------------------------------
 
     def _pairs(self, name: str, value: ArrayLike) -> FloatArray:
         arr = np.array(value, dtype=float)  # a copy: the caller may reuse its buffer
-        if arr.shape != (self.batch, 2):
-            if arr.shape != (2,) or self.batch != 1:
-                raise DetectorError(f"fault_detector: {name} has shape {arr.shape}; expected ({self.batch}, 2)"
-                                    + (" or (2,)" if self.batch == 1 else ""))
-            arr = arr.reshape(1, 2)
+        n = self.joints
+        if arr.shape != (self.batch, n):
+            if arr.shape != (n,) or self.batch != 1:
+                raise DetectorError(f"fault_detector: {name} has shape {arr.shape}; expected ({self.batch}, {n})"
+                                    + (f" or ({n},)" if self.batch == 1 else ""))
+            arr = arr.reshape(1, n)
         if math.isfinite(np.add.reduce(arr, axis=None)):  # one cheap test; only a sum that is not finite is looked into
             return arr
         bad = ~np.isfinite(arr)
@@ -241,7 +299,7 @@ class FaultDetector:
         ua = self._pairs("u", u)
         dt = (t - self._prev_t_ns) / 1e9
         acc = (va - self._qdot_prev) / dt
-        y = regressor(0.5 * (qa + self._q_prev), 0.5 * (va + self._qdot_prev), acc, self._kc)
+        y = self._regress(0.5 * (qa + self._q_prev), 0.5 * (va + self._qdot_prev), acc)
         if self._filtered:  # in place from here on: every input has been checked
             beta = -math.expm1(-self.params.filter_bandwidth * dt)
             y -= self._yf
@@ -266,8 +324,8 @@ class FaultDetector:
     def _fit(self) -> None:
         """Theta_hat from the learnt normal equations, ridged toward the nominal parameters."""
         trace = np.trace(self._a, axis1=-2, axis2=-1)
-        rho = np.where(trace > 0.0, self.params.prior_weight * trace / N_PARAMS, 1.0)  # no data: nominal
-        lhs = self._a + rho[..., None, None] * np.eye(N_PARAMS)
+        rho = np.where(trace > 0.0, self.params.prior_weight * trace / self._p, 1.0)  # no data: nominal
+        lhs = self._a + rho[..., None, None] * np.eye(self._p)
         rhs = self._c + rho[..., None] * self._theta_nom[:, None, :]
         self._theta_hat = np.asarray(np.linalg.solve(lhs, rhs[..., None])[..., 0], dtype=np.float64)
         self._learned = True
@@ -298,27 +356,27 @@ class FaultDetector:
 
     @property
     def level(self) -> IntArray:
-        """(B, 2): 0 OK, 1 WARN, 2 ERROR per actuator."""
+        """(B, n): 0 OK, 1 WARN, 2 ERROR per actuator."""
         return self._level.copy()
 
     @property
     def detected_at_ns(self) -> IntArray:
-        """(B, 2): the t_ns at which each actuator's fault was detected, -1 while not."""
+        """(B, n): the t_ns at which each actuator's fault was detected, -1 while not."""
         return self._detected_at_ns.copy()
 
     @property
     def estimated_alpha(self) -> FloatArray:
-        """(B, 2): the effectiveness the learnt model sees (NaN while learning or where |uf| is small)."""
+        """(B, n): the effectiveness the learnt model sees (NaN while learning or where |uf| is small)."""
         return self._alpha.copy()
 
     @property
     def residual(self) -> FloatArray:
-        """(B, 2): the latest residual uf - tau_hat in N m (NaN before the first test)."""
+        """(B, n): the latest residual uf - tau_hat in N m (NaN before the first test)."""
         return self._residual.copy()
 
     @property
     def theta_hat(self) -> FloatArray:
-        """(B, 2, 5): the base parameters each joint's test uses (nominal until learnt)."""
+        """(B, n, P): the base parameters each joint's test uses (nominal until learnt)."""
         return self._theta_hat.copy()
 
     @property
@@ -326,12 +384,12 @@ class FaultDetector:
         """True once the test runs: learning is over (or there was none)."""
         return self._learned
 
-    def statuses(self, run: int = 0) -> tuple[ActuatorStatus, ActuatorStatus]:
-        """Both actuators of ``run`` in words: what a diagnostics message or log line says."""
+    def statuses(self, run: int = 0) -> tuple[ActuatorStatus, ...]:
+        """Every actuator of ``run`` in words: what a diagnostics message or log line says."""
         if not 0 <= run < self.batch:
             raise DetectorError(f"fault_detector: run {run} does not exist; expected 0 .. {self.batch - 1}")
         out = []
-        for i in range(2):
+        for i in range(self.joints):
             level = int(self._level[run, i])
             at_ns = int(self._detected_at_ns[run, i])
             at = at_ns / 1e9 if at_ns >= 0 else None
@@ -346,7 +404,7 @@ class FaultDetector:
             else:
                 message = "healthy"
             out.append(ActuatorStatus(level, at, alpha if math.isfinite(alpha) else None, message))
-        return out[0], out[1]
+        return tuple(out)
 
     def retune(self, params: DetectorParams) -> None:
         """New thresholds from the next sample on, keeping the learnt model and every detection.
@@ -374,7 +432,8 @@ class FaultDetector:
 
     def _identity(self) -> dict[str, Any]:
         return {"version": _SNAPSHOT_VERSION, "batch": self.batch, "dt": self.dt, "params": asdict(self.params),
-                "theta_nominal": self._theta_nom.tolist(), "kc": self._kc.tolist()}
+                "theta_nominal": self._theta_nom.tolist(),
+                "kc": self._regress.kc.tolist() if isinstance(self._regress, PaperRegressor) else None}
 
     def snapshot(self) -> dict[str, Any]:
         """The whole state as JSON-able values (NaN as None), for a node to checkpoint and resume."""
@@ -404,7 +463,7 @@ class FaultDetector:
                     if isinstance(theirs, Mapping) else ["identity"])
             raise DetectorError(f"fault_detector: the snapshot is of another detector (differs in "
                                 f"{', '.join(diff)}); restore it into one made with the same models, dt and params")
-        b = self.batch
+        b, n, p = self.batch, self.joints, self._p
 
         def arr(key: str, shape: tuple[int, ...], dtype: Any = float) -> Any:
             out = np.array(state[key], dtype=dtype)  # None (a NaN in JSON) reads back as NaN
@@ -414,13 +473,13 @@ class FaultDetector:
 
         try:
             values = {
-                "_q_prev": arr("q_prev", (b, 2)), "_qdot_prev": arr("qdot_prev", (b, 2)),
-                "_yf": arr("yf", (b, 2, N_PARAMS)), "_uf": arr("uf", (b, 2)),
-                "_a": arr("a", (b, 2, N_PARAMS, N_PARAMS)), "_c": arr("c", (b, 2, N_PARAMS)),
-                "_theta_hat": arr("theta_hat", (b, 2, N_PARAMS)),
-                "_count": arr("count", (b, 2), np.int64),
-                "_detected_at_ns": arr("detected_at_ns", (b, 2), np.int64), "_level": arr("level", (b, 2), np.int64),
-                "_alpha": arr("estimated_alpha", (b, 2)), "_residual": arr("residual", (b, 2)),
+                "_q_prev": arr("q_prev", (b, n)), "_qdot_prev": arr("qdot_prev", (b, n)),
+                "_yf": arr("yf", (b, n, p)), "_uf": arr("uf", (b, n)),
+                "_a": arr("a", (b, n, p, p)), "_c": arr("c", (b, n, p)),
+                "_theta_hat": arr("theta_hat", (b, n, p)),
+                "_count": arr("count", (b, n), np.int64),
+                "_detected_at_ns": arr("detected_at_ns", (b, n), np.int64), "_level": arr("level", (b, n), np.int64),
+                "_alpha": arr("estimated_alpha", (b, n)), "_residual": arr("residual", (b, n)),
             }
             t0, prev = state["t0_ns"], state["prev_t_ns"]
             scalars = {"_t0_ns": None if t0 is None else int(t0), "_prev_t_ns": None if prev is None else int(prev),
@@ -489,20 +548,21 @@ def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeli
     An actuator is unhealthy at a sample when the timeline gives it alpha != 1, a bias != 0 or
     stuck there; its onset is the first such sample.
     """
-    if len(detected_at) != 2:
-        raise DetectorError(f"detection_metrics: {len(detected_at)} detection times; expected 2, one per actuator")
-    onset: list[float | None] = [None, None]
+    n = timeline.joints
+    if len(detected_at) != n:
+        raise DetectorError(f"detection_metrics: {len(detected_at)} detection times; expected {n}, one per actuator")
+    onset: list[float | None] = [None] * n
     for t in t_ns:
         ti = int(t)
         alpha, bias, stuck = timeline.alpha(ti), timeline.bias_at(ti), timeline.stuck_at(ti)
-        for i in range(2):
+        for i in range(n):
             if onset[i] is None and (alpha[i] != 1.0 or bias[i] != 0.0 or stuck[i]):
                 onset[i] = ti / 1e9
-        if onset[0] is not None and onset[1] is not None:
+        if all(o is not None for o in onset):
             break
-    delays: list[float | None] = [None, None]
+    delays: list[float | None] = [None] * n
     false_alarm = False
-    for i in range(2):
+    for i in range(n):
         at, start = detected_at[i], onset[i]
         if at is None:
             continue
@@ -515,6 +575,7 @@ def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeli
 
 __all__ = [
     "ERROR", "OK", "WARN", "ActuatorStatus", "DetectionMetrics", "DetectorError", "DetectorParams",
-    "FaultDetector", "base_parameters", "check_sample_period", "detect_series", "detection_metrics",
+    "FaultDetector", "PaperRegressor", "TorqueRegressor", "base_parameters", "check_sample_period", "detect_series",
+    "detection_metrics",
     "detector_coverage", "hold_steps", "regressor", "run_intervals",
 ]

@@ -231,8 +231,8 @@ class FaultDetectorNode(Node):
 
     # --- outputs -----------------------------------------------------------------------------
 
-    def statuses(self) -> tuple[ActuatorStatus, ActuatorStatus] | None:
-        """Both actuators' status (None before the second state)."""
+    def statuses(self) -> tuple[ActuatorStatus, ...] | None:
+        """Every actuator' status (None before the second state)."""
         return None if self.detector is None else self.detector.statuses()
 
     def _status_messages(self) -> list[DiagnosticStatus]:
