@@ -448,3 +448,81 @@ def format_realtime(result: dict[str, Any]) -> str:
         *(["  the arm diverged (the plant refused a step and the run stopped there): the control loop "
            "was unstable under these latencies"] if result["diverged"] else []),
     ])
+
+
+AGAINST_FIGURES: dict[str, tuple[tuple[str, ...], str]] = {
+    "offline ftc median (s)": (("offline", "controllers", "ftc", "median_s"), "lower"),
+    "offline ctc median (s)": (("offline", "controllers", "ctc", "median_s"), "lower"),
+    "batch per run (s)": (("batch", "batch_per_run_s"), "lower"),
+    "batch speed-up per run (x)": (("batch", "per_run_speedup"), "higher"),
+    "composed graph real-time factor": (("graph", "composed"), "higher"),
+    "separate graph real-time factor": (("graph", "separate"), "higher"),
+}
+"""The figures ``--against`` compares: where each sits in ``ftc_arm bench --json``, and which way is better."""
+
+
+def _figure(result: dict[str, Any], path: tuple[str, ...]) -> float | None:
+    """One figure of a ``bench --json`` result; the graph's by layout (events executor); None if absent."""
+    if path[0] == "graph":
+        rows = result.get("graph", {}).get("graph", [])
+        got = [r["real_time_factor"] for r in rows if r["layout"] == path[1] and r["executor"] == "events"]
+        return float(got[0]) if got else None
+    node: Any = result
+    for key in path:
+        if not isinstance(node, dict) or key not in node:
+            return None
+        node = node[key]
+    return float(node)
+
+
+def against(other: Path, flags: Sequence[str], rounds: int = 3, progress: TextIO | None = sys.stderr,
+            ) -> dict[str, Any]:
+    """The same benchmarks on this checkout and on ``other`` (another version's source tree), side by side.
+
+    Each round runs ``ftc_arm bench FLAGS --json`` once with this package and once with
+    ``other``'s (first on ``PYTHONPATH``, so its ``ftc_arm_ros`` is imported), alternating, so both
+    meet the same machine load; the figures are medians over the rounds, and the ratio is
+    this / other. The interpreter and the installed libraries are the same for both.
+    """
+    import json
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    other = other.resolve()
+    if not (other / "ftc_arm_ros" / "__init__.py").is_file():
+        raise BenchError(f"--against: {other} holds no ftc_arm_ros package; give the root of a checkout "
+                         "(e.g. git worktree add /tmp/before <commit>)")
+    samples: dict[str, list[dict[str, Any]]] = {"this": [], "other": []}
+    for i in range(rounds):
+        for label, tree in (("this", root), ("other", other)):
+            if progress is not None:
+                print(f"  against: round {i + 1}/{rounds}, {label} ({tree})", file=progress, flush=True)
+            env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")])}
+            done = subprocess.run([sys.executable, "-m", "ftc_arm_ros.cli", "bench", *flags, "--json"], cwd=tree,
+                                  env=env, capture_output=True, text=True, check=False)
+            if done.returncode != 0:
+                raise BenchError(f"--against: ftc_arm bench {' '.join(flags)} failed in {tree} "
+                                 f"(exit {done.returncode}): {done.stderr.strip()[-400:]}")
+            samples[label].append(json.loads(done.stdout))
+    rows = []
+    for name, (path, better) in AGAINST_FIGURES.items():
+        mine = [v for r in samples["this"] if (v := _figure(r, path)) is not None]
+        theirs = [v for r in samples["other"] if (v := _figure(r, path)) is not None]
+        if not mine or not theirs:
+            continue
+        a, b = statistics.median(mine), statistics.median(theirs)
+        rows.append({"figure": name, "this": a, "other": b, "ratio": a / b, "better": better,
+                     "this_runs": mine, "other_runs": theirs})
+    return {"this": str(root), "other": str(other), "flags": list(flags), "rounds": rounds, "figures": rows,
+            "machine": f"{os.cpu_count()} CPUs, {sys.platform}, Python {sys.version.split()[0]}"}
+
+
+def format_against(result: dict[str, Any]) -> str:
+    """Human-readable lines of :func:`against`'s result."""
+    lines = [f"this checkout against {result['other']}: ftc_arm bench {' '.join(result['flags'])}, "
+             f"median of {result['rounds']} alternating rounds ({result['machine']})",
+             f"{'figure':<34}{'this':>12}{'other':>12}{'this/other':>12}"]
+    for row in result["figures"]:
+        lines.append(f"{row['figure']:<34}{row['this']:>12.4g}{row['other']:>12.4g}{row['ratio']:>12.3f}"
+                     f"  ({row['better']} is better)")
+    return "\n".join(lines)

@@ -310,3 +310,11 @@ def test_the_detection_table_has_a_column_per_actuator(tmp_path: Path) -> None:
                         "| delay act. 1, ms (median / p95 / worst) | delay act. 2, ms | delay act. 3, ms |")
     assert lines[1] == "|---|---|---|---|---|---|---|---|"
     assert lines[2:] == ["| step | `ftc` | 1 | 0 | 0 of 1 / 1 of 1 / - | 50 / 50 / 50 | - | - |"]
+
+
+def test_a_urdf_campaign_runs_in_small_batches(tmp_path: Path) -> None:
+    from ftc_arm_ros.sweep.runner import BATCH_SIZE, URDF_BATCH_SIZE, default_batch_size
+
+    assert default_batch_size(three_joint_campaign()) == URDF_BATCH_SIZE < BATCH_SIZE
+    paper = campaign_from_mapping({"base": str(PAPER_YAML), "controllers": ["ftc"]}, campaign_dir=tmp_path)
+    assert default_batch_size(paper) == BATCH_SIZE

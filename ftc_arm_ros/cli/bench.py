@@ -56,6 +56,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--domain-id", default=None, metavar="N",
                    help=f"graph, realtime, table3: ROS domain, 0-{MAX_DOMAIN_ID} (default: ROS_DOMAIN_ID)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--against", type=Path, default=None, metavar="DIR",
+                   help="run the chosen benchmarks on this checkout and on the one at DIR (another version, "
+                        "e.g. a git worktree of an older commit) in alternating rounds, and print both and "
+                        "their ratio")
+    p.add_argument("--rounds", type=int, default=3, help="against: alternating rounds (default 3)")
     p.set_defaults(func=command)
 
 
@@ -69,6 +74,8 @@ def command(args: argparse.Namespace) -> int:
         raise FtcArmError(f"--runs: {args.runs}; give at least 1")
     if args.realtime:
         bench.check_realtime(args.duration, args.rate)
+    if args.against is not None:
+        return _against(args)
     results: dict[str, object] = {}
     texts = []
     if args.batch:
@@ -97,4 +104,23 @@ def command(args: argparse.Namespace) -> int:
         results["graph"] = graph
         texts.append(bench.format_graph(graph))
     print(json.dumps(results, indent=2) if args.json else "\n\n".join(texts))
+    return 0
+
+
+def _against(args: argparse.Namespace) -> int:
+    """``--against DIR``: the offline, batch and graph figures of both checkouts, alternating."""
+    if args.rounds < 1:
+        raise FtcArmError(f"--rounds: {args.rounds}; give at least 1")
+    flags = [f for f, on in (("--offline", args.offline), ("--batch", args.batch), ("--graph", args.graph)) if on]
+    flags = flags or ["--offline"]
+    if args.batch:
+        flags += ["--runs", str(args.runs)]
+    if args.repeat is not None:
+        flags += ["--repeat", str(args.repeat)]
+    if args.config is not None:
+        flags += ["--config", str(args.config.resolve())]
+    if args.domain_id is not None:
+        flags += ["--domain-id", str(args.domain_id)]
+    result = bench.against(args.against, flags, rounds=args.rounds)
+    print(json.dumps(result, indent=2) if args.json else bench.format_against(result))
     return 0

@@ -24,7 +24,7 @@ from ..core.batch import BatchResult, simulate_batch
 from ..core.config import Scenario
 from ..core.errors import ConfigError, MetricsError, SimulationError
 from ..core.simulation import detect_result, result_report, simulate
-from .campaign import Campaign, Document, build_scenario, render_params, run_document
+from .campaign import Campaign, Document, base_value, build_scenario, render_params, run_document
 from .errors import BackendError, CampaignError, ResumeError, SweepError, SweepInterrupted
 from .results import (
     CAMPAIGN_JSON,
@@ -42,6 +42,9 @@ from .results import (
 )
 
 BATCH_SIZE = 1000
+URDF_BATCH_SIZE = 50
+"""Runs per batch on a URDF arm: pinocchio is called lane by lane, so a large batch saves nothing,
+and 50 Panda runs (about 11 s here) keep the progress line and a resume point coming."""
 """Runs per engine call (and per dask task): memory stays bounded, progress comes often enough."""
 MAX_PENDING_BATCHES = 4
 """Runs waiting for their batch to fill, at most this many batches' worth (then the largest group goes)."""
@@ -259,14 +262,21 @@ def check_backend(backend: str, workers: int | None, scheduler: str | None) -> N
         raise BackendError(f"--workers: {workers}; expected at least 1")
 
 
+def default_batch_size(campaign: Campaign) -> int:
+    """:data:`BATCH_SIZE`, or :data:`URDF_BATCH_SIZE` when the base runs a URDF arm."""
+    described = base_value(campaign.base, "arm_plant.robot_description")
+    return URDF_BATCH_SIZE if isinstance(described, str) and described.strip() else BATCH_SIZE
+
+
 def run_sweep(campaign: Campaign, out: str | Path, *, engine: Engine | None = None, backend: str = "local",
-              workers: int | None = None, scheduler: str | None = None, batch_size: int = BATCH_SIZE,
+              workers: int | None = None, scheduler: str | None = None, batch_size: int | None = None,
               progress: TextIO | None = sys.stderr, plots: bool = True) -> SweepResult:
     """Run what is not done yet of ``campaign`` into ``out``; summary.json and the figures at the end.
 
     ``engine`` defaults to ``core.batch.simulate_batch``. ``backend="dask"``: ``workers`` starts a
     LocalCluster of that many single-threaded processes (closed at the end, also on an error or
     Ctrl-C), ``scheduler`` connects to a running one; neither: a LocalCluster of one worker per CPU.
+    ``batch_size``: runs per batch (None: :func:`default_batch_size`).
     Ctrl-C raises :class:`SweepInterrupted` with what is done (in results.csv, flushed); so does
     any KeyboardInterrupt, e.g. the one ``graph.stop_on_signals`` makes of SIGTERM (its ``signum`` is kept).
     """
@@ -278,7 +288,7 @@ def run_sweep(campaign: Campaign, out: str | Path, *, engine: Engine | None = No
     try:
         start_done = len(results.done)
         shown = Progress(campaign.runs, start_done, progress)
-        batches = tasks(campaign, results.done, batch_size)
+        batches = tasks(campaign, results.done, default_batch_size(campaign) if batch_size is None else batch_size)
 
         def write(rows: list[list[str]]) -> None:
             results.append(rows)
