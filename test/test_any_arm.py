@@ -143,3 +143,43 @@ def test_a_config_sized_for_two_joints_names_the_arms_joint_count(tmp_path: Path
     assert out.returncode == 2
     line = out.stderr.strip()
     assert "\n" not in line and "3" in line and "one per joint" in line
+
+
+TRACE_FIELDS = ("t", "q", "qdot", "q_ref", "qdot_ref", "u", "tau", "alpha", "alpha_hat", "q_measured", "qdot_measured")
+
+
+@pytest.mark.parametrize("profile", ["step", "stuck", "bias"])
+@pytest.mark.parametrize("law", CONTROLLER_NAMES)
+def test_the_engines_one_lane_trace_is_the_single_run_cores(law: str, profile: str) -> None:
+    """simulate_one (the batch engine, B = 1) against simulate (the scalar core): the whole trace, or the same stop."""
+    from ftc_arm_ros.core.batch import simulate_one
+    from ftc_arm_ros.core.errors import SimulationError
+    from ftc_arm_ros.core.simulation import simulate
+
+    scenario = _short(load_scenario(ROOT / "config" / "faults" / f"{profile}.yaml"), 5.0)
+    try:
+        want = simulate(scenario, law)
+    except SimulationError as exc:
+        with pytest.raises(SimulationError) as stop:
+            simulate_one(scenario, law)
+        assert (str(stop.value), stop.value.at, stop.value.unsafe) == (str(exc), exc.at, exc.unsafe)
+        return
+    got = simulate_one(scenario, law)
+    assert got.controller == want.controller == law
+    for field in TRACE_FIELDS:  # bit for bit but ftsmc_fc's np.power against **, an ulp apart at some samples
+        np.testing.assert_allclose(getattr(got.trace, field), getattr(want.trace, field), rtol=1e-12, atol=1e-15,
+                                   err_msg=field)
+
+
+def test_simulate_runs_a_urdf_arm_with_a_trace_per_joint() -> None:
+    from ftc_arm_ros.core.simulation import detection_report, result_report, simulate
+
+    scenario = _short(load_scenario(ROOT / "config" / "three_dof.yaml"), 5.0)
+    result = simulate(scenario, "ftc")
+    assert result.trace.q.shape == (scenario.steps + 1, 3) and result.trace.alpha_hat.shape[1] == 3
+    report = {**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)}
+    (batch,) = simulate_batch([scenario], "ftc")
+    assert batch.report is not None
+    for key in (*TRACKING, "false_alarm"):
+        assert report[key] == pytest.approx(batch.report[key], rel=1e-9), key
+    assert report["detection_delay_s"] == batch.report["detection_delay_s"]

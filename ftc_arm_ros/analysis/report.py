@@ -42,7 +42,7 @@ def bag_detection(data: BagData, run: RunSeries) -> dict[str, Any]:
     t_ns = np.rint(run.t * 1e9).astype(np.int64).tolist()
     coverage = 1.0
     if data.detections is not None:
-        detected = data.detections
+        detected: tuple[float | None, ...] = data.detections
         missed = data.detector_missed_intervals
         intervals = len(t_ns) - 1
         coverage = 0.0 if missed is None else detector_coverage(missed, intervals)

@@ -20,7 +20,6 @@ from ..core import (
     result_report,
     simulate,
 )
-from ..core.batch import simulate_batch
 from .common import add_config, print_tables
 
 
@@ -42,14 +41,9 @@ def add_parser(sub: Any) -> None:
 
 
 def _run(scenario: Scenario, name: str) -> dict[str, Any]:
-    """One law's report: the scalar core for the paper's arm, the batch engine (B = 1) for a URDF arm."""
-    if scenario.plant.robot is None:
-        result = simulate(scenario, name)
-        return {**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)}
-    (run,) = simulate_batch([scenario], name)
-    if run.report is None:
-        raise SimulationError(run.reason, at=run.stopped_at_s, unsafe=run.unsafe)
-    return run.report
+    """One law's report (any arm: ``simulate`` runs a URDF arm on the batch engine's one lane)."""
+    result = simulate(scenario, name)
+    return {**result_report(result, scenario.fault.fault_time), **detection_report(result, scenario)}
 
 
 def command(args: argparse.Namespace) -> int:

@@ -80,17 +80,17 @@ from typing import Any, NamedTuple, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from .arm import ArmModel
 from .arms import AnalyticArm, Arm, rk4_step
 from .config import ControllerConfig, Scenario
-from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics
-from .errors import ConfigError
+from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics, nominal_models
+from .errors import ConfigError, SimulationError
 from .faults import PROFILES, FaultTimeline
 from .laws import LAWS, BatchLaw, Sample, no_limit, rows
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
 from .params import CONTROLLER_NAMES
+from .trace import SimulationResult, Trace
 from .types import FloatArray
-from .urdf import BaseRegressor, UrdfArm
+from .urdf import UrdfArm
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
@@ -493,7 +493,8 @@ class _Detection:
         for i, s in enumerate(scenarios):
             lanes.setdefault(s.detector.params, []).append(i)
         self.parts: list[tuple[FaultDetector, IntArray | None]] = [
-            (FaultDetector(_nominal([scenarios[i] for i in runs]), params, dt),
+            (FaultDetector(nominal_models([scenarios[i].detector.arm for i in runs],
+                                          [scenarios[i].detector.robot for i in runs]), params, dt),
              None if len(runs) == self.size else np.array(runs, dtype=np.int64))
             for params, runs in lanes.items()
         ]
@@ -547,14 +548,6 @@ class _Detection:
         return score.report_keys(), detected, score.onset_s
 
 
-def _nominal(scenarios: Sequence[Scenario]) -> list[ArmModel] | BaseRegressor:
-    """The detectors' nominal arms: the paper's models, or a URDF arm's base-parameter regressor."""
-    robots = [s.detector.robot for s in scenarios]
-    if all(r is None for r in robots):
-        return [ArmModel(s.detector.arm) for s in scenarios]
-    return BaseRegressor([r for r in robots if r is not None])
-
-
 # --- the batch loop --------------------------------------------------------------------------
 
 
@@ -569,8 +562,37 @@ def _state(x: FloatArray, i: int) -> tuple[float, ...]:
     return tuple(float(v) for v in x[i])
 
 
-def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps: int) -> list[BatchResult]:
-    """Runs with the same dt, number of steps and arm kind, advanced together."""
+class _Recorder:
+    """Every sample of every lane, for a :class:`~ftc_arm_ros.core.trace.Trace` per run (small batches only)."""
+
+    def __init__(self, size: int, n: int, steps: int, dt: float) -> None:
+        self.t = np.arange(steps + 1, dtype=np.float64) * dt  # k dt, as the loop
+        shape = (steps + 1, size, n)
+        self.q, self.qdot, self.q_ref, self.qdot_ref = (np.empty(shape) for _ in range(4))
+        self.u, self.tau, self.alpha, self.alpha_hat = (np.empty(shape) for _ in range(4))
+        self.q_measured, self.qdot_measured = np.empty(shape), np.empty(shape)
+        self.n = n
+
+    def add(self, k: int, x: FloatArray, seg: Segment, j: int, y: FloatArray, u: FloatArray, tau: FloatArray,
+            alpha_hat: FloatArray) -> None:
+        """Sample k: the true state, the reference, the command, the torque applied, alpha, the estimate, y."""
+        n = self.n
+        self.q[k], self.qdot[k] = x[:, :n], x[:, n:]
+        self.q_ref[k], self.qdot_ref[k] = seg.q_ref[j], seg.qdot_ref[j]
+        self.u[k], self.tau[k], self.alpha[k], self.alpha_hat[k] = u, tau, seg.alpha[j], alpha_hat
+        self.q_measured[k], self.qdot_measured[k] = y[:, :n], y[:, n:]
+
+    def trace(self, i: int) -> Trace:
+        """Run ``i``'s record."""
+        return Trace(t=self.t.copy(), q=self.q[:, i].copy(), qdot=self.qdot[:, i].copy(),
+                     q_ref=self.q_ref[:, i].copy(), qdot_ref=self.qdot_ref[:, i].copy(), u=self.u[:, i].copy(),
+                     tau=self.tau[:, i].copy(), alpha=self.alpha[:, i].copy(), alpha_hat=self.alpha_hat[:, i].copy(),
+                     q_measured=self.q_measured[:, i].copy(), qdot_measured=self.qdot_measured[:, i].copy())
+
+
+def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps: int,
+               record: bool = False) -> tuple[list[BatchResult], _Recorder | None]:
+    """Runs with the same dt, number of steps and arm kind, advanced together; ``record``: every sample too."""
     size = len(scenarios)
     model = controller_arm([s.controller for s in scenarios])
     law = cast(BatchLaw, LAWS[controller]([s.controller for s in scenarios], model))
@@ -592,6 +614,7 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
     output = np.zeros((size, n))  # the actuators' output over the last step: what a stuck one keeps
     span = max(1, min(steps + 1, SEGMENT_LANE_STEPS // size))
     prev_t: float | None = None
+    trace = _Recorder(size, n, steps, dt) if record else None
 
     def stop(lanes: BoolArray, k: int, u: FloatArray | None = None, unsafe: bool = False) -> None:
         """Mark the live ones of ``lanes`` stopped at step k, as simulate() words it; reset all of them.
@@ -641,7 +664,7 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
                     stop(refused, k, u, unsafe=True)
                 u = np.where((runaway | refused)[:, None], 0.0, u)
             u_prev = u
-            if k == steps:
+            if k == steps and trace is None:
                 break
             out = seg.alpha[j] * u
             if seg.bias is not None:
@@ -651,6 +674,10 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
             tau = out + seg.disturbance[j]
             if saturating:
                 tau = np.minimum(np.maximum(tau, -limit), limit)
+            if trace is not None:  # the last sample is controlled and recorded, not integrated
+                trace.add(k, x, seg, j, y, u, tau, law.alpha_hat)
+                if k == steps:
+                    break
             qn, vn = rk4_step(plant, x[:, :n], x[:, n:], tau, dt)
             xn = np.hstack([qn, vn])
             if not math.isfinite(xn.sum()):  # some state may be non-finite (or the sum overflowed): look closer
@@ -677,7 +704,7 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
             keys, detected, onset = detection.scored(i, scenarios[i].fault, detected_ns[i])
             results.append(BatchResult(controller, {**metrics.report(i, controller), **keys}, False, None,
                                        detected_at_s=detected, fault_onset_s=onset))
-    return results
+    return results, trace
 
 
 def _column(values: Sequence[float]) -> FloatArray:
@@ -710,7 +737,7 @@ def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
         for c in range(0, len(members), chunk):
             part = members[c:c + chunk]
             with np.errstate(all="ignore"):  # a diverging run's inf and nan are caught, not warned about
-                done = _run_group([scenarios[i] for i in part], controller, dt, n)
+                done, _ = _run_group([scenarios[i] for i in part], controller, dt, n)
             for i, result in zip(part, done, strict=True):
                 results[i] = result
     per_run = (time.perf_counter() - start) / max(1, len(scenarios))
@@ -719,3 +746,22 @@ def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
         assert r is not None
         out.append(r if r.report is None else replace(r, report={**r.report, "exec_time_s": per_run}))
     return out
+
+
+def simulate_one(scenario: Scenario, controller: str | None = None) -> SimulationResult:
+    """One run on the batch engine (B = 1) with its whole trace, as ``simulate`` returns it, for any arm.
+
+    The run's stop, if any, is the :class:`SimulationError` ``simulate`` raises (same time, message
+    and ``unsafe``). ``exec_time_s`` is the run's wall time, recording included.
+    """
+    name = scenario.controller.controller if controller is None else controller
+    if name not in CONTROLLER_NAMES:
+        raise ConfigError(f"controller: unknown name {name!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+    check_sample_period(scenario.detector.params, scenario.plant.dt)
+    start = time.perf_counter()
+    with np.errstate(all="ignore"):
+        (result,), recorder = _run_group([scenario], name, scenario.plant.dt, scenario.steps, record=True)
+    if result.diverged:
+        raise SimulationError(result.reason, at=result.stopped_at_s, unsafe=result.unsafe)
+    assert recorder is not None
+    return SimulationResult(name, recorder.trace(0), time.perf_counter() - start)

@@ -68,11 +68,12 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arm import ArmModel
+from .arm import ArmModel, ArmParams
 from .errors import ConfigError, FtcArmError
 from .faults import FaultTimeline
 from .params import DetectorParams
 from .types import FloatArray
+from .urdf import BaseRegressor, Robot
 
 IntArray = NDArray[np.int64]
 
@@ -494,18 +495,32 @@ class FaultDetector:
 # --- offline use on a core trace -----------------------------------------------------------------
 
 
-def detect_series(t_ns: Sequence[int], q: FloatArray, qdot: FloatArray, u: FloatArray, nominal: ArmModel,
-                  params: DetectorParams, dt: float) -> tuple[float | None, float | None]:
+def nominal_models(arms: Sequence[ArmParams], robots: Sequence[Robot | None]) -> list[ArmModel] | BaseRegressor:
+    """What the detectors of B runs learn from: the paper's models, or their URDF arms' base regressor.
+
+    The one rule the batch engine, ``detect_trace`` and a bag's replay use: a run whose detector
+    has a robot (its ``DetectorConfig.robot``) takes the URDF's base parameters, else its ``arm``.
+    """
+    if all(r is None for r in robots):
+        return [ArmModel(a) for a in arms]
+    if any(r is None for r in robots):
+        raise ConfigError("fault_detector: one batch mixes analytic and URDF arms; group runs by arm")
+    return BaseRegressor([r for r in robots if r is not None])
+
+
+def detect_series(t_ns: Sequence[int], q: FloatArray, qdot: FloatArray, u: FloatArray,
+                  nominal: ArmModel | TorqueRegressor, params: DetectorParams,
+                  dt: float) -> tuple[float | None, ...]:
     """Each actuator's detection time in s (None: not detected) over one run's samples.
 
-    ``q``, ``qdot``: measured, (N, 2); ``u[k]`` is the command answered at sample k and held until
+    ``q``, ``qdot``: measured, (N, n); ``u[k]`` is the command answered at sample k and held until
     sample k + 1, so it is handed over with sample k + 1. A core trace and a bag both come here.
+    ``nominal``: the paper's model, or a one-lane regressor (:func:`nominal_models`).
     """
-    det = FaultDetector([nominal], params, dt)
+    det = FaultDetector([nominal] if isinstance(nominal, ArmModel) else nominal, params, dt)
     for k, t in enumerate(t_ns):
         det.update(int(t), q[k], qdot[k], u[k - 1] if k > 0 else None)
-    a1, a2 = (int(v) for v in det.detected_at_ns[0])
-    return (a1 / 1e9 if a1 >= 0 else None, a2 / 1e9 if a2 >= 0 else None)
+    return tuple(v / 1e9 if v >= 0 else None for v in (int(a) for a in det.detected_at_ns[0]))
 
 
 def run_intervals(last_ns: int, period_ns: int) -> int:
@@ -574,8 +589,23 @@ def detection_metrics(detected_at: Sequence[float | None], timeline: FaultTimeli
 
 
 __all__ = [
-    "ERROR", "OK", "WARN", "ActuatorStatus", "DetectionMetrics", "DetectorError", "DetectorParams",
-    "FaultDetector", "PaperRegressor", "TorqueRegressor", "base_parameters", "check_sample_period", "detect_series",
+    "ERROR",
+    "OK",
+    "WARN",
+    "ActuatorStatus",
+    "DetectionMetrics",
+    "DetectorError",
+    "DetectorParams",
+    "FaultDetector",
+    "PaperRegressor",
+    "TorqueRegressor",
+    "base_parameters",
+    "check_sample_period",
+    "detect_series",
     "detection_metrics",
-    "detector_coverage", "hold_steps", "regressor", "run_intervals",
+    "detector_coverage",
+    "hold_steps",
+    "nominal_models",
+    "regressor",
+    "run_intervals",
 ]

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,37 +25,11 @@ from .metrics import report
 from .params import CONTROLLER_NAMES, DetectorParams
 from .plant import Plant, SensorNoise, saturate
 from .rls_ftc import RlsFtcController
-from .types import FloatArray
+from .trace import SimulationResult as SimulationResult  # re-exported: the single-run API
+from .trace import Trace as Trace
 
 if TYPE_CHECKING:  # the detector loads on first use: a plain simulate() does not need it
-    from .detector import DetectionMetrics
-
-
-@dataclass(frozen=True)
-class Trace:
-    """Per-step record of a run; arrays of shape (N + 1,) or (N + 1, 2)."""
-
-    t: FloatArray
-    q: FloatArray
-    qdot: FloatArray
-    q_ref: FloatArray
-    qdot_ref: FloatArray
-    u: FloatArray
-    tau: FloatArray
-    alpha: FloatArray
-    alpha_hat: FloatArray
-    q_measured: FloatArray
-    """What the controller saw (equal to ``q`` without sensor noise)."""
-    qdot_measured: FloatArray
-
-
-@dataclass(frozen=True)
-class SimulationResult:
-    """A trace with the controller name and the wall time the loop took."""
-
-    controller: str
-    trace: Trace
-    exec_time_s: float
+    from .detector import DetectionMetrics, TorqueRegressor
 
 
 def make_controller(config: ControllerConfig, name: str | None = None) -> ControlLaw:
@@ -93,7 +66,16 @@ def make_plant(scenario: Scenario) -> Plant:
 
 
 def simulate(scenario: Scenario, controller: str | None = None) -> SimulationResult:
-    """Run the scenario with the named controller (default: the config's)."""
+    """Run the scenario with the named controller (default: the config's), on any arm.
+
+    The paper's analytic arm runs on the single-run core below; a URDF arm runs on the batch
+    engine with one lane (:func:`~ftc_arm_ros.core.batch.simulate_one`), which returns the same
+    trace and raises the same errors.
+    """
+    if scenario.plant.robot is not None or scenario.controller.robot is not None:
+        from .batch import simulate_one
+
+        return simulate_one(scenario, controller)
     dt = scenario.plant.dt
     ctrl = make_controller(scenario.controller, controller)
     ctrl.know_fault(scenario.fault)  # the FC laws assume the scheduled fault known (Table 3)
@@ -211,8 +193,8 @@ def trace_stamps_ns(trace: Trace) -> list[int]:
     return [round(float(t) * 1e9) for t in trace.t]
 
 
-def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams, dt: float,
-                 t_ns: list[int] | None = None) -> tuple[float | None, float | None]:
+def detect_trace(trace: Trace, nominal: ArmModel | TorqueRegressor, params: DetectorParams, dt: float,
+                 t_ns: list[int] | None = None) -> tuple[float | None, ...]:
     """The detector (:func:`~ftc_arm_ros.core.detector.detect_series`) over a core run's measured states.
 
     ``t_ns``: the trace's :func:`trace_stamps_ns`, when the caller has them already.
@@ -224,17 +206,18 @@ def detect_trace(trace: Trace, nominal: ArmModel, params: DetectorParams, dt: fl
 
 
 def detect_result(result: SimulationResult,
-                  scenario: Scenario) -> tuple[tuple[float | None, float | None], DetectionMetrics]:
+                  scenario: Scenario) -> tuple[tuple[float | None, ...], DetectionMetrics]:
     """The scenario's detector over the run's trace: each actuator's detection time (s or None).
 
     Also how they score against the scenario's fault timeline on the run's samples (their
     whole-ns times, computed once for both).
     """
-    from .detector import detection_metrics
+    from .detector import detection_metrics, nominal_models
 
     t_ns = trace_stamps_ns(result.trace)
-    detected = detect_trace(result.trace, ArmModel(scenario.detector.arm), scenario.detector.params,
-                            scenario.plant.dt, t_ns)
+    nominal = nominal_models([scenario.detector.arm], [scenario.detector.robot])
+    detected = detect_trace(result.trace, nominal[0] if isinstance(nominal, list) else nominal,
+                            scenario.detector.params, scenario.plant.dt, t_ns)
     return detected, detection_metrics(detected, scenario.fault, t_ns)
 
 
