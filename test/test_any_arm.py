@@ -183,3 +183,15 @@ def test_simulate_runs_a_urdf_arm_with_a_trace_per_joint() -> None:
     for key in (*TRACKING, "false_alarm"):
         assert report[key] == pytest.approx(batch.report[key], rel=1e-9), key
     assert report["detection_delay_s"] == batch.report["detection_delay_s"]
+
+
+def test_table3_per_joint_shows_each_joints_figures() -> None:
+    from ftc_arm_ros.analysis.tables import table3_joints
+
+    report = {"controller": "ftc", "rmse_q_joint": [1e-3, 2e-3, 3e-3], "peak_q_joint": [4e-3, 5e-3, 6e-3],
+              "rmse_qdot_joint": [7e-3, 8e-3, 9e-3]}
+    lines = (table3_joints([report]) or "").splitlines()
+    assert lines[0].split()[-6:] == ["joint", "1", "joint", "2", "joint", "3"] and len(lines) == 4
+    assert [float(v) for v in lines[1].split()[-3:]] == report["rmse_q_joint"]
+    assert [float(v) for v in lines[2].split()[-3:]] == report["peak_q_joint"]
+    assert table3_joints([{"controller": "ftc"}]) is None

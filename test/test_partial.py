@@ -19,7 +19,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
-from ftc_arm_ros.analysis.tables import detection_table, table2, table3
+from ftc_arm_ros.analysis.tables import detection_table, table2, table3, table3_joints
 from ftc_arm_ros.cli import main
 from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import Trace, simulate
@@ -172,7 +172,7 @@ def test_a_whole_run_is_complete_and_prints_as_before(runs: dict[str, Any], tmp_
     # the tables of a report without the coverage keys are what was printed before they existed,
     # then the detector's line
     old = {k: v for k, v in rep.items() if k not in COVERAGE_KEYS}
-    assert out == f"{table3([old])}\n\n{table2(old)}\n\n{detection_table([old])}\n"
+    assert out == f"{table3([old])}\n\n{table3_joints([old])}\n\n{table2(old)}\n\n{detection_table([old])}\n"
 
 
 def test_a_recovery_is_reported_even_when_the_analysis_then_fails(runs: dict[str, Any], tmp_path: Path,

@@ -64,6 +64,29 @@ def table3(reports: Iterable[Mapping[str, Any]]) -> str:
     return "\n".join(lines + _marks(reports))
 
 
+JOINT_KEYS = (("rmse_q_joint", "RMSE(q)"), ("peak_q_joint", "Peak(q)"), ("rmse_qdot_joint", "RMSE(qdot)"))
+"""The per-joint tracking figures of Table 3's per-joint part, as the JSON names them."""
+
+
+def table3_joints(reports: Iterable[Mapping[str, Any]]) -> str | None:
+    """Table 3's tracking figures per joint (t >= t_f): each report's RMSE(q), Peak(q) and RMSE(qdot).
+
+    None when no report has them (a bag's report without per-joint keys).
+    """
+    reports = [r for r in reports if r.get("rmse_q_joint")]
+    if not reports:
+        return None
+    joints = max(len(r["rmse_q_joint"]) for r in reports)
+    lines = [f"{'Table 3 per joint':<26}{'':<12}" + "".join(f"{'joint ' + str(j + 1):>12}" for j in range(joints))]
+    for rep in reports:
+        name = method_label(rep["controller"]) + " (ours)"
+        for key, head in JOINT_KEYS:
+            values = list(rep.get(key) or [])
+            lines.append(f"{name:<26}{head:<12}" + "".join(f"{_num(v):>12}" for v in values))
+            name = ""
+    return "\n".join(lines)
+
+
 def table2(report: Mapping[str, Any]) -> str:
     """Table 2 for one report (meaningful for the FTC, which estimates alpha); marked as table3 is."""
     title = f"Table 2 ({method_label(report['controller'])})"

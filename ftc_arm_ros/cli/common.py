@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..analysis import detection_table, table2, table3
+from ..analysis.tables import table3_joints
 from ..core import ESTIMATING_CONTROLLERS
 
 
@@ -19,8 +20,12 @@ def add_config(p: argparse.ArgumentParser) -> None:
 
 
 def print_tables(reports: Sequence[dict[str, object]]) -> None:
-    """Table 3, Table 2 of each estimating law and the detection table, as sim, run and metrics print them."""
+    """Table 3 overall and per joint, Table 2 of each estimating law and the detection table (sim, run, metrics)."""
     print(table3(reports))
+    per_joint = table3_joints(reports)
+    if per_joint is not None:
+        print()
+        print(per_joint)
     for rep in reports:
         if rep["controller"] in ESTIMATING_CONTROLLERS:
             print()
