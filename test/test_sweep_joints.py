@@ -318,3 +318,14 @@ def test_a_urdf_campaign_runs_in_small_batches(tmp_path: Path) -> None:
     assert default_batch_size(three_joint_campaign()) == URDF_BATCH_SIZE < BATCH_SIZE
     paper = campaign_from_mapping({"base": str(PAPER_YAML), "controllers": ["ftc"]}, campaign_dir=tmp_path)
     assert default_batch_size(paper) == BATCH_SIZE
+
+
+def test_a_grid_value_sized_for_another_arm_is_refused_naming_the_joint_count(tmp_path: Path) -> None:
+    from ftc_arm_ros.sweep import CampaignError
+
+    with pytest.raises(CampaignError) as info:
+        campaign_from_mapping({"base": str(THREE_DOF), "controllers": ["ftc"],
+                               "grid": {"ftc_controller.lambda": [[5.0, 5.0]]}}, campaign_dir=tmp_path)
+    message = str(info.value)
+    assert "\n" not in message and "ftc_controller.lambda" in message and "3" in message
+    assert list(tmp_path.iterdir()) == []

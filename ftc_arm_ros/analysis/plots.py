@@ -8,6 +8,7 @@ session's backend alone. Build the records with ``series_from_trace`` (core simu
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -25,7 +26,7 @@ from matplotlib.typing import LineStyleType, RcKeyType
 from ..core import FloatArray
 from ..core.metrics import estimation_metrics, settling_times, tracking_metrics
 from .errors import PlotError
-from .paper import TABLE3
+from .paper import TABLE2_MAE, TABLE3
 from .runs import RunSeries
 
 DPI = 150
@@ -86,7 +87,8 @@ def _figure(width: float, height: float) -> Figure:
 def _save(fig: Figure, path: Path | str) -> Path:
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI)
+    with _style():
+        fig.savefig(out, dpi=DPI)
     return out
 
 
@@ -121,6 +123,10 @@ def _check_runs(runs: Sequence[RunSeries], name: str = "runs") -> list[RunSeries
     dup = sorted({x for x in labels if labels.count(x) > 1})
     if dup:
         raise PlotError(f"{name}: labels must be distinct for the legend; repeated: {', '.join(map(repr, dup))}")
+    joints = sorted({r.joints for r in runs})
+    if len(joints) > 1:
+        raise PlotError(f"{name}: the runs have different numbers of joints {joints}; "
+                        "the figures compare runs of one arm")
     faults = sorted({r.fault_time for r in runs})
     if len(faults) > 1:
         raise PlotError(f"{name}: the runs have different fault_time values {faults}; "
@@ -135,7 +141,7 @@ def _fault_note(run: RunSeries) -> str:
     note = f"fault at $t_f$ = {run.fault_time:g} s"
     if run.alpha_true is not None:
         a = run.alpha_true[-1]
-        note += f", $\\alpha$ = [{a[0]:.3g}, {a[1]:.3g}]"
+        note += ", $\\alpha$ = [" + ", ".join(f"{v:.3g}" for v in a) + "]"
     return note
 
 
@@ -158,48 +164,84 @@ def _xlim(ax: Axes, runs: Sequence[RunSeries]) -> None:
     ax.set_xlim(min(float(r.t[0]) for r in runs), max(float(r.t[-1]) for r in runs))
 
 
-def fig3_tracking(runs: Sequence[RunSeries], path: Path) -> Path:
-    """Fig. 3: joint positions and velocities of every run against the reference.
+PANEL_COLUMNS = 3
+"""Joints side by side at most in Figs. 3-5 of an arm of more than 2 joints; more wrap onto
+further rows of this many (the rule of the sweep's per-joint figures, ``sweep.plots.panel_grid``)."""
 
-    A 3 x 2 grid: q_i (rad), qdot_i (rad/s) and the position error e_i (rad) per joint over
-    t (s), the fault time marked. Returns ``path``.
+
+def _joint_grid(joints: int, columns: int = PANEL_COLUMNS) -> tuple[int, int]:
+    """(rows, columns) of one panel per joint: a row up to ``columns`` joints, then rows of that many.
+
+    Joint j (from 0) sits at row ``j // columns``, column ``j % columns``.
     """
+    cols = min(joints, columns)
+    return -(-joints // cols), cols
+
+
+def _joint_labels(joint_names: Sequence[str] | None, joints: int, word: str) -> list[str]:
+    """Each joint's name for the titles: ``joint_names`` when given, else '<word> 1', '<word> 2', ..."""
+    if joint_names is None:
+        return [f"{word} {j + 1}" for j in range(joints)]
+    if isinstance(joint_names, (str, bytes)) or not isinstance(joint_names, Sequence):
+        raise PlotError(f"joint_names: expected a sequence of {joints} names, got {type(joint_names).__name__}")
+    names = list(joint_names)
+    if len(names) != joints or not all(isinstance(x, str) and x for x in names):
+        raise PlotError(f"joint_names: expected {joints} non-empty names, one per joint of the runs, "
+                        f"got {names!r}")
+    return names
+
+
+def draw_fig3(runs: Sequence[RunSeries], *, joint_names: Sequence[str] | None = None) -> Figure:
+    """The Figure :func:`fig3_tracking` saves (not saved: to inspect or embed it)."""
     checked = _check_runs(runs)
     styles = _styles(checked)
     first = checked[0]
+    n = first.joints
+    titles = _joint_labels(joint_names, n, "Joint")
+    blocks, cols = _joint_grid(n)
     with _style():
-        fig = _figure(12.0, 9.2)
-        grid = fig.add_gridspec(3, 2, height_ratios=[1.0, 1.0, 0.75])
-        axes = [[fig.add_subplot(grid[r, c]) for c in range(2)] for r in range(3)]
-        for c in range(2):
-            axes[1][c].sharex(axes[0][c])
-            axes[2][c].sharex(axes[0][c])
+        if blocks == 1:
+            fig = _figure(6.0 * cols if n <= 2 else 5.4 * cols, 9.2)
+        else:
+            fig = _figure(5.4 * cols, 6.6 * blocks + 1.3)
+        grid = fig.add_gridspec(3 * blocks, cols, height_ratios=[1.0, 1.0, 0.75] * blocks)
+        # panels[j] = (q, qdot, e) of joint j; made row by row, as the paper's 3 x 2 grid always was
+        made: dict[tuple[int, int], Axes] = {}
+        for b in range(blocks):
+            for r in range(3):
+                for c in range(cols):
+                    if b * cols + c < n:
+                        made[(b * cols + c, r)] = fig.add_subplot(grid[3 * b + r, c])
+        panels = [[made[(j, r)] for r in range(3)] for j in range(n)]
+        for q_ax, qdot_ax, e_ax in panels:
+            qdot_ax.sharex(q_ax)
+            e_ax.sharex(q_ax)
         rows: tuple[tuple[str, str, str, str], ...] = (
             ("q", "q_d", "$q_{j}$ (rad)", "position"),
             ("qdot", "qdot_d", "$\\dot q_{j}$ (rad/s)", "velocity"),
         )
         for r, (name, ref_name, ylabel, what) in enumerate(rows):
-            for c in range(2):
-                ax = axes[r][c]
-                ax.plot(first.t, getattr(first, ref_name)[:, c], **_REF_STYLE)
+            for j in range(n):
+                ax = panels[j][r]
+                ax.plot(first.t, getattr(first, ref_name)[:, j], **_REF_STYLE)
                 for run, (colour, dash) in zip(checked, styles, strict=True):
-                    ax.plot(run.t, getattr(run, name)[:, c], color=colour, linestyle=dash)
-                ax.set_ylabel(ylabel.replace("{j}", str(c + 1)))
-                ax.set_title(f"Joint {c + 1} {what}")
+                    ax.plot(run.t, getattr(run, name)[:, j], color=colour, linestyle=dash)
+                ax.set_ylabel(ylabel.replace("{j}", str(j + 1)))
+                ax.set_title(f"{titles[j]} {what}")
                 _mark_fault(ax, first, text=(r == 0))
-        for c in range(2):
-            ax = axes[2][c]
+        for j in range(n):
+            ax = panels[j][2]
             ax.axhline(0.0, color="black", linewidth=0.8, zorder=1)
             for run, (colour, dash) in zip(checked, styles, strict=True):
-                ax.plot(run.t, run.e_q[:, c], color=colour, linestyle=dash)
-            ax.set_title(f"Joint {c + 1} position error")
-            ax.set_ylabel(f"$e_{c + 1} = q_{c + 1} - q_{{d,{c + 1}}}$ (rad)")
+                ax.plot(run.t, run.e_q[:, j], color=colour, linestyle=dash)
+            ax.set_title(f"{titles[j]} position error")
+            ax.set_ylabel(f"$e_{{{j + 1}}} = q_{{{j + 1}}} - q_{{d,{j + 1}}}$ (rad)")
             ax.set_xlabel("t (s)")
             _mark_fault(ax, first, text=False)
             _xlim(ax, checked)
         for r in range(2):
-            for c in range(2):
-                axes[r][c].tick_params(labelbottom=False)
+            for j in range(n):
+                panels[j][r].tick_params(labelbottom=False)
         handles = [Line2D([], [], **{**_REF_STYLE, "zorder": None}, label="reference $q_d$, $\\dot q_d$")]
         handles += [Line2D([], [], color=col, linestyle=dash, label=run.label)
                     for run, (col, dash) in zip(checked, styles, strict=True)]
@@ -207,7 +249,20 @@ def fig3_tracking(runs: Sequence[RunSeries], path: Path) -> Path:
             handles.append(_fault_handle())
         fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 8), frameon=False)
         fig.suptitle(f"Fig. 3 - Joint tracking under actuator loss of effectiveness ({_fault_note(first)})")
-        return _save(fig, path)
+        return fig
+
+
+def fig3_tracking(runs: Sequence[RunSeries], path: Path, *, joint_names: Sequence[str] | None = None) -> Path:
+    """Fig. 3: joint positions and velocities of every run against the reference.
+
+    Per joint a column of three panels over t (s): q_i (rad), qdot_i (rad/s) and the position
+    error e_i (rad), the fault time marked. The paper's 2-joint arm gives its 3 x 2 grid; an
+    arm of more joints has a column per joint up to :data:`PANEL_COLUMNS` (3) and, beyond,
+    further bands of three rows (q, qdot, e) for the next three joints (7 joints: 9 rows x 3
+    columns, the last band holding joint 7 alone). Panels are titled with ``joint_names``
+    (one per joint of the runs) when given, else 'Joint i'. Returns ``path``.
+    """
+    return _save(draw_fig3(runs, joint_names=joint_names), path)
 
 
 def _zoom_limits(values: list[FloatArray]) -> tuple[float, float]:
@@ -217,13 +272,23 @@ def _zoom_limits(values: list[FloatArray]) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
-def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
+def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1, *,
+               joint_names: Sequence[str] | None = None) -> Path:
     """Fig. 4: the estimate alpha_hat_i of ``run`` against the true alpha_i per actuator.
 
     The +-``band`` settling band around the true value after the fault is shaded and the
     settling time (core.metrics ``settling_times``) annotated with the MAE over the last 2 s;
-    a lower row zooms on the fault transient. Returns ``path``.
+    a lower panel zooms on the fault transient. One column per actuator: the paper's two side
+    by side; an arm of more joints has up to :data:`PANEL_COLUMNS` (3) columns and, beyond,
+    further bands (full run, zoom) for the next three (7 joints: 6 rows x 3 columns).
+    Panels are titled with ``joint_names`` (one per joint) when given, else 'Actuator i'.
+    Returns ``path``.
     """
+    return _save(draw_fig4(run, band, joint_names=joint_names), path)
+
+
+def draw_fig4(run: RunSeries, band: float = 0.1, *, joint_names: Sequence[str] | None = None) -> Figure:
+    """The Figure :func:`fig4_alpha` saves (not saved: to inspect or embed it)."""
     if not isinstance(run, RunSeries):
         raise PlotError(f"run: expected a RunSeries, got {type(run).__name__}")
     if run.alpha_hat is None:
@@ -237,7 +302,9 @@ def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
         raise PlotError(f"band: expected a positive number, got {band!r}")
     alpha_hat, truth, t = run.alpha_hat, run.alpha_true, run.t
     fault = run.has_fault
-    settle: list[float | None] = [None, None]
+    n = run.joints
+    titles = _joint_labels(joint_names, n, "Actuator")
+    settle: list[float | None] = [None] * n
     mae: list[float] | None = None
     rel: list[float | None] | None = None
     if truth is not None and fault:
@@ -248,18 +315,24 @@ def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
     band_colour = "#2ca02c"
     with _style():
         zoom = fault
-        fig = _figure(12.0, 8.0 if zoom else 4.8)
-        grid = fig.add_gridspec(2 if zoom else 1, 2, height_ratios=[1.0, 0.85] if zoom else [1.0])
+        blocks, cols = _joint_grid(n)
+        per_block = 2 if zoom else 1
+        if blocks == 1:
+            fig = _figure(6.0 * cols if n <= 2 else 5.4 * cols, 8.0 if zoom else 4.8)
+        else:
+            fig = _figure(5.4 * cols, (6.4 if zoom else 3.6) * blocks + 1.2)
+        grid = fig.add_gridspec(per_block * blocks, cols, height_ratios=([1.0, 0.85] if zoom else [1.0]) * blocks)
         post = t >= run.fault_time - 1e-9 if fault else np.zeros(t.size, dtype=bool)
         end = float(t[-1])
         known = [s for s in settle if s is not None]
         width = min(max(0.5, 2.5 * max(known)) if known else 1.5, end - run.fault_time) if fault else 0.0
         window = (run.fault_time - 0.15 * max(width, 0.2), run.fault_time + max(width, 1e-3))
-        for c in range(2):
-            top = fig.add_subplot(grid[0, c])
+        for c in range(n):
+            row, col = divmod(c, cols)
+            top = fig.add_subplot(grid[per_block * row, col])
             panels = [top]
             if zoom:
-                panels.append(fig.add_subplot(grid[1, c]))
+                panels.append(fig.add_subplot(grid[per_block * row + 1, col]))
             for k, ax in enumerate(panels):
                 if truth is not None and fault:
                     ax.fill_between(t[post], truth[post, c] - band, truth[post, c] + band, color=band_colour,
@@ -271,9 +344,9 @@ def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
                 s = settle[c]
                 if s is not None and k == 1:
                     ax.axvline(run.fault_time + s, color=band_colour, linestyle="--", linewidth=1.1, zorder=2)
-                ax.set_ylabel(f"$\\alpha_{c + 1}$ (-)")
+                ax.set_ylabel(f"$\\alpha_{{{c + 1}}}$ (-)")
             top.set_xlim(float(t[0]), end)
-            top.set_title(f"Actuator {c + 1}: estimate $\\hat\\alpha_{c + 1}$ vs true $\\alpha_{c + 1}$")
+            top.set_title(f"{titles[c]}: estimate $\\hat\\alpha_{{{c + 1}}}$ vs true $\\alpha_{{{c + 1}}}$")
             lines = []
             if fault and truth is not None:
                 s = settle[c]
@@ -297,7 +370,7 @@ def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
                     vals.append(truth[sel, c])
                     vals += [truth[sel & post, c] - band, truth[sel & post, c] + band]
                 ax.set_ylim(*_zoom_limits(vals))
-                ax.set_title(f"Actuator {c + 1}: fault transient (zoom)")
+                ax.set_title(f"{titles[c]}: fault transient (zoom)")
                 ax.set_xlabel("t (s)")
                 s = settle[c]
                 if s is not None:
@@ -319,7 +392,7 @@ def fig4_alpha(run: RunSeries, path: Path, band: float = 0.1) -> Path:
             handles.append(_fault_handle())
         fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
         fig.suptitle(f"Fig. 4 - Estimated actuator effectiveness, {run.label}: {_fault_note(run)}")
-        return _save(fig, path)
+        return fig
 
 
 def _post_fault_rmse(run: RunSeries) -> float:
@@ -341,10 +414,12 @@ def _rmse_bars(ax: Axes, runs: list[RunSeries], styles: list[tuple[str, LineStyl
                first: RunSeries) -> None:
     """Horizontal RMSE(q) bars, one group per run, top to bottom in run order.
 
-    Each group: ours, and the paper's Table 3 value (hatched) when the controller has one;
-    log axis, values written beside the bars.
+    Each group: ours, and the paper's Table 3 value (hatched) when the controller has one and
+    the arm has the paper's 2 joints (as the tables: its rows belong to its arm only); log
+    axis, values written beside the bars.
     """
-    paper = [TABLE3[r.controller].rmse_q if r.controller in TABLE3 else None for r in runs]
+    own_arm = first.joints == len(TABLE2_MAE)
+    paper = [TABLE3[r.controller].rmse_q if own_arm and r.controller in TABLE3 else None for r in runs]
     has_paper = any(p is not None for p in paper)
     y = -np.arange(len(runs), dtype=float)
     height = 0.38 if has_paper else 0.6
@@ -376,21 +451,20 @@ def _rmse_bars(ax: Axes, runs: list[RunSeries], styles: list[tuple[str, LineStyl
                   loc="upper right", ncol=2, fontsize=8.5)
 
 
-def fig5_comparison(runs: Sequence[RunSeries], path: Path) -> Path:
-    """Fig. 5: tracking of every method compared.
-
-    |q_i - q_d,i| per joint on a log scale for every run, and a bar chart of the post-fault
-    RMSE(q) per method beside the paper's Table 3 value where it has one. Returns ``path``.
-    """
+def draw_fig5(runs: Sequence[RunSeries], *, joint_names: Sequence[str] | None = None) -> Figure:
+    """The Figure :func:`fig5_comparison` saves (not saved: to inspect or embed it)."""
     checked = _check_runs(runs)
     styles = _styles(checked)
     first = checked[0]
+    n = first.joints
+    titles = _joint_labels(joint_names, n, "Joint")
     rmse = [_post_fault_rmse(r) for r in checked]
+    rows, cols = _joint_grid(n, 1 if n <= 2 else PANEL_COLUMNS)
     with _style():
-        fig = _figure(13.0, 7.4)
-        grid = fig.add_gridspec(2, 2, width_ratios=[2.5, 1.0])
+        fig = _figure(13.0, 7.4) if n <= 2 else _figure(4.6 * cols + 4.6, max(6.0, 3.0 * rows + 1.6))
+        grid = fig.add_gridspec(rows, cols + 1, width_ratios=[2.5, 1.0] if cols == 1 else [1.0] * (cols + 1))
         err_axes = [fig.add_subplot(grid[0, 0])]
-        err_axes.append(fig.add_subplot(grid[1, 0], sharex=err_axes[0]))
+        err_axes += [fig.add_subplot(grid[j // cols, j % cols], sharex=err_axes[0]) for j in range(1, n)]
         errs = [np.abs(r.e_q) for r in checked]
         floor = _positive_floor([e.ravel() for e in errs])
         top = max(float(np.max(e)) for e in errs)
@@ -399,14 +473,16 @@ def fig5_comparison(runs: Sequence[RunSeries], path: Path) -> Path:
                 ax.plot(run.t, np.maximum(err[:, c], floor), color=colour, linestyle=dash, linewidth=1.1)
             ax.set_yscale("log")
             ax.set_ylim(floor, 10.0 ** np.ceil(np.log10(max(top, floor * 10.0)) + 0.3))
-            ax.set_ylabel(f"$|q_{c + 1} - q_{{d,{c + 1}}}|$ (rad)")
-            ax.set_title(f"Joint {c + 1} position error")
+            ax.set_ylabel(f"$|q_{{{c + 1}}} - q_{{d,{c + 1}}}|$ (rad)")
+            ax.set_title(f"{titles[c]} position error")
             _mark_fault(ax, first, text=(c == 0))
             _xlim(ax, checked)
-        err_axes[0].tick_params(labelbottom=False)
-        err_axes[1].set_xlabel("t (s)")
+            if c + cols < n:  # a panel below it in the same column carries the time axis
+                ax.tick_params(labelbottom=False)
+            else:
+                ax.set_xlabel("t (s)")
 
-        _rmse_bars(fig.add_subplot(grid[:, 1]), checked, styles, rmse, first)
+        _rmse_bars(fig.add_subplot(grid[:, cols]), checked, styles, rmse, first)
 
         handles: list[Line2D] = [Line2D([], [], color=col, linestyle=dash, label=run.label)
                                  for run, (col, dash) in zip(checked, styles, strict=True)]
@@ -414,24 +490,68 @@ def fig5_comparison(runs: Sequence[RunSeries], path: Path) -> Path:
             handles.append(_fault_handle())
         fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 8), frameon=False)
         fig.suptitle(f"Fig. 5 - Tracking error of the compared methods ({_fault_note(first)})")
-        return _save(fig, path)
+        return fig
 
 
-def write_figures(runs: Sequence[RunSeries], out_dir: Path) -> list[Path]:
+def fig5_comparison(runs: Sequence[RunSeries], path: Path, *, joint_names: Sequence[str] | None = None) -> Path:
+    """Fig. 5: tracking of every method compared.
+
+    |q_i - q_d,i| per joint on a log scale for every run, and a bar chart of the post-fault
+    RMSE(q) per method beside the paper's Table 3 value where it has one (on a 2-joint arm
+    only). The paper's two joints are stacked beside the bars; an arm of more joints has its
+    panels in rows of up to :data:`PANEL_COLUMNS` (3), the bars in a column at the right
+    (7 joints: 3 rows x 3 columns). Panels are titled with ``joint_names`` (one per joint)
+    when given, else 'Joint i'. Returns ``path``.
+    """
+    return _save(draw_fig5(runs, joint_names=joint_names), path)
+
+
+def _fig4_names(runs: Sequence[RunSeries], every: bool) -> list[tuple[RunSeries, str]]:
+    """The runs with an alpha_hat and their Fig. 4 files.
+
+    The first is :data:`FIG4_NAME`; with ``every``, each further one is
+    ``fig4_alpha_hat_<controller>.png`` (``_2``, ``_3``, ... when a controller repeats).
+    """
+    estimating = [r for r in runs if r.alpha_hat is not None]
+    out: list[tuple[RunSeries, str]] = []
+    used: set[str] = set()
+    for k, run in enumerate(estimating if every else estimating[:1]):
+        stem = FIG4_NAME.removesuffix(".png")
+        if k:
+            stem += "_" + (re.sub(r"[^A-Za-z0-9_.-]+", "_", run.controller).strip("._") or "run")
+        name, i = f"{stem}.png", 1
+        while name in used:
+            i += 1
+            name = f"{stem}_{i}.png"
+        used.add(name)
+        out.append((run, name))
+    return out
+
+
+def check_out_dir(out_dir: Path | str) -> Path:
+    """``out_dir`` as a Path; :class:`PlotError` if it exists and is not a directory."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise PlotError(f"out_dir: {out} exists and is not a directory")
+    return out
+
+
+def write_figures(runs: Sequence[RunSeries], out_dir: Path, *, joint_names: Sequence[str] | None = None,
+                  every_estimate: bool = False) -> list[Path]:
     """Write Figs. 3-5 into ``out_dir`` (created if needed) as PNGs at about 150 dpi.
 
     ``fig3_tracking.png`` and ``fig5_comparison.png`` show every run;
     ``fig4_alpha_hat.png`` shows the first run with an alpha_hat (skipped, not an error,
-    when no run estimates it, e.g. a ctc-only run). Returns the paths written.
+    when no run estimates it, e.g. a ctc-only run); with ``every_estimate``, every further
+    run with one gets its own, ``fig4_alpha_hat_<controller>.png``. ``joint_names`` (one per
+    joint of the runs) title the panels. Returns the paths written: Fig. 3, the Fig. 4s, Fig. 5.
     """
     checked = _check_runs(runs)
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise PlotError(f"out_dir: {out} exists and is not a directory")
+    _joint_labels(joint_names, checked[0].joints, "Joint")  # refused before anything is drawn
+    out = check_out_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = [fig3_tracking(checked, out / FIG3_NAME)]
-    estimating = [r for r in checked if r.alpha_hat is not None]
-    if estimating:
-        written.append(fig4_alpha(estimating[0], out / FIG4_NAME))
-    written.append(fig5_comparison(checked, out / FIG5_NAME))
+    written = [fig3_tracking(checked, out / FIG3_NAME, joint_names=joint_names)]
+    for run, name in _fig4_names(checked, every_estimate):
+        written.append(fig4_alpha(run, out / name, joint_names=joint_names))
+    written.append(fig5_comparison(checked, out / FIG5_NAME, joint_names=joint_names))
     return written

@@ -36,19 +36,26 @@ def default_label(controller: str) -> str:
     return _LABELS.get(controller) or method_label(controller)
 
 
-def _column_pair(name: str, value: ArrayLike, n: int | None) -> FloatArray:
+def _columns(name: str, value: ArrayLike, samples: int, joints: int | None) -> FloatArray:
+    """``value`` as a read-only (samples, joints) float64 copy; ``joints`` None: any n >= 1 (``q`` sets it)."""
     arr = np.array(value, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise PlotError(f"RunSeries.{name}: expected shape (N, 2), got {arr.shape}")
-    if n is not None and arr.shape[0] != n:
-        raise PlotError(f"RunSeries.{name}: has {arr.shape[0]} samples, t has {n}")
+    if joints is None:
+        if arr.ndim != 2 or arr.shape[1] < 1:
+            raise PlotError(f"RunSeries.{name}: expected shape (N, n) with n >= 1 joints, got {arr.shape}")
+    elif arr.ndim != 2 or arr.shape[1] != joints:
+        raise PlotError(f"RunSeries.{name}: expected shape (N, {joints}), got {arr.shape}; q has {joints} joints")
+    if arr.shape[0] != samples:
+        raise PlotError(f"RunSeries.{name}: has {arr.shape[0]} samples, t has {samples}")
     arr.flags.writeable = False
     return arr
 
 
 @dataclass(frozen=True, eq=False)
 class RunSeries:
-    """One run at its control steps; arrays have shape (N,) (``t``) or (N, 2), read-only.
+    """One run at its control steps; arrays have shape (N,) (``t``) or (N, n), read-only.
+
+    n is the arm's joint count (2 for the paper's arm), set by ``q``; every other array has
+    as many columns.
 
     ``q``, ``qdot`` are the true state (what the arm did); ``q_measured``, ``qdot_measured``
     what the controller saw (with sensor noise, if any; None when unknown). ``u`` is the
@@ -80,13 +87,15 @@ class RunSeries:
             raise PlotError("RunSeries.t: must be finite and strictly increasing")
         t.flags.writeable = False
         object.__setattr__(self, "t", t)
-        n = t.size
-        for name in ("q", "qdot", "q_d", "qdot_d", "u"):
-            object.__setattr__(self, name, _column_pair(name, getattr(self, name), n))
+        q = _columns("q", self.q, t.size, None)
+        object.__setattr__(self, "q", q)
+        joints = q.shape[1]
+        for name in ("qdot", "q_d", "qdot_d", "u"):
+            object.__setattr__(self, name, _columns(name, getattr(self, name), t.size, joints))
         for name in ("alpha_hat", "alpha_true", "q_measured", "qdot_measured"):
             value = getattr(self, name)
             if value is not None:
-                object.__setattr__(self, name, _column_pair(name, value, n))
+                object.__setattr__(self, name, _columns(name, value, t.size, joints))
         if not self.label:
             raise PlotError("RunSeries.label: must not be empty")
         try:
@@ -98,19 +107,24 @@ class RunSeries:
         object.__setattr__(self, "fault_time", fault_time)
 
     @property
+    def joints(self) -> int:
+        """n, the number of joints (columns of every array but ``t``)."""
+        return int(self.q.shape[1])
+
+    @property
     def has_fault(self) -> bool:
         """True if the run has a fault within its time span."""
         return self.fault_time >= 0.0 and self.fault_time <= float(self.t[-1])
 
     @property
     def e_q(self) -> FloatArray:
-        """Position tracking error q - q_d, (N, 2)."""
+        """Position tracking error q - q_d, (N, n)."""
         err: FloatArray = self.q - self.q_d
         return err
 
     @property
     def e_qdot(self) -> FloatArray:
-        """Velocity tracking error qdot - qdot_d, (N, 2)."""
+        """Velocity tracking error qdot - qdot_d, (N, n)."""
         err: FloatArray = self.qdot - self.qdot_d
         return err
 
@@ -127,7 +141,7 @@ def series_from_trace(
     label: str | None = None,
     estimates: bool | None = None,
 ) -> RunSeries:
-    """The run record of a core simulation trace (``simulate(...).trace``).
+    """The run record of a core simulation trace (``simulate(...).trace``), of any arm: n columns.
 
     ``alpha_hat`` is kept if ``estimates`` (default: the controller is one of
     :data:`ESTIMATING_CONTROLLERS`); the label defaults to :func:`default_label`.
