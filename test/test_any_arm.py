@@ -195,3 +195,18 @@ def test_table3_per_joint_shows_each_joints_figures() -> None:
     assert [float(v) for v in lines[1].split()[-3:]] == report["rmse_q_joint"]
     assert [float(v) for v in lines[2].split()[-3:]] == report["peak_q_joint"]
     assert table3_joints([{"controller": "ftc"}]) is None
+
+
+def test_a_missing_mesh_is_noted_and_the_run_goes_on(tmp_path: Path) -> None:
+    text = (ROBOTS / "three_dof.urdf").read_text()
+    link = text.index("<link name=")
+    close = text.index(">", link) + 1
+    mesh = '<visual><geometry><mesh filename="meshes/not_here.stl"/></geometry></visual>'
+    urdf = tmp_path / "meshed.urdf"
+    urdf.write_text(text[:close] + mesh + text[close:])
+    work = tmp_path / "work"
+    work.mkdir()
+    out = _sim("--config", str(ROOT / "config" / "three_dof.yaml"), "--robot", str(urdf), "--controller", "ctc",
+               "--json", cwd=work)
+    assert out.returncode == 0, out.stderr
+    assert "not_here.stl" in out.stderr and "note" in out.stderr and "rmse_q" in out.stdout

@@ -77,17 +77,24 @@ def panels(fig: Figure) -> dict[str, Axes]:
     return found
 
 
-def curves(ax: Axes, samples: int) -> list[np.ndarray[Any, Any]]:
-    """The y data of the panel's curves over the run (not the fault line or the zero line)."""
-    return [np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()
-            if len(line.get_xdata()) == samples]
+def curves(ax: Axes, samples: int) -> list[tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]]:
+    """(x, y) of the panel's curves over the run (not the fault line or the zero line)."""
+    lines = [(np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float))
+             for line in ax.get_lines()]
+    return [(x, y) for x, y in lines if x.size == samples]
+
+
+def spans(ax: Axes) -> tuple[range, range]:
+    """The rows and columns of the figure's grid the panel covers."""
+    spec = ax.get_subplotspec()
+    assert spec is not None
+    return spec.rowspan, spec.colspan
 
 
 def cell(ax: Axes) -> tuple[int, int]:
-    """(row, column) of the panel in its figure's grid."""
-    spec = ax.get_subplotspec()
-    assert spec is not None
-    return spec.rowspan.start, spec.colspan.start
+    """(row, column) of the panel's top left in its figure's grid."""
+    rows, cols = spans(ax)
+    return rows.start, cols.start
 
 
 # --- ftc_arm sim --plots ----------------------------------------------------------------------
@@ -127,7 +134,7 @@ def test_sim_plots_draws_fig4_for_each_estimating_law(tmp_path: Path, capsys: py
     assert main(["sim", "--config", str(short_config(THREE_DOF, tmp_path)), "--controller", "ftc", "ctc",
                  "ftc_rls", "--plots", str(out)]) == 0
     captured = capsys.readouterr()
-    assert "Table 3" in captured.out or "RMSE" in captured.out  # the tables are still printed
+    assert "Table 3 (t >= t_f)" in captured.out  # the tables are still printed
     names = ["fig3_tracking.png", "fig4_alpha_hat.png", "fig4_alpha_hat_ftc_rls.png", "fig5_comparison.png"]
     assert sorted(p.name for p in out.iterdir()) == names
     assert "figures: " + ", ".join(str(out / n) for n in names) in captured.err
@@ -173,11 +180,9 @@ def test_fig3_of_three_joints_has_a_column_per_joint(arms: dict[str, tuple[Scena
         for ax, want in ((pos, want_q), (vel, want_qdot), (err, want_e)):
             got = curves(ax, samples)
             assert len(got) == len(want)
-            for g, w in zip(got, want, strict=True):
-                np.testing.assert_array_equal(g, w)
-            for line in ax.get_lines():
-                if len(line.get_xdata()) == samples:
-                    np.testing.assert_array_equal(line.get_xdata(), traces["ftc"].t)
+            for (x, y), w in zip(got, want, strict=True):
+                np.testing.assert_array_equal(x, traces["ftc"].t)
+                np.testing.assert_array_equal(y, w)
 
 
 def test_panda_figures_are_grids_of_three_columns(arms: dict[str, tuple[Scenario, dict[str, Trace]]]) -> None:
@@ -195,7 +200,7 @@ def test_panda_figures_are_grids_of_three_columns(arms: dict[str, tuple[Scenario
         band, col = divmod(j, 3)
         assert cell(fig3[f"{name} position"]) == (3 * band, col)
         assert cell(fig3[f"{name} position error"]) == (3 * band + 2, col)
-    np.testing.assert_array_equal(curves(fig3["panda_joint7 velocity"], samples)[2], traces["ctc"].qdot[:, 6])
+    np.testing.assert_array_equal(curves(fig3["panda_joint7 velocity"], samples)[2][1], traces["ctc"].qdot[:, 6])
 
     fig4 = panels(draw_fig4(runs[0], joint_names=names))
     assert len(fig4) == 7 * 2  # the whole run and the fault transient of each actuator
@@ -204,7 +209,7 @@ def test_panda_figures_are_grids_of_three_columns(arms: dict[str, tuple[Scenario
         zoom = fig4[f"{name}: fault transient (zoom)"]
         band, col = divmod(j, 3)
         assert (cell(top), cell(zoom)) == ((2 * band, col), (2 * band + 1, col))
-        truth, estimate = curves(top, samples)
+        (_, truth), (_, estimate) = curves(top, samples)
         np.testing.assert_array_equal(truth, traces["ftc"].alpha[:, j])
         np.testing.assert_array_equal(estimate, traces["ftc"].alpha_hat[:, j])
     assert np.all(traces["ftc"].alpha[-1] == sc.fault.alpha_fault)
@@ -215,11 +220,11 @@ def test_panda_figures_are_grids_of_three_columns(arms: dict[str, tuple[Scenario
         ax = fig5[f"{name} position error"]
         assert cell(ax) == divmod(j, 3)
         floor = ax.get_ylim()[0]
-        for got, law in zip(curves(ax, samples), LAWS, strict=True):
+        for (_, got), law in zip(curves(ax, samples), LAWS, strict=True):
             np.testing.assert_allclose(got, np.maximum(np.abs(traces[law].q[:, j] - traces[law].q_ref[:, j]), floor),
                                        rtol=0, atol=0)
     bars = next(ax for title, ax in fig5.items() if title.startswith("RMSE(q)"))
-    assert cell(bars) == (0, 3) and bars.get_subplotspec().rowspan == range(3)  # type: ignore[union-attr]
+    assert spans(bars) == (range(3), range(3, 4))  # a column of its own, right of the joints' three
     assert len(bars.patches) == len(runs)  # the paper's Table 3 bars belong to its 2-joint arm only
 
 

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from ftc_arm_ros.analysis.plots import joint_grid as panel_grid
 from ftc_arm_ros.core.batch import BatchResult, simulate_batch
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.sweep import (
@@ -32,7 +33,7 @@ from ftc_arm_ros.sweep import (
     metric_columns,
     run_sweep,
 )
-from ftc_arm_ros.sweep.plots import joint_names, panel_grid
+from ftc_arm_ros.sweep.plots import joint_names
 from ftc_arm_ros.sweep.results import header
 
 from .conftest import PAPER_YAML

@@ -34,6 +34,19 @@ BEYOND_PAPER: dict[str, str] = {"ftc_rls": "FTC-RLS"}
 """Names of our laws that the paper does not have (no paper row to print beside them)."""
 
 
+PAPER_JOINTS = 2
+"""The paper's arm has two joints: its Tables 2 and 3 describe that arm only."""
+
+
+def paper_rows_apply(joints: int) -> bool:
+    """Whether the paper's figures may stand beside ours: only for an arm of the paper's joint count.
+
+    The one rule Tables 2 and 3 and Fig. 5 follow; a 7-joint arm's row beside the 2-DoF paper's
+    would compare unlike things.
+    """
+    return joints == PAPER_JOINTS
+
+
 def method_label(controller: str) -> str:
     """The paper's name for one of our controllers, ours for a law beyond it (else the key)."""
     row = TABLE3.get(controller)

@@ -26,7 +26,7 @@ from matplotlib.typing import LineStyleType, RcKeyType
 from ..core import FloatArray
 from ..core.metrics import estimation_metrics, settling_times, tracking_metrics
 from .errors import PlotError
-from .paper import TABLE2_MAE, TABLE3
+from .paper import TABLE3, paper_rows_apply
 from .runs import RunSeries
 
 DPI = 150
@@ -166,10 +166,10 @@ def _xlim(ax: Axes, runs: Sequence[RunSeries]) -> None:
 
 PANEL_COLUMNS = 3
 """Joints side by side at most in Figs. 3-5 of an arm of more than 2 joints; more wrap onto
-further rows of this many (the rule of the sweep's per-joint figures, ``sweep.plots.panel_grid``)."""
+further rows of this many (the sweep's per-joint figures use :func:`joint_grid` too)."""
 
 
-def _joint_grid(joints: int, columns: int = PANEL_COLUMNS) -> tuple[int, int]:
+def joint_grid(joints: int, columns: int = PANEL_COLUMNS) -> tuple[int, int]:
     """(rows, columns) of one panel per joint: a row up to ``columns`` joints, then rows of that many.
 
     Joint j (from 0) sits at row ``j // columns``, column ``j % columns``.
@@ -198,7 +198,7 @@ def draw_fig3(runs: Sequence[RunSeries], *, joint_names: Sequence[str] | None = 
     first = checked[0]
     n = first.joints
     titles = _joint_labels(joint_names, n, "Joint")
-    blocks, cols = _joint_grid(n)
+    blocks, cols = joint_grid(n)
     with _style():
         if blocks == 1:
             fig = _figure(6.0 * cols if n <= 2 else 5.4 * cols, 9.2)
@@ -315,7 +315,7 @@ def draw_fig4(run: RunSeries, band: float = 0.1, *, joint_names: Sequence[str] |
     band_colour = "#2ca02c"
     with _style():
         zoom = fault
-        blocks, cols = _joint_grid(n)
+        blocks, cols = joint_grid(n)
         per_block = 2 if zoom else 1
         if blocks == 1:
             fig = _figure(6.0 * cols if n <= 2 else 5.4 * cols, 8.0 if zoom else 4.8)
@@ -418,7 +418,7 @@ def _rmse_bars(ax: Axes, runs: list[RunSeries], styles: list[tuple[str, LineStyl
     the arm has the paper's 2 joints (as the tables: its rows belong to its arm only); log
     axis, values written beside the bars.
     """
-    own_arm = first.joints == len(TABLE2_MAE)
+    own_arm = paper_rows_apply(first.joints)
     paper = [TABLE3[r.controller].rmse_q if own_arm and r.controller in TABLE3 else None for r in runs]
     has_paper = any(p is not None for p in paper)
     y = -np.arange(len(runs), dtype=float)
@@ -459,7 +459,7 @@ def draw_fig5(runs: Sequence[RunSeries], *, joint_names: Sequence[str] | None = 
     n = first.joints
     titles = _joint_labels(joint_names, n, "Joint")
     rmse = [_post_fault_rmse(r) for r in checked]
-    rows, cols = _joint_grid(n, 1 if n <= 2 else PANEL_COLUMNS)
+    rows, cols = joint_grid(n, 1 if n <= 2 else PANEL_COLUMNS)
     with _style():
         fig = _figure(13.0, 7.4) if n <= 2 else _figure(4.6 * cols + 4.6, max(6.0, 3.0 * rows + 1.6))
         grid = fig.add_gridspec(rows, cols + 1, width_ratios=[2.5, 1.0] if cols == 1 else [1.0] * (cols + 1))

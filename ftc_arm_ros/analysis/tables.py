@@ -5,7 +5,15 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from .paper import TABLE2_MAE, TABLE2_REL_MAE_PCT, TABLE2_SETTLING_S, TABLE3, method_label
+from .paper import (
+    PAPER_JOINTS,
+    TABLE2_MAE,
+    TABLE2_REL_MAE_PCT,
+    TABLE2_SETTLING_S,
+    TABLE3,
+    method_label,
+    paper_rows_apply,
+)
 
 TABLE3_KEYS = ("rmse_q", "rmse_qdot", "peak_q", "ss_mae_q", "exec_time_s")
 TABLE3_HEAD = ("RMSE(q)", "RMSE(qdot)", "Peak(q)", "SS MAE(q)", "Time (s)")
@@ -58,8 +66,9 @@ def table3(reports: Iterable[Mapping[str, Any]]) -> str:
         ours = [rep.get(k) for k in TABLE3_KEYS]
         name = method_label(rep["controller"])
         lines.append(f"{name + ' (ours)':<26}" + "".join(f"{_num(v):>12}" for v in ours))
-        paper = TABLE3.get(rep["controller"]) if len(rep.get("rmse_q_joint") or [0, 0]) == 2 else None
-        if paper is not None:  # the paper's rows belong to its 2-joint arm only
+        joints = len(rep.get("rmse_q_joint") or [0] * PAPER_JOINTS)
+        paper = TABLE3.get(rep["controller"]) if paper_rows_apply(joints) else None
+        if paper is not None:
             lines.append(f"{name + ' (paper)':<26}" + "".join(f"{_num(v):>12}" for v in paper[1:]))
     return "\n".join(lines + _marks(reports))
 
@@ -97,7 +106,7 @@ def table2(report: Mapping[str, Any]) -> str:
         lines.append(
             f"{'alpha_hat_' + str(j + 1) + ' (ours)':<26}{_num(ours[0]):>14}{_num(ours[1]):>10}{_pct(ours[2]):>12}"
         )
-        if joints == len(TABLE2_MAE):  # the paper's rows belong to its 2-joint arm only
+        if paper_rows_apply(joints):
             lines.append(
                 f"{'alpha_hat_' + str(j + 1) + ' (paper)':<26}{TABLE2_SETTLING_S[j]:>14.3f}"
                 f"{TABLE2_MAE[j]:>10.4f}{TABLE2_REL_MAE_PCT[j]:>12.1f}"

@@ -71,6 +71,8 @@ def command(args: argparse.Namespace) -> int:
     (no second run) before the tables are printed; the figures' paths go to stderr.
     """
     scenario = load_scenario(args.config or default_config_path(), robot=args.robot)
+    for note in scenario.warnings:
+        print(f"ftc_arm sim: note: {note}", file=sys.stderr)
     if args.plots is not None:
         from ..analysis.plots import check_out_dir
 

@@ -162,6 +162,12 @@ class Scenario:
         """The arm's joints in order: the plant's URDF's, else the paper arm's joint1, joint2."""
         return self.plant.robot.joint_names if self.plant.robot is not None else topics.JOINT_NAMES
 
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What loading its URDFs noted (a mesh not found: dynamics need none), each once."""
+        robots = (self.plant.robot, self.controller.robot, self.detector.robot)
+        return tuple(dict.fromkeys(w for r in robots if r is not None for w in r.warnings))
+
 
 def node_values(node: str, raw: dict[str, Any], where: str | None = None,
                 ros_typed: bool = False, joints: ArmJoints = PAPER_JOINTS,

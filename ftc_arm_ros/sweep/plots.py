@@ -18,7 +18,6 @@ The only module of :mod:`ftc_arm_ros.sweep` that imports matplotlib; like
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -31,6 +30,7 @@ from matplotlib.colors import Colormap, LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.typing import RcKeyType
 
+from ..analysis.plots import joint_grid
 from ..core.config import scenario_from_mapping
 from ..core.errors import ConfigError
 from .campaign import Campaign, grid_axes
@@ -47,8 +47,6 @@ DPI = 130
 HEATMAP_METRICS = ("rmse_q", "peak_q", "ss_mae_q")
 DISTRIBUTION_METRICS = ("rmse_q", "peak_q", "alpha_settling_s", "detection_delay_s")
 """The metrics with a distribution figure: a panel for a scalar, one per joint for a per-joint list."""
-PANEL_COLUMNS = 3
-"""Per-joint panels in a row at most: an arm of more joints gets a grid of rows of these."""
 LABELS = {
     "rmse_q": "RMSE(q) after t_f, rad",
     "peak_q": "Peak |e_q| after t_f, rad",
@@ -214,19 +212,13 @@ def _heatmaps(campaign: Campaign, data: Mapping[str, ControllerColumns], metric:
     return written
 
 
-def panel_grid(panels: int) -> tuple[int, int]:
-    """(rows, columns) of a figure's panels: one row up to :data:`PANEL_COLUMNS`, then rows of that many."""
-    columns = min(panels, PANEL_COLUMNS)
-    return math.ceil(panels / columns), columns
-
-
 def _distribution(campaign: Campaign, data: Mapping[str, ControllerColumns], key: str,
                   names: Sequence[str] | None, out: Path) -> Path:
     controllers = [c for c in campaign.controllers if c in data]
     joints = campaign.joints
     columns = key_columns(key, joints)
     per_joint = key in LIST_METRICS
-    rows, width = panel_grid(len(columns))
+    rows, width = joint_grid(len(columns))
     fig = _figure(max(4.0, 1.2 * len(controllers) + 2.0) * width, 4.0 * rows)
     grid = fig.subplots(rows, width, squeeze=False)
     axes = [ax for row in grid for ax in row]
