@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -175,59 +175,62 @@ class AnalyticArm:
         """C(q, qdot) qdot + G(q), each term as ``ArmModel.terms`` computes it."""
         return self.terms(q, qdot)[1]
 
-    def terms(self, q: ArrayLike, qdot: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """M(q) and C qdot + G sharing cos(q2) and sin(q2)."""
+    def _at(self, q: ArrayLike, qdot: ArrayLike) -> _State:
+        """What every term below is made of at (q, qdot), each as ``ArmModel`` computes it."""
         q = lanes(q, "q", self.size, 2)
         v = lanes(qdot, "qdot", self.size, 2)
-        q1, q2, v1, v2 = q[:, 0], q[:, 1], v[:, 0], v[:, 1]
+        q1, q2 = q[:, 0], q[:, 1]
         c2 = np.cos(q2)
-        hs = self._h * np.sin(q2)
-        g12 = self._g2 * np.cos(q1 + q2)
+        return _State(v[:, 0], v[:, 1], self._h * np.sin(q2), self._g2 * np.cos(q1 + q2), self._g1 * np.cos(q1),
+                      self._a + self._b * c2, self._d + 0.5 * self._b * c2)
+
+    def terms(self, q: ArrayLike, qdot: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """M(q) and C qdot + G sharing cos(q2) and sin(q2)."""
+        t = self._at(q, qdot)
         m = np.empty((self.size, 2, 2))
-        m[:, 0, 0] = self._a + self._b * c2
-        m[:, 0, 1] = m[:, 1, 0] = self._d + 0.5 * self._b * c2
+        m[:, 0, 0] = t.m11
+        m[:, 0, 1] = m[:, 1, 0] = t.m12
         m[:, 1, 1] = self._d
         out = np.empty((self.size, 2))
-        out[:, 0] = -hs * v2 * (2.0 * v1 + v2) + (self._g1 * np.cos(q1) + g12)
-        out[:, 1] = hs * v1 * v1 + g12
+        out[:, 0] = -t.hs * t.v2 * (2.0 * t.v1 + t.v2) + (t.g1c + t.g12)
+        out[:, 1] = t.hs * t.v1 * t.v1 + t.g12
         return m, out
 
     def inverse_dynamics(self, q: ArrayLike, qdot: ArrayLike, qddot: ArrayLike) -> FloatArray:
         """M qddot + C qdot + G summed as the scalar laws sum it: ((M11 r1 + M12 r2) + (C qdot)_1) + G1."""
-        q = lanes(q, "q", self.size, 2)
-        v = lanes(qdot, "qdot", self.size, 2)
+        t = self._at(q, qdot)
         r = lanes(qddot, "qddot", self.size, 2)
-        q1, q2, v1, v2 = q[:, 0], q[:, 1], v[:, 0], v[:, 1]
-        c2 = np.cos(q2)
-        hs = self._h * np.sin(q2)
-        g12 = self._g2 * np.cos(q1 + q2)
-        m11 = self._a + self._b * c2
-        m12 = self._d + 0.5 * self._b * c2
         r1, r2 = r[:, 0], r[:, 1]
         out = np.empty((self.size, 2))
-        out[:, 0] = m11 * r1 + m12 * r2 + -hs * v2 * (2.0 * v1 + v2) + (self._g1 * np.cos(q1) + g12)
-        out[:, 1] = m12 * r1 + self._d * r2 + hs * v1 * v1 + g12
+        out[:, 0] = t.m11 * r1 + t.m12 * r2 + -t.hs * t.v2 * (2.0 * t.v1 + t.v2) + (t.g1c + t.g12)
+        out[:, 1] = t.m12 * r1 + self._d * r2 + t.hs * t.v1 * t.v1 + t.g12
         return out
 
     def acceleration(self, q: ArrayLike, qdot: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Qddot = M^-1 (tau - C qdot - G) by Cramer's rule, as ``ArmModel.acceleration``."""
-        q = lanes(q, "q", self.size, 2)
-        v = lanes(qdot, "qdot", self.size, 2)
+        t = self._at(q, qdot)
         u = lanes(tau, "tau", self.size, 2)
-        q1, q2, v1, v2 = q[:, 0], q[:, 1], v[:, 0], v[:, 1]
-        c2 = np.cos(q2)
-        hs = self._h * np.sin(q2)
-        g12 = self._g2 * np.cos(q1 + q2)
-        m11 = self._a + self._b * c2
-        m12 = self._d + 0.5 * self._b * c2
         m22 = self._d
-        r1 = u[:, 0] + hs * v2 * (2.0 * v1 + v2) - self._g1 * np.cos(q1) - g12
-        r2 = u[:, 1] - hs * v1 * v1 - g12
-        det = m11 * m22 - m12 * m12
+        r1 = u[:, 0] + t.hs * t.v2 * (2.0 * t.v1 + t.v2) - t.g1c - t.g12
+        r2 = u[:, 1] - t.hs * t.v1 * t.v1 - t.g12
+        det = t.m11 * m22 - t.m12 * t.m12
         out = np.empty((self.size, 2))
-        out[:, 0] = (m22 * r1 - m12 * r2) / det
-        out[:, 1] = (m11 * r2 - m12 * r1) / det
+        out[:, 0] = (m22 * r1 - t.m12 * r2) / det
+        out[:, 1] = (t.m11 * r2 - t.m12 * r1) / det
         return out
+
+
+class _State(NamedTuple):
+    """The analytic arm's shared factors at one state of every lane: velocities, h sin q2, gravity, M."""
+
+    v1: FloatArray
+    v2: FloatArray
+    hs: FloatArray
+    g12: FloatArray
+    g1c: FloatArray
+    """g1 cos q1: G1 = g1c + g12."""
+    m11: FloatArray
+    m12: FloatArray
 
 
 def analytic_arm(params: ArmParams | Sequence[ArmParams]) -> AnalyticArm:

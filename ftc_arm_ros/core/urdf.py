@@ -401,6 +401,8 @@ class BaseRegressor:
     """
 
     robots: Sequence[Robot]
+    arm: UrdfArm = field(init=False, repr=False, compare=False)
+    """The lanes' arm: the check that every lane has the same joints."""
     basis: FloatArray = field(init=False, repr=False, compare=False)
     theta_nom: FloatArray = field(init=False, repr=False, compare=False)
     _data: tuple[Any, ...] = field(init=False, repr=False, compare=False)
@@ -420,6 +422,7 @@ class BaseRegressor:
         _, sing, vt = np.linalg.svd(stacked, full_matrices=False)
         basis = np.ascontiguousarray(vt[sing > sing[0] * RANK_TOLERANCE].T)
         object.__setattr__(self, "robots", robots)
+        object.__setattr__(self, "arm", arm)
         object.__setattr__(self, "basis", basis)
         object.__setattr__(self, "theta_nom", np.array([basis.T @ dynamic_parameters(r) for r in robots]))
         object.__setattr__(self, "_data", tuple(r.model.createData() for r in arm.robots))
@@ -427,12 +430,12 @@ class BaseRegressor:
     @property
     def n(self) -> int:
         """Joints."""
-        return self.robots[0].n
+        return self.arm.n
 
     @property
     def size(self) -> int:
         """Lanes B."""
-        return len(self.robots)
+        return self.arm.size
 
     @property
     def parameters(self) -> int:
