@@ -138,10 +138,10 @@ def test_a_run_killed_half_way_is_analysed_but_marked_incomplete(runs: dict[str,
     # the tables (metrics.json of --plots holds the same report as --json: not drawn here, for speed)
     code, out, err = metrics(capsys, str(bag), "--controller", "ftc", "--config", str(runs["config"]))
     assert code == 0
-    table3_text, table2_text, detection_text = out.split("\n\n")
-    assert detection_text.startswith("Fault detection")
+    table3_text, joints_text, table2_text, detection_text = out.split("\n\n")
+    assert detection_text.startswith("Fault detection") and joints_text.startswith("Table 3 per joint")
     mark = "INCOMPLETE Proposed FTC: data covers 0.000-2.000 s of 4 s"
-    assert mark in table3_text.splitlines()[-1] and mark in table2_text.splitlines()[-1]
+    assert all(mark in text.splitlines()[-1] for text in (table3_text, joints_text, table2_text))
 
 
 def test_missing_steps_are_gaps(runs: dict[str, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

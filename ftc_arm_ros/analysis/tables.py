@@ -80,7 +80,8 @@ JOINT_KEYS = (("rmse_q_joint", "RMSE(q)"), ("peak_q_joint", "Peak(q)"), ("rmse_q
 def table3_joints(reports: Iterable[Mapping[str, Any]]) -> str | None:
     """Table 3's tracking figures per joint (t >= t_f): each report's RMSE(q), Peak(q) and RMSE(qdot).
 
-    None when no report has them (a bag's report without per-joint keys).
+    None when no report has them (a bag's report without per-joint keys); an incomplete run gets
+    a line under the table, as in :func:`table3`.
     """
     reports = [r for r in reports if r.get("rmse_q_joint")]
     if not reports:
@@ -93,7 +94,7 @@ def table3_joints(reports: Iterable[Mapping[str, Any]]) -> str | None:
             values = list(rep.get(key) or [])
             lines.append(f"{name:<26}{head:<12}" + "".join(f"{_num(v):>12}" for v in values))
             name = ""
-    return "\n".join(lines)
+    return "\n".join(lines + _marks(reports))
 
 
 def table2(report: Mapping[str, Any]) -> str:
