@@ -330,3 +330,17 @@ def test_a_grid_value_sized_for_another_arm_is_refused_naming_the_joint_count(tm
     message = str(info.value)
     assert "\n" not in message and "ftc_controller.lambda" in message and "3" in message
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_campaign_on_an_arm_with_a_missing_mesh_notes_it_once(tmp_path: Path) -> None:
+    text = (THREE_DOF.parent / "robots" / "three_dof.urdf").read_text()
+    close = text.index(">", text.index("<link name=")) + 1
+    urdf = tmp_path / "meshed.urdf"
+    urdf.write_text(text[:close] + '<visual><geometry><mesh filename="not_here.stl"/></geometry></visual>'
+                    + text[close:])
+    base = tmp_path / "base.yaml"
+    base.write_text(replace_once(THREE_DOF.read_text(), "robot_description: robots/three_dof.urdf",
+                                 f"robot_description: {urdf}"))
+    campaign = campaign_from_mapping({"base": str(base), "controllers": ["ctc"], "grid": SHORT},
+                                     campaign_dir=tmp_path)
+    assert len(campaign.notes) == 1 and "not_here.stl" in campaign.notes[0]

@@ -61,6 +61,8 @@ def command(args: argparse.Namespace) -> int:
         raise BackendError(f"--max-runs: {args.max_runs}; expected at least 1")
     check_backend(args.backend, args.workers, args.scheduler)
     campaign = load_campaign(args.campaign, max_runs=args.max_runs)
+    for note in campaign.notes:
+        print(f"ftc_arm sweep: note: {note}", file=sys.stderr)
     if args.backend == "local":
         where = "in this process"
     elif args.scheduler is not None:

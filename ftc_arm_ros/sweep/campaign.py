@@ -303,9 +303,11 @@ class Campaign:
 
     def __init__(self, base: Document, controllers: Sequence[str], grid: Sequence[tuple[str, Sequence[Any]]],
                  random: RandomPart | None, source: Path | None = None, base_path: Path | None = None,
-                 joints: int = PAPER_JOINTS) -> None:
+                 joints: int = PAPER_JOINTS, notes: Sequence[str] = ()) -> None:
         self.base = base
         self.joints = joints
+        self.notes = tuple(notes)
+        """What loading the base's URDFs noted (a mesh not found), for the command to say once."""
         self.controllers = tuple(controllers)
         self.grid = tuple((p, tuple(v)) for p, v in grid)
         self.random = random
@@ -500,7 +502,8 @@ def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir:
         raise CampaignError(f"base: {exc}") from None
     base = _absolute_robot_paths(base, base_path.parent)
     try:
-        joints = scenario_from_mapping(base, str(base_path), ros_typed=True).joints
+        base_scenario = scenario_from_mapping(base, str(base_path), ros_typed=True)
+        joints = base_scenario.joints
     except ConfigError as exc:
         raise CampaignError(f"base: {exc}") from None
 
@@ -537,7 +540,7 @@ def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir:
                             f"{len(controllers)} controllers) are more than --max-runs {max_runs:,}; "
                             "shrink the campaign or raise --max-runs")
     campaign = Campaign(base, controllers, grid, random, Path(source) if source != "<campaign>" else None, base_path,
-                        joints)
+                        joints, base_scenario.warnings)
     check_first_runs(campaign)
     return campaign
 
