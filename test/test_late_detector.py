@@ -64,6 +64,9 @@ class Watcher:
         """The detector's ``samples`` (intervals taken) on /diagnostics; -1 before its first report."""
         self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, CLOCK_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 10)
+        self.recorded: dict[str, int] = {}
+        """What bag_recorder says it has written, per topic (its latched bag_recorder/status)."""
+        self.node.create_subscription(DiagnosticArray, topics.RECORDER_STATUS, self._on_recorded, STATUS_QOS)
         self.executor = make_executor(context)
         self.executor.add_node(self.node)
 
@@ -74,6 +77,12 @@ class Watcher:
         for s in msg.status:
             if s.name == "fault_detector: inputs":
                 self.samples = int({kv.key: kv.value for kv in s.values}["samples"])
+
+    def _on_recorded(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            for kv in s.values:
+                if kv.value.isdigit():
+                    self.recorded[kv.key.strip("/")] = int(kv.value)
 
     def wait(self, cond: Callable[[], bool], what: Callable[[], str]) -> None:
         """Spin until ``cond()``; a node that exits, or no progress within TIMEOUT_S, fails the test."""
@@ -127,6 +136,11 @@ def test_a_detector_started_after_the_plant_has_run_declares_what_the_core_decla
                                                        stderr=subprocess.STDOUT)
         watcher.wait(lambda: watcher.samples >= intervals,
                      lambda: f"the detector to take {intervals} intervals (it reports {watcher.samples})")
+        # the recorder finds the late detector's publisher in its own time (DDS discovery): the
+        # detector's latched status reaches the bag once they match, whenever that is
+        status = topics.DETECTOR_STATUS.strip("/")
+        watcher.wait(lambda: watcher.recorded.get(status, 0) >= 1,
+                     lambda: f"the recorder to record the detector's status (it reports {watcher.recorded})")
         declared = watcher.latest_status()
         watcher.node.destroy_node()  # type: ignore[no-untyped-call]
     finally:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable
 
@@ -36,6 +37,11 @@ def make_executor(context: rclpy.Context | None = None) -> Executor:
     return EventsExecutor(context=context)
 
 
+TEARDOWN_S = 10.0
+"""s a node's process may spend in the middleware's teardown (destroying the node, shutting rclpy
+down) after the node has closed: beyond it the process exits anyway, with the code it would have
+had. Fast DDS has been seen to hang there for over 15 s on a quiet host, after a complete run whose
+node had closed its checkpoint and logged its summary; a Ctrl-C must still end the process."""
 SHUTDOWN_SETTLE_S = 2.0
 """How long a failure may precede the context's shutdown and still be the shutdown's doing.
 
@@ -140,17 +146,20 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except ParamFileError as exc:
         if not ended_by_shutdown(settle_s=0.0):
             print(f"error: {param_files.program(argv)}: --params-file {exc.path}: {exc.detail}", file=sys.stderr)
-            return 2
+            code = 2  # the teardown's exit code too, should the middleware hang there
+            return code
     except (ConfigError, CheckpointError) as exc:
         if not ended_by_shutdown(settle_s=0.0):
             print(f"error: {exc}", file=sys.stderr)
-            return 2
+            code = 2  # the teardown's exit code too, should the middleware hang there
+            return code
     except param_files.RCLError as exc:  # e.g. a publisher created as the signal tore the context down
         if not ended_by_shutdown():
             if node is not None:
                 raise  # a failure while running, not at start-up
             print(f"error: {param_files.program(argv)}: {param_files.rcl_reason(exc)}", file=sys.stderr)
-            return 2
+            code = 2  # the teardown's exit code too, should the middleware hang there
+            return code
     except Exception:  # anything else a shutdown mid-start can break (a half-built node, a torn context)
         if not ended_by_shutdown():
             raise
@@ -159,14 +168,44 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             close = getattr(node, "close", None)
             if callable(close):
                 close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if node is not None and getattr(node, "failure", None):  # a failed recording, or a bag not finished
-        # the node logged the reason as it happened: once is enough
+        failed = node is not None and bool(getattr(node, "failure", None))  # a failed recording, a bag not finished
+        exit_code = (code or RECORDING_FAILED_EXIT) if failed else code
+        teardown(node, lambda: _report_failure(argv, failed), exit_code)
+    _report_failure(argv, failed)
+    return exit_code
+
+
+def _report_failure(argv: list[str], failed: bool) -> None:
+    """The one line a failed recording ends with (the node logged the reason as it happened: once is enough)."""
+    if failed:
         print(f"error: {param_files.program(argv)}: the recording failed (the reason is logged above); "
               f"exit {RECORDING_FAILED_EXIT}", file=sys.stderr, flush=True)
-        code = code or RECORDING_FAILED_EXIT
-    return code
+
+
+def teardown(node: Node | None, last_words: Callable[[], None], code: int, limit_s: float = TEARDOWN_S) -> None:
+    """Destroy the node and shut rclpy down; if the middleware hangs there beyond ``limit_s``, exit with ``code``.
+
+    The node has closed by now (checkpoint, summary, bag): only the middleware's teardown is left, so
+    ending the process there loses nothing. ``last_words`` runs before such an exit.
+    """
+    done = threading.Event()
+
+    def watchdog() -> None:
+        if done.wait(limit_s):
+            return
+        print(f"warning: the ROS middleware did not finish its teardown within {limit_s:g} s after the node "
+              "closed; exiting anyway", file=sys.stderr, flush=True)
+        last_words()
+        sys.stdout.flush()
+        os._exit(code)
+
+    threading.Thread(target=watchdog, name="teardown-watchdog", daemon=True).start()
+    try:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    finally:
+        done.set()
 
 
 def closing_logger(node: Node) -> RcutilsLogger:
