@@ -210,3 +210,14 @@ def test_a_missing_mesh_is_noted_and_the_run_goes_on(tmp_path: Path) -> None:
                "--json", cwd=work)
     assert out.returncode == 0, out.stderr
     assert "not_here.stl" in out.stderr and "note" in out.stderr and "rmse_q" in out.stdout
+
+
+def test_runs_whose_laws_use_different_kinds_of_arm_batch_apart(paper_pair: tuple[Scenario, Scenario]) -> None:
+    """A URDF plant with the law's model analytic in one run and a URDF in another: each as when run alone."""
+    _, urdf = paper_pair
+    analytic_model = dataclasses.replace(urdf, controller=dataclasses.replace(urdf.controller, robot=None))
+    together = simulate_batch([urdf, analytic_model], "ctc")
+    alone = [simulate_batch([s], "ctc")[0] for s in (urdf, analytic_model)]
+    for got, want in zip(together, alone, strict=True):
+        assert got.report is not None and want.report is not None
+        assert [got.report[k] for k in TRACKING] == [want.report[k] for k in TRACKING]

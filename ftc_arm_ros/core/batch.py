@@ -80,8 +80,9 @@ from typing import Any, NamedTuple, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from .arm import ArmParams
 from .arms import AnalyticArm, Arm, rk4_step
-from .config import ControllerConfig, Scenario
+from .config import Scenario
 from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics, nominal_models
 from .errors import ConfigError, SimulationError
 from .faults import PROFILES, FaultTimeline
@@ -90,7 +91,7 @@ from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_
 from .params import CONTROLLER_NAMES
 from .trace import SimulationResult, Trace
 from .types import FloatArray
-from .urdf import UrdfArm
+from .urdf import Robot, UrdfArm
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
@@ -136,27 +137,22 @@ class BatchResult:
 # --- the arms of a group ----------------------------------------------------------------------
 
 
-def plant_arm(scenarios: Sequence[Scenario]) -> Arm:
-    """The runs' true arms as one batched :class:`~ftc_arm_ros.core.arms.Arm` (one lane per run)."""
-    robots = [s.plant.robot for s in scenarios]
+def lane_arm(arms: Sequence[ArmParams], robots: Sequence[Robot | None]) -> Arm:
+    """One batched :class:`~ftc_arm_ros.core.arms.Arm` of the lanes' arms: each lane's robot, else its ArmParams.
+
+    The plant's and the laws' arms are built by this one rule; a group mixing the two kinds cannot
+    be one arm (:func:`_arm_kind` keeps such runs apart).
+    """
     if all(r is None for r in robots):
-        return AnalyticArm([s.plant.arm for s in scenarios])
+        return AnalyticArm(arms)
+    if any(r is None for r in robots):
+        raise ConfigError("one batch mixes analytic and URDF arms; group runs by arm")
     return UrdfArm([r for r in robots if r is not None])
 
 
-def controller_arm(configs: Sequence[ControllerConfig]) -> Arm:
-    """The laws' models (each run's own: model error), one lane per run."""
-    robots = [c.robot for c in configs]
-    if all(r is None for r in robots):
-        return AnalyticArm([c.arm for c in configs])
-    return UrdfArm([r for r in robots if r is not None])
-
-
-def _arm_kind(s: Scenario) -> tuple[str, ...]:
-    """What must agree for runs to share a batch: the arm's kind and its joints."""
-    robot = s.plant.robot
-    return ("analytic",) if robot is None and s.controller.robot is None else \
-        ("urdf", *(robot.joint_names if robot is not None else ()))
+def _arm_kind(s: Scenario) -> tuple[object, ...]:
+    """What must agree for runs to share a batch: the kind and joints of the plant's and the laws' arms."""
+    return tuple(("analytic",) if r is None else ("urdf", r.joint_names) for r in (s.plant.robot, s.controller.robot))
 
 
 # --- the fault timeline (core/faults.py), vectorised -----------------------------------------
@@ -594,9 +590,9 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
                record: bool = False) -> tuple[list[BatchResult], _Recorder | None]:
     """Runs with the same dt, number of steps and arm kind, advanced together; ``record``: every sample too."""
     size = len(scenarios)
-    model = controller_arm([s.controller for s in scenarios])
+    model = lane_arm([s.controller.arm for s in scenarios], [s.controller.robot for s in scenarios])
     law = cast(BatchLaw, LAWS[controller]([s.controller for s in scenarios], model))
-    plant = plant_arm(scenarios)
+    plant = lane_arm([s.plant.arm for s in scenarios], [s.plant.robot for s in scenarios])
     n = plant.n
     inputs = _Inputs(scenarios, dt, steps)
     x0 = np.array([list(s.plant.initial_state) for s in scenarios], dtype=np.float64)  # (B, 2n): q, qdot
@@ -712,6 +708,12 @@ def _column(values: Sequence[float]) -> FloatArray:
     return np.array(values, dtype=np.float64).reshape(-1)
 
 
+def _check_controller(name: str) -> None:
+    """:class:`ConfigError` for a name that is no law (simulate_batch and simulate_one refuse alike)."""
+    if name not in CONTROLLER_NAMES:
+        raise ConfigError(f"controller: unknown name {name!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+
+
 def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
                    chunk: int = DEFAULT_CHUNK) -> list[BatchResult]:
     """Run every scenario with the named controller, vectorised over the runs; results in the input order.
@@ -722,14 +724,13 @@ def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
     one fault detector per distinct detector tuning; :class:`ConfigError` for an unknown
     controller, a chunk below 1, or a detector that cannot run at its run's dt.
     """
-    if controller not in CONTROLLER_NAMES:
-        raise ConfigError(f"controller: unknown name {controller!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+    _check_controller(controller)
     if chunk < 1:
         raise ConfigError(f"chunk: {chunk}; expected at least 1 run per chunk")
     start = time.perf_counter()
     for params, dt in {(s.detector.params, s.plant.dt) for s in scenarios}:
         check_sample_period(params, dt)  # a detector that cannot run at its dt: ConfigError before any run
-    groups: dict[tuple[float, int, tuple[str, ...]], list[int]] = {}
+    groups: dict[tuple[float, int, tuple[object, ...]], list[int]] = {}
     for i, s in enumerate(scenarios):
         groups.setdefault((s.plant.dt, s.steps, _arm_kind(s)), []).append(i)
     results: list[BatchResult | None] = [None] * len(scenarios)
@@ -755,8 +756,7 @@ def simulate_one(scenario: Scenario, controller: str | None = None) -> Simulatio
     and ``unsafe``). ``exec_time_s`` is the run's wall time, recording included.
     """
     name = scenario.controller.controller if controller is None else controller
-    if name not in CONTROLLER_NAMES:
-        raise ConfigError(f"controller: unknown name {name!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+    _check_controller(name)
     check_sample_period(scenario.detector.params, scenario.plant.dt)
     start = time.perf_counter()
     with np.errstate(all="ignore"):
