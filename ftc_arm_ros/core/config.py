@@ -349,6 +349,8 @@ def _no_urdf_without_robot(v: Mapping[str, ParamValue], node: str, robot: Robot 
 def _shown(description: str) -> str:
     """A robot_description in a message: a path as given, URDF text by its first characters."""
     text = " ".join(description.split())
+    if not text.startswith("<"):
+        return repr(text)
     return repr(text if len(text) <= 40 else text[:37] + "...")
 
 
