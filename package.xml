@@ -28,6 +28,7 @@
        rosdep/python.yaml (or skipped with skip-keys) before rosdep install resolves it. -->
   <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <!-- rosbags is on PyPI only; rosdep installs it with pip. -->
   <exec_depend>python3-rosbags-pip</exec_depend>

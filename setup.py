@@ -37,8 +37,8 @@ setup(
     python_requires=">=3.10",
     # ROS wheels are deliberately absent: on a ROS machine rclpy comes from the ROS install;
     # the Makefile installs the PyPI wheels where ROS is absent (requirements.txt).
-    install_requires=["numpy", "PyYAML", "rosbags>=0.11", "matplotlib>=3.8", "setuptools"],
-    zip_safe=True,
+    install_requires=["numpy", "numba", "PyYAML", "rosbags>=0.11", "matplotlib>=3.8", "setuptools"],
+    zip_safe=False,  # numba caches its compiled kernels beside their source
     maintainer="ftc_arm_ros developers",
     maintainer_email="dev@ftc-arm-ros.invalid",
     description="Adaptive fault-tolerant control of a 2-DoF arm as ROS 2 nodes",
