@@ -290,7 +290,7 @@ def table3(
     from .analysis import analyse_bag, series_from_trace
     from .analysis.plots import fig5_comparison
     from .core import CONTROLLER_NAMES, load_scenario, result_report
-    from .core.comparison import total_variation_rate
+    from .core.metrics import total_variation_rate
 
     scenario = load_scenario(config)
     t_f = scenario.fault.fault_time

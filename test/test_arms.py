@@ -7,13 +7,16 @@ and the paper's equations); the batch must give its floats exactly, not merely c
 from __future__ import annotations
 
 import math
+from contextlib import AbstractContextManager
+from typing import cast
 
 import numpy as np
 import pytest
 
 from ftc_arm_ros.core.arm import ArmModel, ArmParams
-from ftc_arm_ros.core.arms import AnalyticArm, Arm, analytic_arm, rk4_step
+from ftc_arm_ros.core.arms import AnalyticArm, Arm, SteppingArm, analytic_arm, lanes, rk4_step
 from ftc_arm_ros.core.errors import ConfigError
+from ftc_arm_ros.core.kernels import arm as arm_kernels
 
 pytestmark = pytest.mark.unit
 
@@ -103,3 +106,109 @@ def test_bad_shapes_and_lanes_are_refused_by_name() -> None:
         AnalyticArm([])
     with pytest.raises(TypeError, match=r"^params\[1\] must be an ArmParams, got dict$"):
         AnalyticArm([ArmParams(), {"m1": 1.0}])  # type: ignore[list-item]
+
+
+class OnlyAcceleration:
+    """The analytic arm behind nothing but what the generic rk4_step reads: it is no SteppingArm."""
+
+    def __init__(self, arm: AnalyticArm) -> None:
+        self.arm = arm
+        self.n, self.size = arm.n, arm.size
+
+    def acceleration(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return self.arm.acceleration(q, qdot, tau)
+
+
+def bits(x: np.ndarray) -> bytes:
+    """The float64 bit patterns: equal bits, not merely == (which takes -0.0 for 0.0)."""
+    return np.ascontiguousarray(x).tobytes()
+
+
+@pytest.mark.parametrize("size", [1, 7, 300])
+def test_the_fused_step_is_the_generic_stage_by_stage_step_exactly(size: int) -> None:
+    rng = np.random.default_rng(size)
+    arm = AnalyticArm(random_params(rng, size))
+    generic = cast(Arm, OnlyAcceleration(arm))  # rk4_step reads n, size and acceleration alone
+    assert isinstance(arm, SteppingArm) and not isinstance(generic, SteppingArm)
+    q, v, tau = random_states(rng, size)
+    tau *= 0.1
+    x_fused = x_generic = np.hstack([q, v])
+    for dt in (1e-3, 0.005):
+        for _ in range(100):  # the engine's way: views of the (B, 2n) state, non-contiguous for B > 1
+            qf, vf = rk4_step(arm, x_fused[:, :2], x_fused[:, 2:], tau, dt)
+            assert bits(np.hstack(arm.rk4(x_fused[:, :2], x_fused[:, 2:], tau, dt))) == bits(np.hstack([qf, vf]))
+            qg, vg = rk4_step(generic, x_generic[:, :2], x_generic[:, 2:], tau, dt)
+            x_fused, x_generic = np.hstack([qf, vf]), np.hstack([qg, vg])
+            assert bits(x_fused) == bits(x_generic)
+    assert np.isfinite(x_fused).all()
+
+
+def test_views_read_only_and_lists_give_the_contiguous_arrays_bits() -> None:
+    rng = np.random.default_rng(5)
+    arm = AnalyticArm(random_params(rng, B))
+    q, v, tau = random_states(rng, B)
+    wide = np.hstack([q, v, tau])  # (B, 6): its column pairs are strided views
+    frozen = [a.copy() for a in (q, v, tau)]
+    for a in frozen:
+        a.flags.writeable = False
+    fortran = [np.asfortranarray(a) for a in (q, v, tau)]
+    for qx, vx, ux in ((wide[:, :2], wide[:, 2:4], wide[:, 4:]), frozen, fortran,
+                       (q.tolist(), v.tolist(), tau.tolist())):
+        assert bits(arm.mass_matrix(qx)) == bits(arm.mass_matrix(q))
+        assert bits(arm.gravity(qx)) == bits(arm.gravity(q))
+        assert all(bits(a) == bits(b) for a, b in zip(arm.terms(qx, vx), arm.terms(q, v), strict=True))
+        assert bits(arm.inverse_dynamics(qx, vx, ux)) == bits(arm.inverse_dynamics(q, v, tau))
+        assert bits(arm.acceleration(qx, vx, ux)) == bits(arm.acceleration(q, v, tau))
+        assert bits(np.hstack(arm.rk4(qx, vx, ux, 1e-3))) == bits(np.hstack(arm.rk4(q, v, tau, 1e-3)))
+
+
+def test_the_mass_matrix_is_exactly_symmetric() -> None:
+    rng = np.random.default_rng(9)
+    arm = AnalyticArm(random_params(rng, 1000))
+    q, v, _ = random_states(rng, 1000)
+    for m in (arm.mass_matrix(q), arm.terms(q, v)[0]):
+        assert bits(m[:, 0, 1]) == bits(m[:, 1, 0])
+
+
+def test_lanes_passes_a_float64_array_of_the_right_shape_through_uncopied() -> None:
+    x = np.zeros((3, 4))
+    view = x[:, :2]
+    assert lanes(view, "q", 3, 2) is view
+    converted = lanes(np.zeros((3, 2), dtype=np.float32), "q", 3, 2)
+    assert converted.dtype == np.float64 and converted.shape == (3, 2)
+    with pytest.raises(ValueError, match=r"^q must have shape \(3, 2\) \(lanes, joints\), got \(2, 3\)$"):
+        lanes(np.zeros((2, 3)), "q", 3, 2)
+
+
+def test_every_method_and_both_steps_refuse_a_bad_shape_by_name() -> None:
+    arm = AnalyticArm([ArmParams()] * 3)
+    ok, bad = np.zeros((3, 2)), np.zeros((3, 4))[:, :3]
+
+    def refused(name: str) -> AbstractContextManager[pytest.ExceptionInfo[ValueError]]:
+        return pytest.raises(ValueError, match=rf"^{name} must have shape \(3, 2\) \(lanes, joints\), got \(3, 3\)$")
+
+    with refused("q"):
+        arm.gravity(bad)
+    with refused("qdot"):
+        arm.terms(ok, bad)
+    with refused("qdot"):
+        arm.bias(ok, bad)
+    with refused("qddot"):
+        arm.inverse_dynamics(ok, ok, bad)
+    with refused("tau"):
+        arm.acceleration(ok, ok, bad)
+    with refused("q"):
+        arm.rk4(bad, ok, ok, 1e-3)
+    for stepped in (arm, cast(Arm, OnlyAcceleration(arm))):
+        with refused("qdot"):
+            rk4_step(stepped, ok, bad, ok, 1e-3)
+
+
+def test_a_kernel_called_directly_refuses_arrays_it_would_read_past() -> None:
+    k = AnalyticArm([ArmParams()] * 3)._k
+    ok = np.zeros((3, 2))
+    for short in (np.zeros((2, 2)), np.zeros((3, 1))):
+        with pytest.raises(ValueError, match=r"^an arm kernel's input must be \(B, 2\)"):
+            arm_kernels.rk4(k, ok, ok, short, 1e-3)
+    with pytest.raises(ValueError, match=r"^an arm kernel's constants must be \(B, 6\)$"):
+        arm_kernels.gravity(k[:, :5], ok)

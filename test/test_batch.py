@@ -1,4 +1,5 @@
-"""The batch engine against the scalar core: the same reports and detections, the same stops, the same noise."""
+"""A run in a batch reports what it reports alone (B = 1, the trace then scored offline): the same reports,
+detections, stops and noise, whatever its batch-mates, segments and chunks."""
 
 from __future__ import annotations
 
@@ -9,18 +10,16 @@ from typing import Any, NamedTuple
 import numpy as np
 import pytest
 
-from ftc_arm_ros.core import batch, simulation
+from ftc_arm_ros.core import batch
 from ftc_arm_ros.core.arm import ArmModel
 from ftc_arm_ros.core.batch import BatchResult, BatchTimeline, simulate_batch
-from ftc_arm_ros.core.config import ControllerConfig, Scenario
-from ftc_arm_ros.core.controllers import ControlLaw
+from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.detector import detection_metrics
 from ftc_arm_ros.core.errors import ConfigError, MetricsError, SimulationError
 from ftc_arm_ros.core.faults import PROFILES, Disturbance, DisturbanceParams, FaultTimeline, timeline_from
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.plant import SensorNoise, SensorNoiseParams
-from ftc_arm_ros.core.rls_ftc import RlsFtcController
-from ftc_arm_ros.core.simulation import detect_trace, detection_report, make_controller, result_report, simulate
+from ftc_arm_ros.core.simulation import detect_trace, detection_report, result_report, simulate
 from ftc_arm_ros.core.stamps import to_ns
 
 from .conftest import scenario_with
@@ -148,15 +147,15 @@ SAMPLE = sample()
 
 
 class Want(NamedTuple):
-    """What the scalar core gives for a run: the metrics and detection keys, the detection and onset times."""
+    """What a run gives alone: the metrics and detection keys, the detection and onset times."""
 
     report: dict[str, Any]
     detected_at_s: list[float | None]
     fault_onset_s: list[float | None]
 
 
-def scalar(scenario: Scenario, controller: str) -> Want | SimulationError:
-    """``result_report`` and ``detection_report`` of the scalar run, the times from ``detect_trace`` itself."""
+def alone(scenario: Scenario, controller: str) -> Want | SimulationError:
+    """``result_report`` and ``detection_report`` of the run by itself; the times from ``detect_trace`` on its trace."""
     try:
         result = simulate(scenario, controller)
     except SimulationError as exc:
@@ -176,7 +175,7 @@ def assert_same_report(got: dict[str, Any], want: dict[str, Any]) -> None:
     for key, value in want.items():
         if key == "exec_time_s":
             continue
-        if key in DETECTION_KEYS:  # step times, subtracted as the scalar does: the same floats
+        if key in DETECTION_KEYS:  # step times, subtracted alike: the same floats
             assert got[key] == value, key
         elif isinstance(value, list):
             assert len(got[key]) == len(value), key
@@ -211,9 +210,9 @@ def small_segments(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
 
 
 @pytest.mark.parametrize("controller", CONTROLLER_NAMES)
-def test_every_run_reports_what_the_scalar_core_reports(controller: str, small_segments: None) -> None:
+def test_every_run_reports_what_it_reports_alone(controller: str, small_segments: None) -> None:
     results = simulate_batch(SAMPLE, controller, chunk=7)
-    wants = [scalar(s, controller) for s in SAMPLE]
+    wants = [alone(s, controller) for s in SAMPLE]
     for got, want in zip(results, wants, strict=True):
         assert_same(got, want, controller)
     finished = [r.report for r in results if r.report is not None]
@@ -232,26 +231,24 @@ def test_the_sample_covers_every_profile_noise_and_model_error() -> None:
     assert len({s.detector.params for s in SAMPLE}) == len(TUNINGS)
 
 
-def test_the_sample_exercises_the_rls_resets_and_its_anti_windup(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The ftc_rls branches the equality rests on are taken: covariance resets, a clipped command, b fitted or not."""
-    laws: list[RlsFtcController] = []
-
-    def keep(config: ControllerConfig, name: str | None = None) -> ControlLaw:
-        law = make_controller(config, name)
-        assert isinstance(law, RlsFtcController)
-        laws.append(law)
-        return law
-
-    monkeypatch.setattr(simulation, "make_controller", keep)
+def test_the_sample_exercises_the_rls_anti_windup_and_both_fits() -> None:
+    """The ftc_rls branches a lane must keep apart: a clipped command, b fitted or not, several reset lengths."""
+    clipped = 0
     for s in SAMPLE:
-        scalar(s, "ftc_rls")
-    assert sum(law.resets[0] + law.resets[1] > 0 for law in laws) >= 10
-    assert any(law.frozen_steps[1] > 0 for law in laws)
+        limit = np.array(s.controller.torque_limit)
+        if not (limit > 0.0).any():
+            continue
+        try:
+            u = simulate(s, "ftc_rls").trace.u
+        except SimulationError:
+            continue
+        clipped += bool(np.isclose(np.abs(u), limit, rtol=0.0, atol=1e-12)[:, limit > 0.0].any())
+    assert clipped >= 1
     assert {s.controller.rls.bias_variance > 0.0 for s in SAMPLE} == {True, False}
     assert len({s.controller.rls.reset_steps for s in SAMPLE}) >= 3
 
 
-def test_a_stopped_run_is_marked_where_the_scalar_core_stops_and_the_others_carry_on() -> None:
+def test_a_stopped_run_is_marked_where_it_stops_alone_and_the_others_carry_on() -> None:
     # the detector fits its model at 0.2 s, with the runaway's lane frozen (and non-finite) by then
     short = {"trajectory_generator__duration": 1.0, "fault_injector__fault_time": 0.3,
              "fault_detector__learning_time": 0.2}
@@ -264,7 +261,7 @@ def test_a_stopped_run_is_marked_where_the_scalar_core_stops_and_the_others_carr
     for controller in ("ctc", "ftc", "ftc_rls"):
         results = simulate_batch(runs, controller)
         reasons.append(results[1].reason)
-        wants = [scalar(s, controller) for s in runs]
+        wants = [alone(s, controller) for s in runs]
         assert isinstance(wants[1], SimulationError) and not wants[1].unsafe  # the state goes non-finite
         assert isinstance(wants[3], SimulationError) and wants[3].unsafe  # a command beyond max_command
         assert not isinstance(wants[0], SimulationError) and not isinstance(wants[2], SimulationError)
@@ -290,7 +287,7 @@ NOISY = {"arm_plant__position_noise_std": [1e-4, 1e-4], "arm_plant__velocity_noi
          "arm_plant__disturbance_noise_std": [0.02, 0.02]}
 
 
-def test_fault_free_runs_with_noise_and_model_error_detect_what_the_scalar_detector_does() -> None:
+def test_fault_free_runs_with_noise_and_model_error_detect_what_the_offline_detector_does() -> None:
     """No fault: a detection is a false alarm. Learnt, the detector has none; on the nominal model, one run has."""
     runs = []
     for i, (masses, lengths, learning) in enumerate([([1.2, 0.8], [0.55, 0.45], 0.3), ([0.8, 1.0], [0.45, 0.5], 0.3),
@@ -302,7 +299,7 @@ def test_fault_free_runs_with_noise_and_model_error_detect_what_the_scalar_detec
     assert all(s.plant.arm != s.detector.arm and s.plant.sensor_noise.noisy for s in runs)
     for controller in ("ftc", "ctc"):
         results = simulate_batch(runs, controller)
-        for got, want in zip(results, [scalar(s, controller) for s in runs], strict=True):
+        for got, want in zip(results, [alone(s, controller) for s in runs], strict=True):
             assert_same(got, want, controller)
         reports = [r.report for r in results]
         assert all(r is not None and r["detection_delay_s"] == [None, None] for r in reports)
@@ -323,7 +320,7 @@ def test_in_one_batch_some_runs_detect_and_some_do_not() -> None:
     runs.append(scenario_with(**{**base, "fault_injector__fault_time": 0.2}, fault_injector__alpha_fault=[0.5, 0.7]))
     for controller in ("ftc", "ctc", "pid_fc"):
         results = simulate_batch(runs, controller)
-        for got, want in zip(results, [scalar(s, controller) for s in runs], strict=True):
+        for got, want in zip(results, [alone(s, controller) for s in runs], strict=True):
             assert_same(got, want, controller)
         detected = [[t is not None for t in r.detected_at_s or []] for r in results]
         assert detected == [[True, True], [False, False], [False, True], [False, False], [True, False], [True, True]]

@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 
 from ftc_arm_ros.core import checkpoint
-from ftc_arm_ros.core.arm import ArmModel, State
+from ftc_arm_ros.core.arms import analytic_arm, rk4_step
 from ftc_arm_ros.core.errors import CheckpointError
 from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
-from ftc_arm_ros.core.simulation import applied_torque, make_controller
+from ftc_arm_ros.core.simulation import make_controller
 from ftc_arm_ros.core.stamps import to_ns
-from ftc_arm_ros.core.types import as_pair
 
 from .conftest import scenario_with
 
@@ -93,16 +92,15 @@ def test_a_record_cannot_hold_what_json_cannot_restore_exactly(tmp_path: Path) -
         checkpoint.CheckpointWriter(tmp_path / "n.ckpt", "arm_plant", "").save(lambda: {"x": math.nan})
 
 
-def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, float]]:
+def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, ...]]:
     """Commands of ``name`` on the faulty arm; with ``split``, the law is replaced at that step by a
     fresh one restored from its snapshot taken apart as a checkpoint stores it (what a restarted
     controller does): the shape through JSON, the numbers through a record's doubles."""
     sc = scenario_with(fault_injector__fault_time=0.3, ftc_controller__controller=name)
-    model = ArmModel(sc.plant.arm)
+    model = analytic_arm(sc.plant.arm)
     law = make_controller(sc.controller)
     law.know_fault(sc.fault)
-    q1, q2, v1, v2 = sc.plant.initial_state
-    x: State = (q1, q2, v1, v2)
+    x = sc.plant.initial_state
     dt = sc.plant.dt
     out = []
     for k in range(steps):
@@ -119,8 +117,9 @@ def _closed_loop(name: str, steps: int, split: int | None) -> list[tuple[float, 
         t = k * dt
         u = law.command(t, x, sc.trajectory.sample(t))
         out.append(u)
-        tau = applied_torque(as_pair(sc.fault.alpha(to_ns(t))), u, (0.0, 0.0), (0.0, 0.0))
-        x = model.rk4_step(x, tau[0], tau[1], dt)
+        tau = np.array([sc.fault.alpha(to_ns(t))]) * np.array([u])  # eq. (5), no disturbance, no limit
+        q, v = rk4_step(model, np.array([x[:2]]), np.array([x[2:]]), tau, dt)
+        x = (*q[0].tolist(), *v[0].tolist())
     return out
 
 

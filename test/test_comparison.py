@@ -1,33 +1,35 @@
-"""The comparison methods of Table 3 (core/comparison.py): tracking, the fault, known-alpha timing."""
+"""The comparison methods of Table 3 (core/laws.py): tracking, the fault, known-alpha timing."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from ftc_arm_ros.core.arm import ArmModel, ArmParams
-from ftc_arm_ros.core.comparison import (
-    FtsmcFcController,
-    FtsmcGains,
-    MracGains,
-    MracPidController,
-    PidFcController,
-    PidGains,
-    total_variation_rate,
-)
+from ftc_arm_ros.core.arm import ArmParams
+from ftc_arm_ros.core.arms import analytic_arm, rk4_step
 from ftc_arm_ros.core.config import Scenario
-from ftc_arm_ros.core.controllers import ControlLaw
 from ftc_arm_ros.core.faults import step_fault
+from ftc_arm_ros.core.gains import FtsmcGains, MracGains, PidGains
+from ftc_arm_ros.core.metrics import total_variation_rate
 from ftc_arm_ros.core.simulation import result_report, simulate
+from ftc_arm_ros.core.single import SingleLaw
 
 from .conftest import scenario_with
 
 pytestmark = pytest.mark.unit
 
 METHODS = ("pid_fc", "mrac_pid", "ftsmc_fc")
+
+
+def law_with(name: str, pid: PidGains | None = None, mrac: MracGains | None = None,
+             ftsmc: FtsmcGains | None = None) -> SingleLaw:
+    """The law ``name`` on the paper arm (Table 1), with the given gain records in place of the config's."""
+    c = scenario_with().controller
+    return SingleLaw(replace(c, pid=pid or c.pid, mrac=mrac or c.mrac, ftsmc=ftsmc or c.ftsmc), name)
 
 
 def healthy() -> Scenario:
@@ -55,10 +57,10 @@ def test_each_method_keeps_the_arm_bounded_through_the_fault(paper: Scenario, na
 
 
 @pytest.mark.parametrize("law_factory", [
-    lambda: PidFcController(PidGains((40.0, 40.0), (100.0, 100.0), (10.0, 8.0))),
-    lambda: FtsmcFcController(ArmModel(ArmParams()), FtsmcGains((5.0, 5.0), (5.0, 5.0), (5.0, 5.0), 0.5, 0.01)),
+    lambda: law_with("pid_fc", pid=PidGains((40.0, 40.0), (100.0, 100.0), (10.0, 8.0))),
+    lambda: law_with("ftsmc_fc", ftsmc=FtsmcGains((5.0, 5.0), (5.0, 5.0), (5.0, 5.0), 0.5, 0.01)),
 ], ids=["pid_fc", "ftsmc_fc"])
-def test_fault_compensation_uses_the_known_alpha_only_from_t_f_on(law_factory: Callable[[], ControlLaw]) -> None:
+def test_fault_compensation_uses_the_known_alpha_only_from_t_f_on(law_factory: Callable[[], SingleLaw]) -> None:
     compensated, plain = law_factory(), law_factory()
     alpha, t_f = (0.5, 0.7), 0.01
     compensated.know_fault(step_fault(alpha, t_f))
@@ -77,7 +79,7 @@ def test_fault_compensation_uses_the_known_alpha_only_from_t_f_on(law_factory: C
 
 
 def test_pid_is_the_textbook_law() -> None:
-    law = PidFcController(PidGains((40.0, 30.0), (100.0, 50.0), (10.0, 8.0)))
+    law = law_with("pid_fc", pid=PidGains((40.0, 30.0), (100.0, 50.0), (10.0, 8.0)))
     x, ref = (0.1, -0.2, 0.3, 0.4), (0.0, 0.0, 0.5, 0.5, 0.0, 0.0)
     assert law.command(0.0, x, ref) == pytest.approx((-(40 * 0.1 + 10 * -0.2), -(30 * -0.2 + 8 * -0.1)))
     # one step later the integral holds e dt
@@ -94,22 +96,23 @@ def test_mrac_gain_stays_in_its_projection_and_implies_an_effectiveness(paper: S
 
 
 def test_mrac_reference_model_is_the_reference_when_started_on_it() -> None:
-    law = MracPidController(PidGains((40.0, 40.0), (0.0, 0.0), (10.0, 8.0)),
-                            MracGains((5.0, 5.0), (0.0, 0.0), 10.0, 20.0))
+    law = law_with("mrac_pid", pid=PidGains((40.0, 40.0), (0.0, 0.0), (10.0, 8.0)),
+                   mrac=MracGains((5.0, 5.0), (0.0, 0.0), 10.0, 20.0))
     for k in range(200):  # the model is driven by q_d; started at q_d(0) it stays on it
         t = k * 1e-3
         ref = (0.5 * math.sin(t), 0.5 * math.sin(t), 0.5 * math.cos(t), 0.5 * math.cos(t),
                -0.5 * math.sin(t), -0.5 * math.sin(t))
         law.command(t, (ref[0], ref[1], ref[2], ref[3]), ref)
-    assert law._model is not None
-    assert law._model[0] == pytest.approx(0.5 * math.sin(0.199), abs=1e-3)
+    q_model = law.law._qm  # type: ignore[attr-defined]
+    assert q_model is not None
+    assert q_model[0, 0] == pytest.approx(0.5 * math.sin(0.199), abs=1e-3)
 
 
 def test_ftsmc_sliding_variable_reaches_the_boundary_layer_and_stays() -> None:
     # exact model, alpha = 1, d = 0: sigma_dot = -k1 sigma - k2 |sigma|^rho sat(sigma/phi)
-    model = ArmModel(ArmParams())
+    model = analytic_arm(ArmParams())
     g = FtsmcGains((5.0, 5.0), (2.0, 2.0), (5.0, 5.0), 0.5, 0.01)
-    law = FtsmcFcController(model, g)
+    law = law_with("ftsmc_fc", ftsmc=g)
     x = (0.2, -0.1, 0.0, 0.0)  # off the reference q_d = 0
     ref = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     sigmas = []
@@ -117,7 +120,8 @@ def test_ftsmc_sliding_variable_reaches_the_boundary_layer_and_stays() -> None:
         t = k * 1e-3
         u = law.command(t, x, ref)
         sigmas.append(abs(x[2] + 5.0 * x[0]) + abs(x[3] + 5.0 * x[1]))
-        x = model.rk4_step(x, u[0], u[1], 1e-3)
+        q, v = rk4_step(model, np.array([x[:2]]), np.array([x[2:]]), np.array([u]), 1e-3)
+        x = (*q[0].tolist(), *v[0].tolist())
     s = np.array(sigmas)
     inside = np.flatnonzero(s < 2 * g.boundary)
     assert inside.size and s[: inside[0]].max() == s[0]  # decays from the start

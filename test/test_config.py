@@ -10,7 +10,6 @@ from typing import Any
 import pytest
 
 from ftc_arm_ros.core.arm import ArmParams
-from ftc_arm_ros.core.comparison import FtsmcGains, MracGains, PidGains
 from ftc_arm_ros.core.config import (
     ControllerConfig,
     DetectorConfig,
@@ -21,12 +20,11 @@ from ftc_arm_ros.core.config import (
     load_scenario,
     scenario_from_mapping,
 )
-from ftc_arm_ros.core.controllers import AdaptationGains, CtcGains
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.core.faults import DisturbanceParams, FaultTimeline
+from ftc_arm_ros.core.gains import AdaptationGains, CtcGains, FtsmcGains, MracGains, PidGains, RlsGains
 from ftc_arm_ros.core.params import NODE_PARAMS, DetectorParams, validate
 from ftc_arm_ros.core.plant import SensorNoiseParams
-from ftc_arm_ros.core.rls_ftc import RlsGains
 from ftc_arm_ros.core.trajectory import SinusoidalTrajectory
 
 from .conftest import PAPER_YAML, paper_document, params

@@ -8,16 +8,24 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ftc_arm_ros.core.arm import ArmModel, ArmParams
-from ftc_arm_ros.core.controllers import AdaptationGains, CtcController, CtcGains, FtcController
+from ftc_arm_ros.core.arms import analytic_arm
 from ftc_arm_ros.core.errors import ConfigError
+from ftc_arm_ros.core.gains import AdaptationGains, CtcGains
 from ftc_arm_ros.core.simulation import make_controller, simulate
+from ftc_arm_ros.core.single import SingleLaw
 
 from .conftest import scenario_with
 
 pytestmark = pytest.mark.unit
 
 NO_DISTURBANCE = {"arm_plant__disturbance_amplitude": [0.0, 0.0]}
+
+
+def law_with(name: str, gains: CtcGains, adaptation: AdaptationGains | None = None,
+             torque_limit: tuple[float, float] = (0.0, 0.0)) -> SingleLaw:
+    """The law ``name`` on the paper arm (Table 1) with these gains and command limit."""
+    c = scenario_with().controller
+    return SingleLaw(replace(c, gains=gains, adaptation=adaptation or c.adaptation, torque_limit=torque_limit), name)
 
 
 def test_ctc_error_decays_without_fault_or_disturbance() -> None:
@@ -49,12 +57,11 @@ def test_ctc_closed_loop_matches_equation_12() -> None:
     ks = np.array(sc.controller.gains.ks)
     s = (tr.qdot - tr.qdot_ref) + lam * (tr.q - tr.q_ref)
     dt = sc.plant.dt
-    model = ArmModel(sc.plant.arm)
-    from ftc_arm_ros.core.arm import mass_matrix
+    model = analytic_arm(sc.plant.arm)
 
     for k in (50, 200, 800):  # while s is large against the hold floor
         sdot = (s[k + 1] - s[k - 1]) / (2 * dt)
-        residual = mass_matrix(model, tr.q[k]) @ sdot + ks * s[k]
+        residual = model.mass_matrix(tr.q[k:k + 1])[0] @ sdot + ks * s[k]
         assert np.max(np.abs(residual)) < 5e-3 * float(np.max(np.abs(ks * s[k])))
 
 
@@ -88,10 +95,9 @@ def test_large_adaptation_gain_stays_bounded() -> None:
 
 
 def test_ftc_command_is_desired_torque_over_alpha_hat() -> None:
-    model = ArmModel(ArmParams())
     gains = CtcGains((5.0, 5.0), (8.0, 8.0))
-    ftc = FtcController(model, gains, AdaptationGains((50.0, 50.0), (0.1, 1.0), (0.5, 0.8)))
-    ctc = CtcController(model, gains)
+    ftc = law_with("ftc", gains, AdaptationGains((50.0, 50.0), (0.1, 1.0), (0.5, 0.8)))
+    ctc = law_with("ctc", gains)
     x, ref = (0.1, 0.2, 0.3, 0.4), (0.1, 0.2, 0.3, 0.4, 1.0, -1.0)  # on the reference: s = 0
     u = ftc.command(0.0, x, ref)
     ftc.command(0.001, x, ref)
@@ -131,8 +137,7 @@ def test_mrac_command_limit_clips_its_command() -> None:
 
 
 def test_a_command_beyond_the_limit_keeps_alpha_hat_and_is_clipped() -> None:
-    model = ArmModel(ArmParams())
-    law = FtcController(model, CtcGains((5.0, 5.0), (8.0, 8.0)), AdaptationGains((50.0, 50.0)), (3.0, 100.0))
+    law = law_with("ftc", CtcGains((5.0, 5.0), (8.0, 8.0)), AdaptationGains((50.0, 50.0)), (3.0, 100.0))
     ref = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     x = (0.0, 0.0, 0.0, 0.0)  # at rest on the reference: tau_des = G(0), joint 1 about 8 N m > 3
     law.command(0.0, x, ref)
@@ -141,4 +146,3 @@ def test_a_command_beyond_the_limit_keeps_alpha_hat_and_is_clipped() -> None:
     u = law.command(0.001, x, ref)
     assert u[0] == pytest.approx(3.0) and law.alpha_hat[0] == before[0]  # clipped, frozen
     assert law.alpha_hat[1] != before[1]  # joint 2 is within its limit and adapts
-    assert law.frozen_steps == [2, 0]

@@ -21,6 +21,7 @@ from ftc_arm_ros.core.detector import (
     FaultDetector,
     base_parameters,
     detection_metrics,
+    hold_steps,
     regressor,
 )
 from ftc_arm_ros.core.errors import ConfigError
@@ -234,6 +235,97 @@ def test_a_batch_of_three_runs_computes_exactly_what_three_single_detectors_do()
     assert (batch.detected_at_ns >= 0).tolist() == [[True, True], [True, False], [True, True]]
 
 
+def numpy_regressor(q: np.ndarray, qdot: np.ndarray, acc: np.ndarray, kc: np.ndarray) -> np.ndarray:
+    """The paper arm's Y as numpy expressions: the reference the compiled regressor's floats must equal."""
+    q1, q2, v1, v2, a1, a2 = q[:, 0], q[:, 1], qdot[:, 0], qdot[:, 1], acc[:, 0], acc[:, 1]
+    c2, ks2, c12 = np.cos(q2), kc * np.sin(q2), np.cos(q1 + q2)
+    y = np.zeros((q.shape[0], 2, 5))
+    y[:, 0] = np.stack([a1, c2 * (a1 + 0.5 * a2) - ks2 * v2 * (2.0 * v1 + v2), a2, np.cos(q1), c12], axis=-1)
+    y[:, 1, 1:3] = np.stack([0.5 * c2 * a1 + ks2 * v1 * v1, a1 + a2], axis=-1)
+    y[:, 1, 4] = c12
+    return y
+
+
+class NumpyRule:
+    """The detector's rule (module doc, steps 1-5) as whole-batch numpy expressions, without the checks.
+
+    What the detector computed before its loops were compiled: the reference its floats must equal.
+    """
+
+    def __init__(self, models: list[ArmModel], params: DetectorParams) -> None:
+        base = [base_parameters(m) for m in models]
+        self.theta_nom = np.array([t for t, _ in base])
+        self.kc = np.array([k for _, k in base])
+        self.params, self.hold = params, hold_steps(params.hold_time, DT)
+        self.learning_ns = round(params.learning_time * 1e9)
+        b = len(models)
+        self.t0 = self.prev_t = -1
+        self.q_prev = self.v_prev = self.yf = self.uf = np.zeros(0)
+        self.a, self.c = np.zeros((b, 2, 5, 5)), np.zeros((b, 2, 5))
+        self.learned = self.learning_ns == 0
+        self.theta_hat = np.repeat(self.theta_nom[:, None, :], 2, axis=1)
+        self.count, self.detected_at_ns = np.zeros((b, 2), dtype=np.int64), np.full((b, 2), -1, dtype=np.int64)
+        self.level = np.zeros((b, 2), dtype=np.int64)
+        self.alpha, self.residual = np.full((b, 2), np.nan), np.full((b, 2), np.nan)
+
+    def update(self, t: int, q: np.ndarray, v: np.ndarray, u: np.ndarray | None) -> None:
+        if u is None:
+            self.t0 = self.prev_t = t
+            self.q_prev, self.v_prev = q.copy(), v.copy()
+            return
+        dt = (t - self.prev_t) / 1e9
+        y = numpy_regressor(0.5 * (q + self.q_prev), 0.5 * (v + self.v_prev), (v - self.v_prev) / dt, self.kc)
+        if self.yf.size:
+            beta = -math.expm1(-self.params.filter_bandwidth * dt)
+            self.yf, self.uf = self.yf + (y - self.yf) * beta, self.uf + (u - self.uf) * beta
+        else:
+            self.yf, self.uf = y, u.copy()
+        self.prev_t, self.q_prev, self.v_prev = t, q.copy(), v.copy()
+        if not self.learned:
+            if t - self.t0 <= self.learning_ns:
+                self.a += self.yf[..., :, None] * self.yf[..., None, :]
+                self.c += self.yf * self.uf[..., None]
+                return
+            trace = np.trace(self.a, axis1=-2, axis2=-1)
+            rho = np.where(trace > 0.0, self.params.prior_weight * trace / 5, 1.0)
+            rhs = self.c + rho[..., None] * self.theta_nom[:, None, :]
+            self.theta_hat = np.linalg.solve(self.a + rho[..., None, None] * np.eye(5), rhs[..., None])[..., 0]
+            self.learned = True
+        p = self.yf * self.theta_hat
+        tau_hat = p[..., 0] + p[..., 1] + p[..., 2] + p[..., 3] + p[..., 4]
+        self.residual = self.uf - tau_hat
+        magnitude = np.abs(self.uf)
+        failing = np.abs(self.residual) > (1.0 - self.params.alpha_threshold) * magnitude + self.params.residual_floor
+        self.count = np.where(failing, self.count + 1, 0)
+        self.detected_at_ns[failing & (self.count >= self.hold) & (self.detected_at_ns < 0)] = t
+        self.level = np.where(self.detected_at_ns >= 0, ERROR, np.where(failing, WARN, OK))
+        self.alpha = np.full_like(self.uf, np.nan)
+        np.divide(tau_hat, self.uf, out=self.alpha, where=magnitude > self.params.residual_floor)
+
+
+@pytest.mark.parametrize("params", [PARAMS, replace(PARAMS, learning_time=0.0, hold_time=0.0, residual_floor=0.0)],
+                         ids=["defaults", "no-learning"])
+def test_the_compiled_detector_computes_the_numpy_rules_floats_bit_for_bit(params: DetectorParams) -> None:
+    rng = np.random.default_rng(3)
+    q, v, acc = rng.uniform(-4.0, 4.0, (3, 50, 2))
+    kc = np.where(rng.random(50) < 0.5, 0.5, 1.0)
+    assert np.array_equal(regressor(q, v, acc, kc), numpy_regressor(q, v, acc, kc))
+    runs = [trace(**NOISE), trace(**NOISE, **LIGHTER, **{"fault_injector__alpha_fault": [1.0, 0.6]}), trace()]
+    models = [NOMINAL, ArmModel(ArmParams(coriolis="paper")), ArmModel(ArmParams(m2=1.1))]
+    det, rule = FaultDetector(models, params, DT), NumpyRule(models, params)
+    x = np.zeros((3, 6))  # the batch engine hands over views of its state (B, 2n): not contiguous
+    for rows in zip(*(samples(tr, 0, round(4.3 / DT)) for tr in runs), strict=True):
+        t = rows[0][0]
+        x[:, :2], x[:, 2:4] = [r[1] for r in rows], [r[2] for r in rows]
+        u = None if rows[0][3] is None else np.stack([r[3] for r in rows])
+        det.update(t, x[:, :2], x[:, 2:4], u)
+        rule.update(t, x[:, :2].copy(), x[:, 2:4].copy(), u)
+        for name in ("level", "detected_at_ns", "estimated_alpha", "residual", "theta_hat"):
+            assert np.array_equal(getattr(det, name), getattr(rule, name.removeprefix("estimated_")),
+                                  equal_nan=True), (t, name)
+    assert (det.detected_at_ns >= 0).sum() >= 4  # the holds and latches were compared as well
+
+
 @pytest.mark.parametrize("cut_s", [0.5, 4.01])  # while learning; while the fault's hold runs
 def test_a_detector_restored_from_its_json_snapshot_goes_on_exactly_as_the_original(cut_s: float) -> None:
     tr = trace(**NOISE)
@@ -321,6 +413,11 @@ def test_a_sample_not_after_the_last_or_not_finite_is_refused_and_changes_nothin
         ((t, q, v, [math.nan, 1.0]), "u is not finite"),
         ((t, q, v, None), "u is None"),
         ((t, np.zeros(3), v, u), r"q has shape \(3,\)"),
+        # two faults: the first in the rule's order (q, qdot, then u) is the one refused
+        ((t, [math.nan, 0.0], v, None), "q is not finite"),
+        ((t, [math.nan, 0.0], np.zeros(3), u), "q is not finite"),
+        ((t, q, [0.0, math.inf], "not a number"), "qdot is not finite"),
+        ((t, q, np.zeros(3), [math.nan, 1.0]), r"qdot has shape \(3,\)"),
     ]
     for args, message in cases:
         with pytest.raises(DetectorError, match=message):

@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ftc_arm_ros.core.arm import ArmModel, ArmParams
+from ftc_arm_ros.core.arm import ArmParams
+from ftc_arm_ros.core.arms import analytic_arm
 from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams, timeline_from
 from ftc_arm_ros.core.plant import Plant, SensorNoise, SensorNoiseParams
 from ftc_arm_ros.core.simulation import simulate
@@ -22,8 +23,8 @@ DT = 1e-3
 
 def plant(profile: str, noise: float = 0.0, limit: float = 0.0, **extra: Any) -> Plant:
     faults = timeline_from({"profile": profile, "fault_time": 0.005, "alpha_fault": (0.5, 0.7), **extra})
-    return Plant(ArmModel(ArmParams()), DT, (limit, limit), Disturbance(DisturbanceParams(noise_std=(noise, noise))),
-                 faults, (0.0, 0.0, 0.0, 0.0))
+    noisy = Disturbance(DisturbanceParams(noise_std=(noise, noise)))
+    return Plant(analytic_arm(ArmParams()), DT, (limit, limit), noisy, faults, (0.0, 0.0, 0.0, 0.0))
 
 
 def command(k: int) -> tuple[float, float]:
@@ -62,9 +63,11 @@ def test_a_refused_step_changes_nothing_and_its_retry_draws_the_same_noise() -> 
     expected = p.actuation(command(3))  # what the next step will do
     model = p.model
 
-    class Runaway:
-        def rk4_step(self, *args: object) -> tuple[float, ...]:
-            return (math.inf, 0.0, 0.0, 0.0)
+    class Runaway:  # an arm whose dynamics blow up: the integration gives inf
+        n, size = model.n, model.size
+
+        def acceleration(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+            return np.full_like(q, math.inf)
 
     p.model = Runaway()  # type: ignore[assignment]
     assert p.step(command(3)) is None

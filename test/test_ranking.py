@@ -12,8 +12,8 @@ from typing import Any
 import pytest
 
 from ftc_arm_ros.analysis.paper import TABLE3
-from ftc_arm_ros.core.comparison import total_variation_rate
 from ftc_arm_ros.core.config import Scenario, load_scenario
+from ftc_arm_ros.core.metrics import total_variation_rate
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.simulation import result_report, simulate
 

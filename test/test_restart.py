@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.node import Node
@@ -24,11 +25,12 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ftc_arm_ros import topics
 from ftc_arm_ros.core import checkpoint
-from ftc_arm_ros.core.arm import ArmModel, ArmParams, State
+from ftc_arm_ros.core.arm import ArmParams
+from ftc_arm_ros.core.arms import analytic_arm, rk4_step
 from ftc_arm_ros.core.config import controller_from
 from ftc_arm_ros.core.errors import CheckpointError
 from ftc_arm_ros.core.faults import Disturbance, DisturbanceParams, step_fault
-from ftc_arm_ros.core.simulation import applied_torque, make_controller
+from ftc_arm_ros.core.simulation import make_controller
 from ftc_arm_ros.core.stamps import from_stamp
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
@@ -120,15 +122,15 @@ def test_a_restarted_plant_resumes_the_crashed_run_exactly(context: rclpy.Contex
                and at_step(second, 25))
     drive(second, 50)
     # independent truth: 50 RK4 steps with the torques the plant should have applied
-    model = ArmModel(ArmParams())
+    model = analytic_arm(ArmParams())
     noise = Disturbance(DisturbanceParams(amplitude=(0.5, 0.3), frequency=(2.0, 3.0), noise_std=(0.1, 0.1)))
-    x: State = (0.0, 0.0, 0.0, 0.0)
+    q, v = np.zeros((1, 2)), np.zeros((1, 2))
     for k in range(50):
-        alpha = (0.5, 0.7) if 10 <= k < 15 else (1.0, 1.0)
-        tau = applied_torque(alpha, _u(k), noise.at(k * 1e-3), (0.0, 0.0))
+        alpha = np.array([(0.5, 0.7) if 10 <= k < 15 else (1.0, 1.0)])
+        tau = alpha * np.array([_u(k)]) + np.array([noise.at(k * 1e-3)])  # eq. (5), no limit
         noise.commit()  # a taken step uses its draw up
-        x = model.rk4_step(x, tau[0], tau[1], 1e-3)
-    assert second.x == x
+        q, v = rk4_step(model, q, v, tau, 1e-3)
+    assert second.x == (*q[0].tolist(), *v[0].tolist())
     second.close()  # a clean stop closes the checkpoint: the next start is a fresh run
     second.destroy_node()
     third = ArmPlant(context=context, parameter_overrides=NOISY + ckpt)
@@ -152,8 +154,13 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
                               STEP_READER_QOS)
     probe.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, trajectory.append, LATCHED_QOS)
     pub = probe.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
-    model = ArmModel(ArmParams())
-    x: State = (0.1, -0.1, 0.0, 0.0)
+    model = analytic_arm(ArmParams())
+    x: tuple[float, ...] = (0.1, -0.1, 0.0, 0.0)
+
+    def faulty_step(x: tuple[float, ...], u: list[float] | tuple[float, ...]) -> tuple[float, ...]:
+        """One RK4 step of the arm whose actuators deliver 0.5 and 0.7 of the command."""
+        q, v = rk4_step(model, np.array([x[:2]]), np.array([x[2:]]), np.array([[0.5 * u[0], 0.7 * u[1]]]), 1e-3)
+        return (*q[0].tolist(), *v[0].tolist())
 
     def drive(ctrl: FtcControllerNode, steps: range) -> None:
         """A plant whose actuators have lost half their torque, answered by ``ctrl``."""
@@ -162,7 +169,7 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
             n = len(got)
             pub.publish(state_msg(k * 1e-3, list(x[:2]), list(x[2:])))
             spin_until(context, [ctrl, gen, probe], lambda: len(got) == n + 1)  # noqa: B023
-            x = model.rk4_step(x, 0.5 * got[-1][0], 0.7 * got[-1][1], 1e-3)
+            x = faulty_step(x, got[-1])
 
     first = FtcControllerNode(context=context, parameter_overrides=overrides)
     spin_until(context, [first, gen, probe], lambda: bool(first.trajectories) and bool(trajectory)
@@ -192,14 +199,14 @@ def test_a_restarted_controller_keeps_its_estimate_and_answers_the_missed_state_
     law = make_controller(controller_from(second.params.values))
     traj = parse_trajectory(trajectory[0], 0.0)
     assert not isinstance(traj, str)
-    replay: State = (0.1, -0.1, 0.0, 0.0)
+    replay: tuple[float, ...] = (0.1, -0.1, 0.0, 0.0)
     state_299 = replay
     expected = []
     for k in range(600):
         t = from_stamp(to_stamp(k * 1e-3))  # the time the controller reads off the stamp
         u = law.command(t, replay, traj.sample(t))
         expected.append(list(u))
-        replay = model.rk4_step(replay, 0.5 * u[0], 0.7 * u[1], 1e-3)
+        replay = faulty_step(replay, u)
         if k == 298:
             state_299 = replay
     assert got == expected[:300]

@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import functools
 import json
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
 
 from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.metrics import report
-from ftc_arm_ros.core.rls_ftc import RlsFtcController
 from ftc_arm_ros.core.simulation import SimulationResult, make_controller, make_plant, simulate
+from ftc_arm_ros.core.single import SingleLaw
 
 from .conftest import scenario_with
 
@@ -61,28 +61,35 @@ def test_the_estimate_ends_at_the_true_alpha_of_the_plant() -> None:
     np.testing.assert_allclose(tr.alpha_hat[end].mean(axis=0), (0.5, 0.7), atol=2e-3)
 
 
-def rls_law(scenario: Scenario) -> RlsFtcController:
-    law = make_controller(scenario.controller, "ftc_rls")
-    assert isinstance(law, RlsFtcController)
-    return law
+def rls_law(scenario: Scenario) -> SingleLaw:
+    return make_controller(scenario.controller, "ftc_rls")
 
 
-def step_by_step(scenario: Scenario, law: RlsFtcController | None = None,
-                 swap_at: int | None = None) -> tuple[RlsFtcController, list[tuple[float, float]]]:
+class Run(NamedTuple):
+    law: SingleLaw
+    commands: list[tuple[float, ...]]
+    resets: list[int]
+    """Per joint, the samples whose fit went back to the start covariance (the error beyond its
+    threshold for ``reset_steps`` samples in a row: the run length hit the count)."""
+
+
+def step_by_step(scenario: Scenario, swap_at: int | None = None) -> Run:
     """Drive the law with the core plant by hand; at ``swap_at`` continue with a fresh law restored
     from the running one's checkpoint (through JSON, as a node's checkpoint file holds it)."""
-    law = rls_law(scenario) if law is None else law
+    law = rls_law(scenario)
     plant = make_plant(scenario)
     dt, commands = scenario.plant.dt, []
+    resets = np.zeros(2, dtype=int)
     for k in range(scenario.steps + 1):
         if k == swap_at:
             resumed = rls_law(scenario)
             resumed.restore(json.loads(json.dumps(law.snapshot())))
             law = resumed
         u = law.command(k * dt, plant.x, scenario.trajectory.sample(k * dt))
+        resets += law.law._over[0] == scenario.controller.rls.reset_steps  # type: ignore[attr-defined]
         commands.append(u)
         plant.step(u)
-    return law, commands
+    return Run(law, commands, resets.tolist())
 
 
 def quiet(**overrides: object) -> Scenario:
@@ -105,29 +112,30 @@ def test_under_a_bias_fault_the_fit_predicts_the_torque_the_plant_delivers() -> 
         delivered = plant.step(u)
         assert delivered is not None
         if k * dt >= 5.0:
-            predicted = [law.alpha_hat[i] * u[i] + law.bias_hat[i] for i in range(2)]
+            bias_hat = law.law._bias[0]  # type: ignore[attr-defined]
+            predicted = [law.alpha_hat[i] * u[i] + bias_hat[i] for i in range(2)]
             misses.append([abs(predicted[i] - delivered.tau[i]) for i in range(2)])
     floor = scenario.controller.rls.reset_floor  # N m: what the law calls noise
     assert np.mean(misses) < floor and np.max(misses) < 2 * floor  # (the fit sees u through its filter)
 
 
 def test_a_healthy_arm_never_resets_the_fit_and_a_fault_resets_each_faulted_joint() -> None:
-    healthy, _ = step_by_step(quiet(fault_injector__fault_time=-1.0))
+    healthy = step_by_step(quiet(fault_injector__fault_time=-1.0))
     assert healthy.resets == [0, 0]
-    assert healthy.alpha_hat == (1.0, 1.0)  # the projection's upper bound: alpha lies in (0, 1]
-    one, _ = step_by_step(quiet(fault_injector__alpha_fault=[0.5, 1.0]))
+    assert healthy.law.alpha_hat == (1.0, 1.0)  # the projection's upper bound: alpha lies in (0, 1]
+    one = step_by_step(quiet(fault_injector__alpha_fault=[0.5, 1.0]))
     assert one.resets[0] >= 1 and one.resets[1] == 0
 
 
 def test_a_checkpointed_law_continues_as_if_never_stopped() -> None:
     scenario = quiet()
-    _, whole = step_by_step(scenario)
-    _, resumed = step_by_step(scenario, swap_at=4100)  # mid-transient, 0.1 s after the fault
+    whole = step_by_step(scenario).commands
+    resumed = step_by_step(scenario, swap_at=4100).commands  # mid-transient, 0.1 s after the fault
     assert resumed == whole
 
 
 def test_the_command_limit_clips_and_holds_the_integral() -> None:
     scenario = quiet(ftc_controller__torque_limit=[5.0, 5.0])
-    law, commands = step_by_step(scenario)
-    assert max(abs(u) for pair in commands for u in pair) <= 5.0
-    assert law.frozen_steps[0] > 0  # joint 1 needs about 13 N m after the fault
+    commands = np.array(step_by_step(scenario).commands)
+    assert np.abs(commands).max() <= 5.0
+    assert (np.abs(commands[:, 0]) == 5.0).sum() > 0  # clipped: joint 1 needs about 13 N m after the fault

@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftc_arm_ros.core.arm import ArmModel, coriolis_matrix, gravity_vector, mass_matrix
-from ftc_arm_ros.core.comparison import FtsmcGains
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.core.errors import SimulationError
+from ftc_arm_ros.core.gains import FtsmcGains
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.simulation import SimulationResult, Trace, early_stop_hint, result_report, simulate
 

@@ -40,9 +40,10 @@ from typing import Any
 import numpy as np
 
 from ftc_arm_ros.core.arm import ArmModel
-from ftc_arm_ros.core.comparison import FtsmcGains, MracGains, PidGains, total_variation_rate
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.core.errors import SimulationError
+from ftc_arm_ros.core.gains import FtsmcGains, MracGains, PidGains
+from ftc_arm_ros.core.metrics import total_variation_rate
 from ftc_arm_ros.core.simulation import result_report, simulate
 
 U_MAX = 30.0

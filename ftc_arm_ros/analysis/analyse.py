@@ -119,7 +119,7 @@ def coverage(steps_ns: IntArray, duration: float | None, dt: float | None) -> di
 def check_controller(data: BagData, run: RunSeries, name: str) -> str | None:
     """Refuse a controller name the bag's own alpha_hat rules out; a warning when it only doubts it.
 
-    What each law publishes as alpha_hat (core/controllers.py, core/comparison.py): ctc the
+    What each law publishes as alpha_hat (core/laws.py): ctc the
     constant [1, 1]; pid_fc and ftsmc_fc [1, 1] and then the known alpha_f (no estimate);
     mrac_pid 1/theta, adapted; ftc its estimate, which moves by eq. (14),
     d(alpha_hat^2)/dt = 2 gamma s tau_des with gamma > 0, whenever there is a tracking error

@@ -8,24 +8,30 @@ per lane), so the same law or integrator runs on either and on many runs at once
 
 Shapes: q, qdot, tau are (B, n) float64 with B == ``arm.size``; matrices are (B, n, n).
 
+An arm may also step itself (:class:`SteppingArm`): :func:`rk4_step` then makes one call
+instead of four accelerations and their stage arithmetic; the analytic arm does.
+
 Equality guarantee. Lane i of :class:`AnalyticArm` repeats the scalar arithmetic of
-``ArmModel(params[i])`` operation for operation (numpy's float64 ufuncs are the IEEE operations
-of Python floats, and np.sin/np.cos give math.sin/math.cos's bits on this platform), and
-:func:`rk4_step` groups its stages as ``ArmModel.rk4_step`` does, so a lane's floats are the
-scalar model's bit for bit (test/test_arms.py checks it).
+``ArmModel(params[i])`` operation for operation (its compiled loops,
+:mod:`~ftc_arm_ros.core.kernels.arm`, make the IEEE operations of Python floats in the same order
+and call the same libm sin and cos), and :func:`rk4_step` and the analytic arm's fused step group
+their stages as ``ArmModel.rk4_step`` does, so a lane's floats are the scalar model's bit for bit
+(test/test_arms.py checks it).
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Protocol, cast, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .arm import ArmModel, ArmParams
 from .errors import ConfigError
+from .kernels import arm as kernels
 from .types import FloatArray
 
 
@@ -73,12 +79,40 @@ class Arm(Protocol):
         ...
 
 
+@runtime_checkable
+class SteppingArm(Protocol):
+    """An arm that offers its own RK4 step, which :func:`rk4_step` then uses.
+
+    The step must give :func:`rk4_step`'s generic floats (the same stages, grouped the same way),
+    only faster; it checks its inputs' shapes with :func:`lanes`, as the generic step does.
+    """
+
+    def rk4(self, q: ArrayLike, qdot: ArrayLike, tau: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray]:
+        """(q, qdot) one step of ``dt`` later, the torque held over the step, each (B, n)."""
+        ...
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
 def lanes(x: ArrayLike, name: str, size: int, n: int) -> FloatArray:
-    """``x`` as a (size, n) float64 array, or a ValueError naming ``name`` and both shapes."""
+    """``x`` as a (size, n) float64 array, or a ValueError naming ``name`` and both shapes.
+
+    An array that already is one is returned as it is, views included, after three cheap tests:
+    every call of an arm's rule makes this check, at B = 1 as often as the rule's arithmetic.
+    """
+    if type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == (size, n):
+        return x
     arr = np.asarray(x, dtype=np.float64)
     if arr.shape != (size, n):
         raise ValueError(f"{name} must have shape ({size}, {n}) (lanes, joints), got {arr.shape}")
     return arr
+
+
+@functools.cache
+def _steps_itself(kind: type) -> bool:
+    """Whether arms of this class step themselves, asked once per class: a protocol isinstance costs microseconds."""
+    return issubclass(kind, SteppingArm)
 
 
 def rk4_step(
@@ -87,8 +121,10 @@ def rk4_step(
     """One classical Runge-Kutta step of every lane, the torque held over the step.
 
     The stages and their grouping are ``ArmModel.rk4_step``'s, so the analytic arm gives the
-    scalar model's floats exactly.
+    scalar model's floats exactly. A :class:`SteppingArm` takes the step itself.
     """
+    if _steps_itself(type(arm)):
+        return cast(SteppingArm, arm).rk4(q, qdot, tau, dt)
     q0 = lanes(q, "q", arm.size, arm.n)
     v = lanes(qdot, "qdot", arm.size, arm.n)
     u = lanes(tau, "tau", arm.size, arm.n)
@@ -105,25 +141,18 @@ def rk4_step(
     return q0 + s * (v + 2.0 * (k2q + k3q) + k4q), v + s * (a1 + 2.0 * (a2 + a3) + a4)
 
 
-def _column(models: Sequence[ArmModel], name: str) -> FloatArray:
-    return np.array([getattr(m, name) for m in models], dtype=np.float64)
-
-
 @dataclass(frozen=True)
 class AnalyticArm:
     """The paper's two-link arm for B lanes, each with its own :class:`ArmParams`.
 
-    The constants are ``ArmModel``'s own folded ones, one per lane, and every formula keeps the
-    scalar code's operation order, so lane i is ``ArmModel(params[i])`` bit for bit.
+    The constants are ``ArmModel``'s own folded ones, one row per lane, and every formula keeps
+    the scalar code's operation order, so lane i is ``ArmModel(params[i])`` bit for bit. The
+    formulas are compiled loops (:mod:`~ftc_arm_ros.core.kernels.arm`); the methods check shapes.
     """
 
     params: Sequence[ArmParams]
-    _a: FloatArray = field(init=False, repr=False, compare=False)
-    _b: FloatArray = field(init=False, repr=False, compare=False)
-    _d: FloatArray = field(init=False, repr=False, compare=False)
-    _h: FloatArray = field(init=False, repr=False, compare=False)
-    _g1: FloatArray = field(init=False, repr=False, compare=False)
-    _g2: FloatArray = field(init=False, repr=False, compare=False)
+    _k: FloatArray = field(init=False, repr=False, compare=False)
+    """(B, 6): each lane's ``ArmModel`` constants, in the columns ``kernels.CONSTANTS`` names."""
 
     def __post_init__(self) -> None:
         params = tuple(self.params)
@@ -133,9 +162,10 @@ class AnalyticArm:
             if not isinstance(p, ArmParams):
                 raise TypeError(f"params[{i}] must be an ArmParams, got {type(p).__name__}")
         models = [ArmModel(p) for p in params]
+        k = np.array([[getattr(m, name) for name in kernels.CONSTANTS] for m in models], dtype=np.float64)
+        k.flags.writeable = False
         object.__setattr__(self, "params", params)
-        for name in ("_a", "_b", "_d", "_h", "_g1", "_g2"):
-            object.__setattr__(self, name, _column(models, name))
+        object.__setattr__(self, "_k", k)
 
     @property
     def n(self) -> int:
@@ -154,83 +184,34 @@ class AnalyticArm:
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """M(q) of eq. (2): M11 = a + b c2, M12 = d + b/2 c2, M22 = d."""
-        q = lanes(q, "q", self.size, 2)
-        c2 = np.cos(q[:, 1])
-        m = np.empty((self.size, 2, 2))
-        m[:, 0, 0] = self._a + self._b * c2
-        m[:, 0, 1] = m[:, 1, 0] = self._d + 0.5 * self._b * c2
-        m[:, 1, 1] = self._d
-        return m
+        return kernels.mass_matrix(self._k, lanes(q, "q", self.size, 2))
 
     def gravity(self, q: ArrayLike) -> FloatArray:
         """G(q) of eq. (4)."""
-        q = lanes(q, "q", self.size, 2)
-        g12 = self._g2 * np.cos(q[:, 0] + q[:, 1])
-        out = np.empty((self.size, 2))
-        out[:, 0] = self._g1 * np.cos(q[:, 0]) + g12
-        out[:, 1] = g12
-        return out
+        return kernels.gravity(self._k, lanes(q, "q", self.size, 2))
 
     def bias(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
         """C(q, qdot) qdot + G(q), each term as ``ArmModel.terms`` computes it."""
         return self.terms(q, qdot)[1]
 
-    def _at(self, q: ArrayLike, qdot: ArrayLike) -> _State:
-        """What every term below is made of at (q, qdot), each as ``ArmModel`` computes it."""
-        q = lanes(q, "q", self.size, 2)
-        v = lanes(qdot, "qdot", self.size, 2)
-        q1, q2 = q[:, 0], q[:, 1]
-        c2 = np.cos(q2)
-        return _State(v[:, 0], v[:, 1], self._h * np.sin(q2), self._g2 * np.cos(q1 + q2), self._g1 * np.cos(q1),
-                      self._a + self._b * c2, self._d + 0.5 * self._b * c2)
-
     def terms(self, q: ArrayLike, qdot: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """M(q) and C qdot + G sharing cos(q2) and sin(q2)."""
-        t = self._at(q, qdot)
-        m = np.empty((self.size, 2, 2))
-        m[:, 0, 0] = t.m11
-        m[:, 0, 1] = m[:, 1, 0] = t.m12
-        m[:, 1, 1] = self._d
-        out = np.empty((self.size, 2))
-        out[:, 0] = -t.hs * t.v2 * (2.0 * t.v1 + t.v2) + (t.g1c + t.g12)
-        out[:, 1] = t.hs * t.v1 * t.v1 + t.g12
-        return m, out
+        return kernels.terms(self._k, lanes(q, "q", self.size, 2), lanes(qdot, "qdot", self.size, 2))
 
     def inverse_dynamics(self, q: ArrayLike, qdot: ArrayLike, qddot: ArrayLike) -> FloatArray:
         """M qddot + C qdot + G summed as the scalar laws sum it: ((M11 r1 + M12 r2) + (C qdot)_1) + G1."""
-        t = self._at(q, qdot)
-        r = lanes(qddot, "qddot", self.size, 2)
-        r1, r2 = r[:, 0], r[:, 1]
-        out = np.empty((self.size, 2))
-        out[:, 0] = t.m11 * r1 + t.m12 * r2 + -t.hs * t.v2 * (2.0 * t.v1 + t.v2) + (t.g1c + t.g12)
-        out[:, 1] = t.m12 * r1 + self._d * r2 + t.hs * t.v1 * t.v1 + t.g12
-        return out
+        return kernels.inverse_dynamics(self._k, lanes(q, "q", self.size, 2), lanes(qdot, "qdot", self.size, 2),
+                                        lanes(qddot, "qddot", self.size, 2))
 
     def acceleration(self, q: ArrayLike, qdot: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Qddot = M^-1 (tau - C qdot - G) by Cramer's rule, as ``ArmModel.acceleration``."""
-        t = self._at(q, qdot)
-        u = lanes(tau, "tau", self.size, 2)
-        m22 = self._d
-        r1 = u[:, 0] + t.hs * t.v2 * (2.0 * t.v1 + t.v2) - t.g1c - t.g12
-        r2 = u[:, 1] - t.hs * t.v1 * t.v1 - t.g12
-        det = t.m11 * m22 - t.m12 * t.m12
-        out = np.empty((self.size, 2))
-        out[:, 0] = (m22 * r1 - t.m12 * r2) / det
-        out[:, 1] = (t.m11 * r2 - t.m12 * r1) / det
-        return out
+        return kernels.acceleration(self._k, lanes(q, "q", self.size, 2), lanes(qdot, "qdot", self.size, 2),
+                                    lanes(tau, "tau", self.size, 2))
 
-
-class _State(NamedTuple):
-    """The analytic arm's shared factors at one state of every lane: velocities, h sin q2, gravity, M."""
-
-    v1: FloatArray
-    v2: FloatArray
-    hs: FloatArray
-    g12: FloatArray
-    g1c: FloatArray
-    """g1 cos q1: G1 = g1c + g12."""
-    m11: FloatArray
-    m12: FloatArray
+    def rk4(self, q: ArrayLike, qdot: ArrayLike, tau: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray]:
+        """:func:`rk4_step`'s floats in one compiled call: what makes the analytic arm a :class:`SteppingArm`."""
+        return kernels.rk4(self._k, lanes(q, "q", self.size, 2), lanes(qdot, "qdot", self.size, 2),
+                           lanes(tau, "tau", self.size, 2), float(dt))
 
 
 def analytic_arm(params: ArmParams | Sequence[ArmParams]) -> AnalyticArm:

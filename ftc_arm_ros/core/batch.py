@@ -80,18 +80,18 @@ from typing import Any, NamedTuple, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from .arm import ArmParams
-from .arms import AnalyticArm, Arm, rk4_step
+from .arms import rk4_step
 from .config import Scenario
 from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics, nominal_models
 from .errors import ConfigError, SimulationError
 from .faults import PROFILES, FaultTimeline
 from .laws import LAWS, BatchLaw, Sample, no_limit, rows
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
-from .params import CONTROLLER_NAMES
+from .plant import actuate
+from .single import check_law
 from .trace import SimulationResult, Trace
 from .types import FloatArray
-from .urdf import Robot, UrdfArm
+from .urdf import lane_arm
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
@@ -135,19 +135,6 @@ class BatchResult:
 
 
 # --- the arms of a group ----------------------------------------------------------------------
-
-
-def lane_arm(arms: Sequence[ArmParams], robots: Sequence[Robot | None]) -> Arm:
-    """One batched :class:`~ftc_arm_ros.core.arms.Arm` of the lanes' arms: each lane's robot, else its ArmParams.
-
-    The plant's and the laws' arms are built by this one rule; a group mixing the two kinds cannot
-    be one arm (:func:`_arm_kind` keeps such runs apart).
-    """
-    if all(r is None for r in robots):
-        return AnalyticArm(arms)
-    if any(r is None for r in robots):
-        raise ConfigError("one batch mixes analytic and URDF arms; group runs by arm")
-    return UrdfArm([r for r in robots if r is not None])
 
 
 def _arm_kind(s: Scenario) -> tuple[object, ...]:
@@ -662,14 +649,9 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
             u_prev = u
             if k == steps and trace is None:
                 break
-            out = seg.alpha[j] * u
-            if seg.bias is not None:
-                out += seg.bias[j]
-            if seg.stuck is not None:
-                out = np.where(seg.stuck[j], output, out)
-            tau = out + seg.disturbance[j]
-            if saturating:
-                tau = np.minimum(np.maximum(tau, -limit), limit)
+            out, tau = actuate(seg.alpha[j], u, None if seg.bias is None else seg.bias[j],
+                               None if seg.stuck is None else seg.stuck[j], output, seg.disturbance[j],
+                               limit if saturating else None)
             if trace is not None:  # the last sample is controlled and recorded, not integrated
                 trace.add(k, x, seg, j, y, u, tau, law.alpha_hat)
                 if k == steps:
@@ -708,12 +690,6 @@ def _column(values: Sequence[float]) -> FloatArray:
     return np.array(values, dtype=np.float64).reshape(-1)
 
 
-def _check_controller(name: str) -> None:
-    """:class:`ConfigError` for a name that is no law (simulate_batch and simulate_one refuse alike)."""
-    if name not in CONTROLLER_NAMES:
-        raise ConfigError(f"controller: unknown name {name!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
-
-
 def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
                    chunk: int = DEFAULT_CHUNK) -> list[BatchResult]:
     """Run every scenario with the named controller, vectorised over the runs; results in the input order.
@@ -724,7 +700,7 @@ def simulate_batch(scenarios: Sequence[Scenario], controller: str, *,
     one fault detector per distinct detector tuning; :class:`ConfigError` for an unknown
     controller, a chunk below 1, or a detector that cannot run at its run's dt.
     """
-    _check_controller(controller)
+    check_law(controller)
     if chunk < 1:
         raise ConfigError(f"chunk: {chunk}; expected at least 1 run per chunk")
     start = time.perf_counter()
@@ -756,7 +732,7 @@ def simulate_one(scenario: Scenario, controller: str | None = None) -> Simulatio
     and ``unsafe``). ``exec_time_s`` is the run's wall time, recording included.
     """
     name = scenario.controller.controller if controller is None else controller
-    _check_controller(name)
+    check_law(name)
     check_sample_period(scenario.detector.params, scenario.plant.dt)
     start = time.perf_counter()
     with np.errstate(all="ignore"):

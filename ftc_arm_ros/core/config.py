@@ -21,10 +21,20 @@ from typing import TYPE_CHECKING, Any, cast
 from .. import topics
 from . import rosyaml
 from .arm import ArmParams, CoriolisForm
-from .comparison import DEFAULT_FTSMC, DEFAULT_MRAC, DEFAULT_PID, FtsmcGains, MracGains, PidGains
-from .controllers import AdaptationGains, CtcGains
 from .errors import ConfigError, RobotDescriptionError
 from .faults import DisturbanceParams, FaultTimeline, timeline_from
+from .gains import (
+    DEFAULT_FTSMC,
+    DEFAULT_MRAC,
+    DEFAULT_PID,
+    DEFAULT_RLS,
+    AdaptationGains,
+    CtcGains,
+    FtsmcGains,
+    MracGains,
+    PidGains,
+    RlsGains,
+)
 from .params import (
     ANALYTIC_ARM_KEYS,
     NODE_PARAMS,
@@ -39,7 +49,6 @@ from .params import (
     validate,
 )
 from .plant import SensorNoiseParams
-from .rls_ftc import DEFAULT_RLS, RlsGains
 from .trajectory import SinusoidalTrajectory
 from .types import Joints, Pair
 

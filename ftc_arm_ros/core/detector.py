@@ -54,7 +54,9 @@ rho_i = prior_weight trace(A_i) / P.
 
 One implementation serves a single run and a ROS node (B = 1) and the batch engine (B = 1000);
 every operation is elementwise over the batch, so run b of a batch computes the same floats as a
-detector of that run alone.
+detector of that run alone. Steps 1, 2, 4 and 5 and the sums of step 3 run in compiled loops over
+lanes and joints (:mod:`ftc_arm_ros.core.kernels.detector`: a few us per sample at B = 1, where
+numpy's per-call overhead cost some 40); the checks, the fit and the messages stay here.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ import math
 import operator
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple, NoReturn, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -71,6 +73,7 @@ from numpy.typing import ArrayLike, NDArray
 from .arm import ArmModel, ArmParams
 from .errors import ConfigError, FtcArmError
 from .faults import FaultTimeline
+from .kernels import detector as kernels
 from .params import DetectorParams
 from .types import FloatArray
 from .urdf import BaseRegressor, Robot
@@ -82,6 +85,8 @@ OK, WARN, ERROR = 0, 1, 2
 N_PARAMS = 5
 """Base parameters theta = (a, b, d, g1, g2)."""
 _SNAPSHOT_VERSION = 2
+_COUNT_MAX = 2**63 - 1
+"""The hold the compiled test takes (int64): a longer one is never completed either."""
 
 
 class DetectorError(FtcArmError, ValueError):
@@ -99,23 +104,24 @@ def base_parameters(model: ArmModel) -> tuple[tuple[float, float, float, float, 
 
 
 def regressor(q: FloatArray, qdot: FloatArray, acc: FloatArray, kc: FloatArray) -> FloatArray:
-    """Y of shape (B, 2, 5) with tau_i = Y_i . theta, at states (B, 2) and accelerations (B, 2)."""
-    q1, q2 = q[:, 0], q[:, 1]
-    v1, v2 = qdot[:, 0], qdot[:, 1]
-    a1, a2 = acc[:, 0], acc[:, 1]
-    c2 = np.cos(q2)
-    ks2 = kc * np.sin(q2)
-    c12 = np.cos(q1 + q2)
-    y = np.zeros((q.shape[0], 2, N_PARAMS))
-    y[:, 0, 0] = a1
-    y[:, 0, 1] = c2 * (a1 + 0.5 * a2) - ks2 * v2 * (2.0 * v1 + v2)
-    y[:, 0, 2] = a2
-    y[:, 0, 3] = np.cos(q1)
-    y[:, 0, 4] = c12
-    y[:, 1, 1] = 0.5 * c2 * a1 + ks2 * v1 * v1
-    y[:, 1, 2] = a1 + a2
-    y[:, 1, 4] = c12
+    """Y of shape (B, 2, 5) with tau_i = Y_i . theta, at states (B, 2) and accelerations (B, 2).
+
+    Lane by lane (compiled: :func:`~ftc_arm_ros.core.kernels.detector.paper_regressor`)::
+
+        c2 = cos q2, ks2 = kc sin q2, c12 = cos(q1 + q2)
+        Y_1 = [a1, c2 (a1 + 0.5 a2) - ks2 v2 (2 v1 + v2), a2, cos q1, c12]
+        Y_2 = [0, 0.5 c2 a1 + ks2 v1 v1, a1 + a2, 0, c12]
+    """
+    b = q.shape[0]
+    y = np.empty((b, 2, N_PARAMS))
+    kc_lanes = np.array(np.broadcast_to(kc, (b,)), dtype=np.float64)  # a copy: writable, as the detector's own
+    kernels.paper_regressor(_c_order(q), _c_order(qdot), _c_order(acc), kc_lanes, y)
     return y
+
+
+def _c_order(x: ArrayLike) -> FloatArray:
+    """``x`` as a C-ordered float64 array (a copy only if it is not one): one layout, one compiled kernel."""
+    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 class TorqueRegressor(Protocol):
@@ -159,24 +165,11 @@ class PaperRegressor:
         self.size = len(nominal)
 
     def __call__(self, q: FloatArray, qdot: FloatArray, qddot: FloatArray) -> FloatArray:
-        """Y (B, 2, 5)."""
+        """Y (B, 2, 5).
+
+        :class:`FaultDetector` does not call this: it computes the same Y inside its compiled step.
+        """
         return regressor(q, qdot, qddot, self.kc)
-
-
-def _dot(y: FloatArray, theta: FloatArray) -> FloatArray:
-    """Y . theta over the last axis: five terms added left to right, the same floats for any batch size.
-
-    (Not matmul or einsum, whose summation order and use of FMA may depend on the batch size; and
-    not a reduction over the strided last axis, which costs 2.5 times as much at B = 1000.)
-    """
-    p = y * theta
-    if p.shape[-1] != N_PARAMS:  # a URDF arm's base parameters: no other detector to agree with bit for bit
-        return np.asarray(p.sum(axis=-1), dtype=np.float64)
-    out: FloatArray = p[..., 0] + p[..., 1]  # left to right, as a reduction over 5 terms adds them
-    out += p[..., 2]
-    out += p[..., 3]
-    out += p[..., 4]
-    return out
 
 
 class ActuatorStatus(NamedTuple):
@@ -225,6 +218,8 @@ class FaultDetector:
         self.joints = regress.n
         self._p = regress.parameters
         self._regress = regress
+        self._kc: FloatArray | None = regress.kc if type(regress) is PaperRegressor else None
+        """The paper arm's kc per lane: its Y is computed inside the compiled step; None: ``regress`` gives Y."""
         self._theta_nom: FloatArray = np.asarray(regress.theta_nom, dtype=np.float64)
         self.hold_steps = hold_steps(params.hold_time, self.dt)
         self._learning_ns = round(params.learning_time * 1e9)
@@ -253,7 +248,8 @@ class FaultDetector:
     # --- inputs --------------------------------------------------------------------------------
 
     def _pairs(self, name: str, value: ArrayLike) -> FloatArray:
-        arr = np.array(value, dtype=float)  # a copy: the caller may reuse its buffer
+        """``value`` checked (shape, then finite) and copied, C-ordered: the refusals in their order."""
+        arr = np.array(value, dtype=float, order="C")  # a copy: the caller may reuse its buffer
         n = self.joints
         if arr.shape != (self.batch, n):
             if arr.shape != (n,) or self.batch != 1:
@@ -269,6 +265,30 @@ class FaultDetector:
                                 f"({arr[bad][0]!r}); the sample is refused, nothing changed")
         return arr
 
+    def _shaped(self, value: ArrayLike | None) -> FloatArray | None:
+        """``value`` as a (B, n) float array without a copy or a look at its values; None if it is not one.
+
+        The fast path's check: what it lets through is read, never kept (a kernel copies it).
+        """
+        if value is None:
+            return None
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            return None
+        if arr.shape == (self.batch, self.joints):
+            return arr
+        return arr.reshape(1, self.joints) if self.batch == 1 and arr.shape == (self.joints,) else None
+
+    def _refuse(self, q: ArrayLike, qdot: ArrayLike, u: ArrayLike | None) -> NoReturn:
+        """Raise the first refusal of a sample the fast path found wanting, checking in the order of the rule."""
+        self._pairs("q", q)
+        self._pairs("qdot", qdot)
+        if u is not None:
+            self._pairs("u", u)
+        raise DetectorError("fault_detector: u is None after the first sample; expected the command "
+                            "applied since the previous sample")
+
     def update(self, t_ns: int, q: ArrayLike, qdot: ArrayLike, u: ArrayLike | None) -> None:
         """Take the sample at ``t_ns`` (measured q, qdot) and the command ``u`` applied since the last.
 
@@ -283,42 +303,43 @@ class FaultDetector:
         if self._prev_t_ns is not None and t <= self._prev_t_ns:
             raise DetectorError(f"fault_detector: sample at t_ns = {t} is not after the previous one "
                                 f"({self._prev_t_ns}); times must increase")
-        qa = self._pairs("q", q)
-        va = self._pairs("qdot", qdot)
         if self._prev_t_ns is None or self._gap:
+            q_start = self._pairs("q", q)
+            qdot_start = self._pairs("qdot", qdot)
             if u is not None:
                 self._pairs("u", u)
             if self._prev_t_ns is None:
                 self._t0_ns = t
             self._prev_t_ns = t
-            self._q_prev, self._qdot_prev = qa, va
+            self._q_prev, self._qdot_prev = q_start, qdot_start
             self._filtered = self._gap = False
             return
-        if u is None:
-            raise DetectorError("fault_detector: u is None after the first sample; expected the command "
-                                "applied since the previous sample")
-        ua = self._pairs("u", u)
+        # The fast path: shapes here, finiteness in the kernel before it writes anything; a refusal's
+        # message is then found by the full checks in the rule's order (_refuse).
+        qa, va, ua = self._shaped(q), self._shaped(qdot), self._shaped(u)
+        if qa is None or va is None or ua is None:
+            self._refuse(q, qdot, u)
         dt = (t - self._prev_t_ns) / 1e9
-        acc = (va - self._qdot_prev) / dt
-        y = self._regress(0.5 * (qa + self._q_prev), 0.5 * (va + self._qdot_prev), acc)
-        if self._filtered:  # in place from here on: every input has been checked
-            beta = -math.expm1(-self.params.filter_bandwidth * dt)
-            y -= self._yf
-            y *= beta
-            self._yf += y
-            ua -= self._uf
-            ua *= beta
-            self._uf += ua
-        else:
-            self._yf, self._uf, self._filtered = y, ua, True
-        self._prev_t_ns = t
-        self._q_prev, self._qdot_prev = qa, va
+        beta = -math.expm1(-self.params.filter_bandwidth * dt)
         assert self._t0_ns is not None
+        learn = not self._learned and t - self._t0_ns <= self._learning_ns
+        if self._kc is not None:
+            if not kernels.paper_step(qa, va, ua, dt, beta, self._kc, self._q_prev, self._qdot_prev, self._yf,
+                                      self._uf, self._filtered, learn, self._a, self._c):
+                self._refuse(q, qdot, u)
+        else:
+            if not kernels.finite(qa, va, ua):
+                self._refuse(q, qdot, u)
+            acc = (va - self._qdot_prev) / dt
+            y = self._regress(0.5 * (qa + self._q_prev), 0.5 * (va + self._qdot_prev), acc)
+            kernels.filter_step(_c_order(y), _c_order(ua), self._yf, self._uf, beta, self._filtered, learn,
+                                self._a, self._c)
+            self._q_prev, self._qdot_prev = np.array(qa, order="C"), np.array(va, order="C")
+        self._filtered = True
+        self._prev_t_ns = t
+        if learn:
+            return
         if not self._learned:
-            if t - self._t0_ns <= self._learning_ns:
-                self._a += self._yf[..., :, None] * self._yf[..., None, :]
-                self._c += self._yf * self._uf[..., None]
-                return
             self._fit()
         self._test(t)
 
@@ -328,30 +349,22 @@ class FaultDetector:
         rho = np.where(trace > 0.0, self.params.prior_weight * trace / self._p, 1.0)  # no data: nominal
         lhs = self._a + rho[..., None, None] * np.eye(self._p)
         rhs = self._c + rho[..., None] * self._theta_nom[:, None, :]
-        self._theta_hat = np.asarray(np.linalg.solve(lhs, rhs[..., None])[..., 0], dtype=np.float64)
+        self._theta_hat = _c_order(np.linalg.solve(lhs, rhs[..., None])[..., 0])
         self._learned = True
 
     def _test(self, t_ns: int) -> None:
+        """The test at ``t_ns`` on tau_hat = Yf . theta_hat (:func:`~ftc_arm_ros.core.kernels.detector.judge`).
+
+        Five parameters (the paper arm's) are added left to right in the kernel; a URDF arm's P
+        terms are numpy's sum over the last axis, as they always were.
+        """
         p = self.params
-        tau_hat = _dot(self._yf, self._theta_hat)
-        uf = self._uf
-        residual = uf - tau_hat
-        magnitude = np.abs(uf)
-        threshold = (1.0 - p.alpha_threshold) * magnitude + p.residual_floor
-        failing = np.abs(residual) > threshold
-        count = self._count  # in place: a sample that reaches the test is taken
-        count += 1
-        count *= failing
-        new = count >= self.hold_steps  # only a failing actuator counts at all
-        new &= self._detected_at_ns < 0
-        np.copyto(self._detected_at_ns, t_ns, where=new)
-        level = failing.astype(np.int64)  # WARN = 1
-        np.copyto(level, ERROR, where=self._detected_at_ns >= 0)
-        self._level = level
-        alpha = np.full_like(uf, np.nan)
-        np.divide(tau_hat, uf, out=alpha, where=magnitude > p.residual_floor)
-        self._alpha = alpha
-        self._residual = residual
+        judged = (self._uf, 1.0 - p.alpha_threshold, p.residual_floor, min(self.hold_steps, _COUNT_MAX), t_ns,
+                  self._count, self._detected_at_ns, self._level, self._alpha, self._residual)
+        if self._p == N_PARAMS:
+            kernels.judge5(self._yf, self._theta_hat, *judged)
+        else:
+            kernels.judge(_c_order((self._yf * self._theta_hat).sum(axis=-1)), *judged)
 
     # --- outputs -------------------------------------------------------------------------------
 

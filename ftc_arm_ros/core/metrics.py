@@ -163,3 +163,11 @@ def report(
     tm = tracking_metrics(t, q, q_ref, qdot, qdot_ref, fault_time)
     em = estimation_metrics(t, alpha_hat, alpha, fault_time)
     return {"controller": controller, **tm._asdict(), "exec_time_s": exec_time_s, **em._asdict()}
+
+
+def total_variation_rate(u: ArrayLike, duration: float) -> float:
+    """Chattering figure: sum over steps and joints of |u_k+1 - u_k|, per second (N m / s)."""
+    arr = np.asarray(u, dtype=float)
+    if arr.ndim != 2 or arr.shape[0] < 2 or duration <= 0:
+        return 0.0
+    return float(np.abs(np.diff(arr, axis=0)).sum() / duration)

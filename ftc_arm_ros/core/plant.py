@@ -13,23 +13,19 @@ would have given the first time.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
-from .arm import ArmModel, State
+from .arms import Arm, rk4_step
 from .faults import Disturbance, FaultState, FaultTimeline
 from .stamps import to_ns
-from .types import Joints, Pair
+from .types import FloatArray, Joints
 
-
-def saturate(x: float, limit: float) -> float:
-    """Clip x to [-limit, limit]; a limit of 0 means no limit."""
-    if limit <= 0.0:
-        return x
-    return -limit if x < -limit else limit if x > limit else x
+BoolArray = NDArray[np.bool_]
 
 
 class Actuation(NamedTuple):
@@ -37,11 +33,11 @@ class Actuation(NamedTuple):
 
     alpha: Joints
     """The effectiveness applied (0 where stuck)."""
-    output: Pair
+    output: tuple[float, ...]
     """The actuators' own output, alpha_i u_i + b_i (or the held value of a stuck one)."""
-    tau: Pair
+    tau: tuple[float, ...]
     """The torque applied: output + d, saturated."""
-    saturated: tuple[bool, bool]
+    saturated: tuple[bool, ...]
     """Which joints ran into ``torque_limit``."""
 
 
@@ -82,10 +78,10 @@ class SensorNoise:
     def params(self, value: SensorNoiseParams) -> None:
         self._params, self._noisy = value, value.noisy
 
-    def measure(self, k: int, x: State) -> State:
+    def measure(self, k: int, x: Sequence[float]) -> tuple[float, ...]:
         """The measured state of step ``k`` whose true state is ``x``."""
         if not self._noisy:
-            return x
+            return tuple(x)
         p = self._params
         if self._k != k:
             n = self._rng.standard_normal(4)
@@ -106,28 +102,68 @@ class SensorNoise:
         self._draw = (d[0], d[1], d[2], d[3])
 
 
+def no_limit(limits: FloatArray) -> FloatArray:
+    """A limit of 0 (none) as +inf, so that clipping to it changes nothing."""
+    return np.where(limits > 0.0, limits, np.inf)
+
+
+def actuate(alpha: FloatArray, u: FloatArray, bias: FloatArray | None, stuck: BoolArray | None, held: FloatArray,
+            d: FloatArray, limit: FloatArray | None) -> tuple[FloatArray, FloatArray]:
+    """The actuators' output and the torque applied, (B, n) each: the one rule of eq. (5) for every plant.
+
+    output = alpha u + b, or for a stuck actuator the ``held`` output it had when it stuck;
+    tau = sat(output + d) with ``limit`` (+inf where a joint has none; None: no joint has one).
+    """
+    out = alpha * u
+    if bias is not None:
+        out += bias
+    if stuck is not None:
+        out = np.where(stuck, held, out)
+    tau = out + d
+    if limit is not None:
+        tau = np.minimum(np.maximum(tau, -limit), limit)
+    return out, tau
+
+
 class Plant:
-    """The arm and its actuators, stepped one control period at a time.
+    """The arm and its actuators, stepped one control period at a time: one lane of the batch plant.
 
     ``faults`` holds the timeline in force and what arrived to change it
-    (:class:`~ftc_arm_ros.core.faults.FaultState`): a step first takes what arrived.
+    (:class:`~ftc_arm_ros.core.faults.FaultState`): a step first takes what arrived. The
+    actuators are :func:`actuate`'s and the integration :func:`~ftc_arm_ros.core.arms.rk4_step`'s,
+    as in every batch run.
     """
 
-    def __init__(self, model: ArmModel, dt: float, torque_limit: Joints, disturbance: Disturbance,
+    def __init__(self, arm: Arm, dt: float, torque_limit: Joints, disturbance: Disturbance,
                  faults: FaultTimeline, initial: tuple[float, ...], max_command: float = math.inf) -> None:
-        self.model = model
+        if arm.size != 1:
+            raise ValueError(f"arm: a Plant steps one run; got an arm of {arm.size} lanes")
+        self.model = arm
         self.max_command = max_command
         self.dt = dt
         self.torque_limit = torque_limit
         self.disturbance = disturbance
         self.faults = FaultState(faults)
         self.k = 0
-        q1, q2, v1, v2 = initial  # the paper's arm: (q1, q2, qdot1, qdot2)
-        self.x: State = (q1, q2, v1, v2)
-        self.tau: Pair = (0.0, 0.0)
+        n = arm.n
+        if len(initial) != 2 * n:
+            raise ValueError(f"initial: {len(initial)} values; the arm's {n} joints need {2 * n} (q, then qdot)")
+        self.x: tuple[float, ...] = tuple(float(v) for v in initial)
+        self.tau: tuple[float, ...] = (0.0,) * n
         """The torque applied over the step that ended at :attr:`x` (zero at k = 0)."""
-        self.output: Pair = (0.0, 0.0)
+        self.output: tuple[float, ...] = (0.0,) * n
         """The actuators' output over that step: what a stuck actuator keeps delivering."""
+
+    @property
+    def torque_limit(self) -> Joints:
+        """Per joint, the saturation of the applied torque (0: none)."""
+        return self._torque_limit
+
+    @torque_limit.setter
+    def torque_limit(self, value: Joints) -> None:
+        self._torque_limit = value
+        limit = no_limit(np.array(value, dtype=np.float64).reshape(1, -1))
+        self._limit = limit if np.isfinite(limit).any() else None
 
     @property
     def t(self) -> float:
@@ -139,42 +175,42 @@ class Plant:
         """Sim time of the current state in whole nanoseconds, as its stamp says."""
         return to_ns(self.k * self.dt)
 
-    def unsafe(self, u: Pair) -> str | None:
+    def unsafe(self, u: Sequence[float]) -> str | None:
         """Why the plant refuses command ``u`` (beyond ``max_command``), or None if it takes it."""
-        if abs(u[0]) > self.max_command or abs(u[1]) > self.max_command:
+        if any(abs(v) > self.max_command for v in u):
             return f"command {list(u)} beyond max_command {self.max_command:g} N m"
         return None
 
-    def actuation(self, u: Pair) -> Actuation:
+    def actuation(self, u: Sequence[float]) -> Actuation:
         """What command ``u`` would do over the next step (draws its noise, uses nothing up)."""
         faults = self.faults
         faults.take()
         t = self.k * self.dt
         alpha, bias, stuck = faults.applied(round(t * 1e9))  # the stamp's nanoseconds (core.stamps.to_ns)
         d = self.disturbance.at(t)
-        if stuck is None:
-            out1 = alpha[0] * u[0] + bias[0]
-            out2 = alpha[1] * u[1] + bias[1]
-        else:
-            out1 = self.output[0] if stuck[0] else alpha[0] * u[0] + bias[0]
-            out2 = self.output[1] if stuck[1] else alpha[1] * u[1] + bias[1]
-        lim1, lim2 = self.torque_limit
-        tau1 = saturate(out1 + d[0], lim1) if lim1 > 0.0 else out1 + d[0]
-        tau2 = saturate(out2 + d[1], lim2) if lim2 > 0.0 else out2 + d[1]
-        sat = (lim1 > 0.0 and abs(tau1) >= lim1, lim2 > 0.0 and abs(tau2) >= lim2)
-        return Actuation(alpha, (out1, out2), (tau1, tau2), sat)
+        out, tau = actuate(_row(alpha), _row(u), None if not any(bias) else _row(bias),
+                           None if stuck is None else np.array([stuck], dtype=np.bool_), _row(self.output), _row(d),
+                           self._limit)
+        taus = tuple(tau[0].tolist())
+        sat = tuple(lim > 0.0 and abs(v) >= lim for v, lim in zip(taus, self.torque_limit, strict=True))
+        return Actuation(alpha, tuple(out[0].tolist()), taus, sat)
 
-    def step(self, u: Pair) -> Actuation | None:
+    def step(self, u: Sequence[float]) -> Actuation | None:
         """Apply ``u`` over one step and integrate; None (and nothing changed) if the state diverged."""
         a = self.actuation(u)
-        try:
-            x = self.model.rk4_step(self.x, a.tau[0], a.tau[1], self.dt)
-        except (ValueError, OverflowError, ZeroDivisionError):
+        n = self.model.n
+        x = _row(self.x)
+        with np.errstate(all="ignore"):  # a runaway arm's inf and nan are caught below
+            q, v = rk4_step(self.model, x[:, :n], x[:, n:], _row(a.tau), self.dt)
+        state = (*q[0].tolist(), *v[0].tolist())
+        if not all(math.isfinite(s) for s in state):
             return None
-        if not math.isfinite(x[0] + x[1] + x[2] + x[3]):  # one test for all four (a NaN or inf spreads)
-            return None
-        self.x, self.tau, self.output = x, a.tau, a.output
+        self.x, self.tau, self.output = state, a.tau, a.output
         self.k += 1
         if self.disturbance.noisy:
             self.disturbance.commit()
         return a
+
+
+def _row(values: Sequence[float]) -> FloatArray:
+    return np.array(values, dtype=np.float64).reshape(1, -1)

@@ -1,137 +1,52 @@
 """The scenario on the pure core: the reference every ROS run must agree with.
 
 Step k (t_k = k dt, k = 0..N): the controller sees the measured state y_k (the true x_k
-plus the sensor noise, if any) and the reference at t_k and returns u_k; the plant
-(:class:`ftc_arm_ros.core.plant.Plant`) applies tau_k = sat(diag(alpha(t_k)) u_k + b(t_k) +
-d(t_k)) over [t_k, t_k+1] while RK4 integrates. Sample N (t = duration) is controlled and
-recorded but not integrated further, so a trace has N + 1 rows. Metrics use the true state.
+plus the sensor noise, if any) and the reference at t_k and returns u_k; the plant applies
+tau_k = sat(diag(alpha(t_k)) u_k + b(t_k) + d(t_k)) over [t_k, t_k+1] while RK4 integrates.
+Sample N (t = duration) is controlled and recorded but not integrated further, so a trace has
+N + 1 rows. Metrics use the true state.
 """
 
 from __future__ import annotations
 
-import math
-import time
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from .arm import ArmModel
-from .comparison import FtsmcFcController, MracPidController, PidFcController
 from .config import ControllerConfig, Scenario
-from .controllers import ControlLaw, CtcController, FtcController
-from .errors import ConfigError, SimulationError
 from .faults import Disturbance
 from .metrics import report
-from .params import CONTROLLER_NAMES, DetectorParams
-from .plant import Plant, SensorNoise, saturate
-from .rls_ftc import RlsFtcController
+from .params import DetectorParams
+from .plant import Plant
+from .single import SingleLaw
 from .trace import SimulationResult as SimulationResult  # re-exported: the single-run API
 from .trace import Trace as Trace
+from .urdf import lane_arm
 
 if TYPE_CHECKING:  # the detector loads on first use: a plain simulate() does not need it
     from .detector import DetectionMetrics, TorqueRegressor
 
 
-def make_controller(config: ControllerConfig, name: str | None = None) -> ControlLaw:
-    """Build the control law ``name`` (default: the config's) from its configuration."""
-    chosen = config.controller if name is None else name
-    model = ArmModel(config.arm)
-    if chosen == "ctc":
-        return CtcController(model, config.gains)
-    if chosen == "ftc":
-        return FtcController(model, config.gains, config.adaptation, config.torque_limit)
-    if chosen == "pid_fc":
-        return PidFcController(config.pid)
-    if chosen == "mrac_pid":
-        return MracPidController(config.pid, config.mrac, config.torque_limit)
-    if chosen == "ftsmc_fc":
-        return FtsmcFcController(model, config.ftsmc)
-    if chosen == "ftc_rls":
-        return RlsFtcController(model, config.gains, config.adaptation, config.rls, config.torque_limit)
-    raise ConfigError(f"controller: unknown name {chosen!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
-
-
-def applied_torque(
-    alpha: tuple[float, float], u: tuple[float, float], d: tuple[float, float], limit: tuple[float, float]
-) -> tuple[float, float]:
-    """Tau = sat(diag(alpha) u + d) (eq. 5) of a healthy or effectiveness-faulted actuator, for checks."""
-    return saturate(alpha[0] * u[0] + d[0], limit[0]), saturate(alpha[1] * u[1] + d[1], limit[1])
+def make_controller(config: ControllerConfig, name: str | None = None) -> SingleLaw:
+    """The control law ``name`` (default: the config's) for one run, as ``ftc_controller`` steps it."""
+    return SingleLaw(config, name)
 
 
 def make_plant(scenario: Scenario) -> Plant:
-    """The scenario's arm at its initial state, with its fault timeline and disturbance."""
+    """The scenario's arm at its initial state, with its fault timeline and disturbance: one run's plant."""
     c = scenario.plant
-    return Plant(ArmModel(c.arm), c.dt, c.torque_limit, Disturbance(c.disturbance), scenario.fault,
+    return Plant(lane_arm([c.arm], [c.robot]), c.dt, c.torque_limit, Disturbance(c.disturbance), scenario.fault,
                  c.initial_state, c.max_command)
 
 
 def simulate(scenario: Scenario, controller: str | None = None) -> SimulationResult:
     """Run the scenario with the named controller (default: the config's), on any arm.
 
-    The paper's analytic arm runs on the single-run core below; a URDF arm runs on the batch
-    engine with one lane (:func:`~ftc_arm_ros.core.batch.simulate_one`), which returns the same
-    trace and raises the same errors.
+    The run is one lane of the batch engine (:func:`~ftc_arm_ros.core.batch.simulate_one`): the
+    same plant, laws and stops as every campaign run, with the whole trace recorded.
     """
-    if scenario.plant.robot is not None or scenario.controller.robot is not None:
-        from .batch import simulate_one
+    from .batch import simulate_one
 
-        return simulate_one(scenario, controller)
-    dt = scenario.plant.dt
-    ctrl = make_controller(scenario.controller, controller)
-    ctrl.know_fault(scenario.fault)  # the FC laws assume the scheduled fault known (Table 3)
-    plant = make_plant(scenario)
-    sensor = SensorNoise(scenario.plant.sensor_noise)
-    reference = scenario.trajectory.sample
-    n = scenario.steps
-    rows: list[tuple[float, ...]] = []
-    append = rows.append
-    start = time.perf_counter()
-    k = 0
-    problem = ""
-    unsafe: str | None = None
-    limit = plant.max_command
-    measure, command, step = sensor.measure, ctrl.command, plant.step
-    try:
-        for k in range(n + 1):
-            t = k * dt
-            x = plant.x
-            y = measure(k, x)
-            ref = reference(t)
-            u = command(t, y, ref)
-            if not (abs(u[0]) <= limit and abs(u[1]) <= limit):  # one test per step; NaN fails it too
-                if not (math.isfinite(u[0]) and math.isfinite(u[1])):  # the law ran away with the state
-                    problem = f" (command {list(u)})"
-                else:  # arm_plant drops it, and sim time stops there
-                    unsafe = plant.unsafe(u)
-                break
-            a = step(u) if k < n else plant.actuation(u)
-            if a is None:
-                break
-            append((t, *x, *ref[:4], *u, *a.tau, *a.alpha, *ctrl.alpha_hat, *y))
-    except (ValueError, OverflowError, ZeroDivisionError) as exc:
-        problem = f" ({exc})"
-    if len(rows) < n + 1:
-        if unsafe is not None:
-            raise SimulationError(f"{ctrl.name}: the run stopped at t = {k * dt:g} s: the plant refuses its "
-                                  f"{unsafe}; last state {plant.x}", at=k * dt, unsafe=True)
-        raise SimulationError(f"{ctrl.name}: the state diverged at t = {k * dt:g} s{problem}; last state {plant.x}",
-                              at=k * dt)
-    elapsed = time.perf_counter() - start
-    data = np.array(rows)
-    trace = Trace(
-        t=data[:, 0],
-        q=data[:, 1:3],
-        qdot=data[:, 3:5],
-        q_ref=data[:, 5:7],
-        qdot_ref=data[:, 7:9],
-        u=data[:, 9:11],
-        tau=data[:, 11:13],
-        alpha=data[:, 13:15],
-        alpha_hat=data[:, 15:17],
-        q_measured=data[:, 17:19],
-        qdot_measured=data[:, 19:21],
-    )
-    return SimulationResult(ctrl.name, trace, elapsed)
+    return simulate_one(scenario, controller)
 
 
 START_STEPS_S = 0.1

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arms import lanes
+from .arm import ArmParams
+from .arms import AnalyticArm, Arm, lanes
 from .errors import ConfigError, RobotDescriptionError
 from .types import FloatArray
 
@@ -450,3 +451,16 @@ class BaseRegressor:
         for i, (robot, data) in enumerate(zip(self.robots, self._data, strict=True)):
             full[i] = regress(robot.model, data, q[i], qdot[i], qddot[i])
         return np.asarray(full @ self.basis, dtype=np.float64)
+
+
+def lane_arm(arms: Sequence[ArmParams], robots: Sequence[Robot | None]) -> Arm:
+    """One batched :class:`~ftc_arm_ros.core.arms.Arm` of the lanes' arms: each lane's robot, else its ArmParams.
+
+    The plant's and the laws' arms are built by this one rule; a group mixing the two kinds cannot
+    be one arm (the batch engine groups runs by the kinds of their arms).
+    """
+    if all(r is None for r in robots):
+        return AnalyticArm(arms)
+    if any(r is None for r in robots):
+        raise ConfigError("one batch mixes analytic and URDF arms; group runs by arm")
+    return UrdfArm([r for r in robots if r is not None])

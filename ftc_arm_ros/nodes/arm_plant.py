@@ -46,12 +46,12 @@ from std_msgs.msg import Float64MultiArray
 
 from .. import topics
 from ..core import checkpoint
-from ..core.arm import ArmModel
 from ..core.config import check_arm, plant_from
 from ..core.faults import NO_FAULT, Disturbance, FaultState, describe
 from ..core.params import PLANT_PARAMS
 from ..core.plant import Plant, SensorNoise
 from ..core.types import Joints, Pair
+from ..core.urdf import lane_arm
 from .checkpoints import open_checkpoint
 from .diagnostics import diagnostic, diagnostics_publisher
 from .drops import DropCounter
@@ -87,7 +87,7 @@ class ArmPlant(Node):
         self.params = SchemaParameters(self, PLANT_PARAMS, check=lambda v: check_arm(v, "arm_plant"))
         self.params.on_change = self._reconfigure
         self.config = plant_from(self.params.values)
-        self.model = ArmModel(self.config.arm)
+        self.model = lane_arm([self.config.arm], [self.config.robot])
         c = self.config
         self.plant = Plant(self.model, c.dt, c.torque_limit, Disturbance(c.disturbance), NO_FAULT, c.initial_state,
                            c.max_command)
@@ -136,7 +136,7 @@ class ArmPlant(Node):
         return self.plant.k
 
     @property
-    def x(self) -> tuple[float, float, float, float]:
+    def x(self) -> tuple[float, ...]:
         """The true arm state (q1, q2, qdot1, qdot2)."""
         return self.plant.x
 
@@ -186,7 +186,7 @@ class ArmPlant(Node):
 
     def _reconfigure(self, changed: set[str]) -> None:
         self.config = plant_from(self.params.values)
-        self.model = ArmModel(self.config.arm)
+        self.model = lane_arm([self.config.arm], [self.config.robot])
         plant = self.plant
         plant.model, plant.torque_limit, plant.max_command = self.model, self.config.torque_limit, \
             self.config.max_command

@@ -97,7 +97,7 @@ def parse_trajectory(msg: JointTrajectory, now: float) -> QuinticTrajectory | st
 
 _JOINT_ORDER = list(topics.JOINT_NAMES)
 
-Answer = tuple[float, State, tuple[float, float], tuple[float, float], tuple[float, ...]]
+Answer = tuple[float, State, tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 """The last answered state and what went out for it: t, x, alpha_hat, u, the reference."""
 
 
@@ -416,7 +416,7 @@ class FtcControllerNode(Node):
         self.get_logger().warning(f"state at t = {t:.3f} s received again: answering it again with the same command")
         self._publish_answer(t, alpha_hat, u, ref)
 
-    def _publish_answer(self, t: float, alpha_hat: tuple[float, float], u: tuple[float, float],
+    def _publish_answer(self, t: float, alpha_hat: tuple[float, ...], u: tuple[float, ...],
                         ref: tuple[float, ...]) -> None:
         # the three messages are reused: publishing copies them, building them costs a step's µs
         alpha_msg, cmd_msg, r = self._alpha_msg, self._cmd_msg, self._ref_msg

@@ -17,7 +17,7 @@ from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.timer import Timer
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-from ..core.arm import ArmModel
+from ..core.arms import Arm
 from ..core.config import PlantConfig
 from ..core.types import Pair
 from .streams import StreamGuard
@@ -27,7 +27,7 @@ class DrivenPlant(Protocol):
     """The plant as its driver sees it (:class:`~ftc_arm_ros.nodes.arm_plant.ArmPlant` is one)."""
 
     config: PlantConfig
-    model: ArmModel
+    model: Arm
     command_guard: StreamGuard
     started: bool
     """The first state has gone out (the start gates have opened)."""
@@ -45,7 +45,7 @@ class DrivenPlant(Protocol):
         """Sim time of the current state."""
 
     @property
-    def x(self) -> tuple[float, float, float, float]:
+    def x(self) -> tuple[float, ...]:
         """The current true state (q1, q2, qdot1, qdot2)."""
 
     def step(self, u: Pair) -> bool:

@@ -93,9 +93,8 @@ class RealtimeDriver:
         if action == "zero":
             return (0.0, 0.0)
         if action == "gravity":
-            q1, q2 = plant.x[0], plant.x[1]
-            terms = plant.model.terms(q1, q2, 0.0, 0.0)
-            return (terms[5], terms[6])
+            n = plant.model.n
+            return tuple(plant.model.gravity(np.array([plant.x[:n]]))[0].tolist())
         return self._latest
 
     def timing(self, steps: int) -> PlantStatus | None:
