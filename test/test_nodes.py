@@ -316,7 +316,7 @@ def test_controller_takes_the_known_fault_of_the_fc_laws_from_the_schedule(conte
     pub.publish(Float64MultiArray(data=[2.5, 0.5, 0.7]))
     spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None)
     assert ctrl.known_fault is not None and ctrl.known_fault.fault_time == 2.5
-    assert ctrl.law.known_fault == ctrl.known_fault  # type: ignore[attr-defined]
+    assert ctrl.law.known_fault == ctrl.known_fault
     pub.publish(Float64MultiArray(data=[1.0, 1.5, 0.7]))  # alpha outside (0, 1]: dropped
     pub.publish(Float64MultiArray(data=[-1.0, 0.5, 0.7]))  # no fault any more (what clear sends)
     spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None and ctrl.known_fault.fault_time_ns < 0)
@@ -325,7 +325,7 @@ def test_controller_takes_the_known_fault_of_the_fc_laws_from_the_schedule(conte
     pub.publish(Float64MultiArray(data=[3.0, 0.6, 0.6]))
     spin_until(context, [ctrl, probe], lambda: ctrl.known_fault is not None and ctrl.known_fault.fault_time == 3.0)
     assert ctrl.set_parameters([Parameter("pid_kp", value=[30.0, 30.0])])[0].successful
-    assert ctrl.law.known_fault == step_fault((0.6, 0.6), 3.0)  # type: ignore[attr-defined]
+    assert ctrl.law.known_fault == step_fault((0.6, 0.6), 3.0)
     ctrl.destroy_node()
     probe.destroy_node()
 
@@ -386,7 +386,7 @@ def test_diagnostics_show_a_failing_actuator_and_the_watchdog(context: rclpy.Con
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
     ctrl = FtcControllerNode(context=context)
-    ctrl.law._alpha = (0.5, 0.7)  # type: ignore[attr-defined]  # as after the paper's fault
+    ctrl.law.law._alpha[:] = (0.5, 0.7)  # type: ignore[attr-defined]  # as after the paper's fault
     probe = Node("probe", context=context)
     got: list[DiagnosticArray] = []
     probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got.append, 10)

@@ -39,6 +39,7 @@ ROSDEP_KEYS: dict[str, str] = {
     "matplotlib": "python3-matplotlib",
     "mcap": "python3-mcap-pip",  # not in rosdistro yet; see the comment in package.xml
     "mcap_ros2": "mcap-ros2-support",  # rosdistro's own name for PyPI mcap-ros2-support
+    "numba": "python3-numba",
     "numpy": "python3-numpy",
     "pinocchio": "pinocchio",  # a ROS package (ros-jazzy-pinocchio); PyPI name pin
     "pytest": "python3-pytest",

@@ -53,6 +53,11 @@ class SingleLaw:
         """The effectiveness the law assumes at its latest sample."""
         return tuple(self.law.alpha_hat[0].tolist())
 
+    @property
+    def known_fault(self) -> FaultTimeline | None:
+        """The fault schedule the law was told of (None: none)."""
+        return self._fault
+
     def know_fault(self, fault: FaultTimeline | None) -> None:
         """The fault schedule the fault-compensated laws divide by (Table 3 assumes it known)."""
         self._fault = fault
