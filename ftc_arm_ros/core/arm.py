@@ -1,10 +1,10 @@
 """Planar two-link arm with uniform rods: M(q), C(q, qdot), G(q) of eq. (1)-(4), and RK4.
 
-The numerics are written as scalar float code specialised for two joints: a numpy call per
-step costs more than the whole 2x2 algebra, and the controllers and the plant call these
-functions thousands of times per simulated second. The array functions
-(:func:`mass_matrix` and friends) wrap the same scalar kernels, so there is one source of
-truth for the model.
+The simulation runs the compiled :class:`~ftc_arm_ros.core.arms.AnalyticArm`; this module keeps
+the parameters, the folded constants it is built from, and the same closed form as scalar float
+code for what needs one state at a time: the config's torque bounds, the detector's base
+parameters, the energy and skew-symmetry checks, and the bit-for-bit reference the tests hold
+the compiled arm to. The array functions (:func:`mass_matrix` and friends) wrap it.
 
 Coriolis convention. With uniform rods (centre of mass at l_i / 2, inertia m_i l_i^2 / 12)
 the Christoffel symbols of M give h = m2 l1 l2 sin(q2) / 2 in

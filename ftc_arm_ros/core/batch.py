@@ -1,27 +1,27 @@
 """Many scenarios at once, for any arm: the run loop over a batch of B runs of an n-joint arm.
 
-Why. A campaign runs thousands of scenarios (gains, faults, model error, noise, seeds); one
-:func:`~ftc_arm_ros.core.simulation.simulate` of the 10-s paper run costs about 0.15 s, almost
-all of it Python overhead per step. :func:`simulate_batch` advances B runs together: every
-per-joint quantity is a (B, n) array, and one Python loop over the steps moves all runs at once.
+Why. A campaign runs thousands of scenarios (gains, faults, model error, noise, seeds), and one
+run of the 10-s paper scenario is 10,001 steps of Python-level work. :func:`simulate_batch`
+advances B runs together: every per-joint quantity is a (B, n) array, and one Python loop over
+the steps moves all runs at once. One run is the same loop with B = 1 (:func:`simulate_one`,
+which is what :func:`~ftc_arm_ros.core.simulation.simulate` runs).
 The arm is an :class:`~ftc_arm_ros.core.arms.Arm`: the paper's analytic arm
 (:class:`~ftc_arm_ros.core.arms.AnalyticArm`) or any URDF arm through pinocchio
 (:class:`~ftc_arm_ros.core.urdf.UrdfArm`); the laws are :mod:`~ftc_arm_ros.core.laws`'s. What
 this module holds is the batching: the fault timeline, reference, disturbance and noise of a
 segment of steps at once, the metrics' running sums, the detector's lanes, the stops.
 
-Equality guarantee (paper arm). Each run's :attr:`BatchResult.report` equals
-``result_report(simulate(scenario, controller), scenario.fault.fault_time)`` followed by
+A run alone and in a batch. Each run's :attr:`BatchResult.report` equals what the run gives
+alone, ``result_report(simulate(scenario, controller), scenario.fault.fault_time)`` followed by
 ``detection_report(simulate(scenario, controller), scenario)`` (``detection_delay_s``,
-``false_alarm``) for every key but ``exec_time_s`` (here the call's wall time divided by B) to a
-relative 1e-9 and the detection keys exactly (test/test_batch.py checks it on a seeded random
-sample: the six laws, the six fault profiles, model error, sensor and disturbance noise, torque
-limits, two step sizes, three detector tunings). The arm model, RK4, the fault timeline, the
-reference, the disturbance, the noise and every law repeat the scalar arithmetic operation for
-operation (numpy's float64 ufuncs are the IEEE operations Python's floats use; np.sin, np.cos and
-np.power give the bits of math's on this platform; ftc_rls's exp and expm1 of dt are math's own),
-so the states are the scalar ones bit for bit; only the means (RMSE, MAE) move in their last bits,
-summed segment by segment rather than in numpy's order.
+``false_alarm``: the detector then runs offline over the recorded trace), for every key but
+``exec_time_s`` (here the call's wall time divided by B) to a relative 1e-9 and the detection
+keys exactly (test/test_batch.py checks it on a seeded random sample: the six laws, the six fault
+profiles, model error, sensor and disturbance noise, torque limits, two step sizes, three
+detector tunings). Lanes do not interact, so a lane's states are the same bits whatever its
+batch-mates; only the means (RMSE, MAE) move in their last bits, summed segment by segment. The
+golden traces (test/test_golden.py) hold the paper arm's runs to the floats of the scalar core
+the package had before this engine replaced it.
 
 Any arm. Runs are grouped by (dt, number of steps, arm): the paper's arm, or a URDF arm's
 joints. A URDF arm's run has the same report keys, per joint for its n joints; its detector
@@ -31,10 +31,10 @@ fits the arm's base parameters from pinocchio's joint torque regressor
 Fault detection. Each group runs :class:`~ftc_arm_ros.core.detector.FaultDetector` over its B
 runs inside the step loop, one detector per distinct ``scenario.detector.params`` (usually one),
 each run's lane with its own ``scenario.detector.arm``. At step k it takes what ``detect_trace``
-takes from the scalar trace: t_ns = round(k dt 1e9), the measured state the law sees (true
+takes from a recorded trace: t_ns = round(k dt 1e9), the measured state the law sees (true
 state plus sensor noise) and, from k = 1 on, the command of step k - 1 (given before the law
-runs again). The detector is elementwise over its batch, so the detection times are the scalar
-ones, exactly. Each run's fault onsets (per actuator, the first sample with alpha != 1, a bias
+runs again). The detector is elementwise over its batch, so the detection times are the
+offline detector's, exactly. Each run's fault onsets (per actuator, the first sample with alpha != 1, a bias
 or stuck) are read off the segments' timeline arrays, and ``detection_metrics`` scores the
 detections against the run's own ``scenario.fault`` on those samples, the only ones its result
 depends on. :attr:`BatchResult.detected_at_s` and :attr:`BatchResult.fault_onset_s` keep the
@@ -42,14 +42,16 @@ times it scored. A detector that cannot run at a run's dt (what ``FaultDetector`
 filter above the Nyquist frequency) is a :class:`ConfigError` before anything runs, as
 ``detection_report`` raises for it.
 
-Stops. A run the scalar core stops with :class:`~ftc_arm_ros.core.errors.SimulationError` (a
-non-finite command or state: diverged; a command beyond the plant's ``max_command``: unsafe)
-gets the same stop time and the same message, and is frozen: reset to its initial state and its
+Stops. A run stops where :func:`simulate_one` raises
+:class:`~ftc_arm_ros.core.errors.SimulationError` for it (a non-finite command or state:
+diverged; a command beyond the plant's ``max_command``: unsafe), with that time and message, and
+is frozen: reset to its initial state and its
 law's start, its lanes ignored from then on, so it cannot poison the others, which carry on.
 A stopped run has no report, hence no detection keys.
 
-Noise. Each run has its own generators, seeded as the scalar ones. The sensor draws 2n standard
-normals per step (n positions, then n velocities), the disturbance n per step (the last,
+Noise. Each run has its own generators, seeded as the plant node's
+(:class:`~ftc_arm_ros.core.plant.SensorNoise`, :class:`~ftc_arm_ros.core.faults.Disturbance`).
+The sensor draws 2n standard normals per step (n positions, then n velocities), the disturbance n per step (the last,
 untaken sample included); numpy's Generator fills an array of shape (m, w) with the numbers of
 m draws of w, so each stream is drawn ahead, a block of steps at a time (a test checks that).
 
@@ -59,11 +61,11 @@ a segment are reduced at once into the sums ``metrics.report`` needs, noise is d
 ``NOISE_LANE_STEPS`` run-steps ahead, and runs are advanced ``chunk`` at a time.
 
 Restrictions. Runs of one call may differ in any parameter the schema allows, ``dt``,
-``duration`` and the arm included. One control law per call. A run whose metrics the scalar
-core cannot compute (a fault after the end of the run: no post-fault window) gets ``report``
-None and the MetricsError's message as ``reason``. A ramp longer than 2^53 ns (104 days) would
-round its fraction differently. Where ftc_rls's scalar fit divides by zero the scalar run stops
-on "float division by zero", the batch one goes on in inf and NaN (and stops later, if at all).
+``duration`` and the arm included. One control law per call. A run whose metrics are
+undefined (a fault after the end of the run: no post-fault window) gets ``report`` None and the
+MetricsError's message as ``reason``. A ramp longer than 2^53 ns (104 days) would round its
+fraction differently from the scalar timeline. Where ftc_rls's fit divides by zero it goes on in
+inf and NaN (and the run stops later, if at all).
 
 Speed: docs/benchmarks.md ("Batch engine").
 """
@@ -85,9 +87,9 @@ from .config import Scenario
 from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics, nominal_models
 from .errors import ConfigError, SimulationError
 from .faults import PROFILES, FaultTimeline
-from .laws import LAWS, BatchLaw, Sample, no_limit, rows
+from .laws import LAWS, BatchLaw, Sample, rows
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
-from .plant import actuate
+from .plant import actuate, no_limit
 from .single import check_law
 from .trace import SimulationResult, Trace
 from .types import FloatArray
@@ -119,11 +121,12 @@ class BatchResult:
     ``detection_report(simulate(s, controller), s)``, with ``exec_time_s`` the batch's wall time
     divided by B; None for a run that stopped or whose metrics are undefined."""
     diverged: bool
-    """The scalar core raises :class:`SimulationError` for this run (non-finite state or unsafe command)."""
+    """The run stopped: :func:`simulate_one` raises :class:`SimulationError` for it (non-finite state or
+    unsafe command)."""
     stopped_at_s: float | None
     """Sim time at which it stopped (the error's ``at``), None if it ran to the end."""
     reason: str = ""
-    """The scalar error's message (or the metrics error's); empty if all is well."""
+    """The stop's message (or the metrics error's); empty if all is well."""
     unsafe: bool = False
     """It stopped on a command beyond the plant's ``max_command`` (the error's ``unsafe``)."""
     detected_at_s: list[float | None] | None = None

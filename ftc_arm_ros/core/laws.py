@@ -166,6 +166,7 @@ from numpy.typing import NDArray
 from .arms import Arm
 from .config import ControllerConfig
 from .kernels import laws as kernels
+from .plant import no_limit
 from .types import FloatArray
 
 BoolArray = NDArray[np.bool_]
@@ -179,11 +180,6 @@ def rows(values: Sequence[Sequence[float]]) -> FloatArray:
 def column(values: Sequence[float]) -> FloatArray:
     """One float per run, shape (B, 1): it broadcasts over the joints."""
     return np.array(values, dtype=np.float64).reshape(-1, 1)
-
-
-def no_limit(limits: FloatArray) -> FloatArray:
-    """A limit of 0 (none) as +inf, so that clipping to it changes nothing."""
-    return np.where(limits > 0.0, limits, np.inf)
 
 
 class Sample(NamedTuple):
@@ -410,10 +406,10 @@ class BatchFtsmcFc:
 class BatchFtcRls(BatchCtc):
     """ftc_rls (module docstring): the reset least-squares fit of [alpha, b], the integral, anti-windup.
 
-    Every joint of every run at once (the scalar's per-joint fits do not interact). The history
-    the scalar keeps as None (no previous sample yet, filter not started) is the same for every
-    run of a group, so it is one flag for all. The counters ``resets`` and ``frozen_steps``
-    change nothing downstream and no batch law reports its counters: not kept.
+    Every joint of every run at once (the per-joint fits do not interact). The history that is
+    None at the start (no previous sample yet, filter not started) is the same for every run of
+    a group, so it is one flag for all. Resets and clipped samples are not counted: nothing
+    downstream uses them (``_over`` reaching ``reset_steps`` marks a reset's sample).
     """
 
     name = "ftc_rls"
@@ -465,7 +461,7 @@ class BatchFtcRls(BatchCtc):
             wdt = [r.weight * dt for r in self._rls]
             got = (column([-math.expm1(-r.bandwidth * dt) for r in self._rls]),
                    column([math.exp(-dt / r.forgetting_time) for r in self._rls]),
-                   column([1.0 / w if w > 0.0 else math.inf for w in wdt]))  # 0: the scalar stops
+                   column([1.0 / w if w > 0.0 else math.inf for w in wdt]))  # 0: inf, the fit then in inf and NaN
             self._per_dt[dt] = got
         return got
 

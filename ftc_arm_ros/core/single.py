@@ -89,29 +89,17 @@ class SingleLaw:
         out: dict[str, Any] = {"last_t": self._last_t}
         for name in self.law.STATE:
             value = getattr(self.law, name)
-            if isinstance(value, tuple):
-                for i, part in enumerate(value):
-                    out[f"{name}.{i}"] = np.asarray(part).ravel().tolist()
-            else:
-                out[name] = None if value is None else np.asarray(value).ravel().tolist()
+            out[name] = None if value is None else value.ravel().tolist()
         return out
 
     def restore(self, state: Mapping[str, Any]) -> None:
         """Continue from a :meth:`snapshot` of the same law; a state of another law or version is refused."""
-        expected = {"last_t"}
-        values: dict[str, Any] = {}
-        for name in self.law.STATE:
-            current = getattr(self.law, name)
-            parts = sorted(k for k in state if k.startswith(f"{name}."))
-            if parts:
-                expected.update(parts)
-                values[name] = tuple(self._array(state[k], None) for k in parts)
-            else:
-                expected.add(name)
-                values[name] = None if state.get(name) is None else self._array(state[name], current)
+        expected = {"last_t", *self.law.STATE}
         if set(state) != expected:
             raise CheckpointError(f"{self.name}: checkpoint state has fields {sorted(state)}, expected "
                                   f"{sorted(expected)} (written by another controller or version)")
+        values = {name: None if state[name] is None else self._array(state[name], getattr(self.law, name))
+                  for name in self.law.STATE}
         for name, value in values.items():
             setattr(self.law, name, value)
         self._last_t = None if state["last_t"] is None else float(state["last_t"])
