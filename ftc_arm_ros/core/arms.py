@@ -24,14 +24,31 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, cast, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, cast, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .arm import ArmModel, ArmParams
 from .errors import ConfigError
-from .kernels import arm as kernels
+
+if TYPE_CHECKING:
+    from .kernels import arm as kernels
+else:
+    class _LoadOnUse:
+        """The compiled loops, imported at their first use, which then binds them here for good.
+
+        A process that builds no analytic arm (the bag recorder, the trajectory generator, the
+        CLI's argument parsing) so pays neither numba's import nor the kernels' load (0.5 s).
+        """
+
+        def __getattr__(self, name: str) -> Any:
+            from .kernels import arm
+
+            globals()["kernels"] = arm
+            return getattr(arm, name)
+
+    kernels = _LoadOnUse()
 from .types import FloatArray
 
 

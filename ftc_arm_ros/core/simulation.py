@@ -17,17 +17,19 @@ from .faults import Disturbance
 from .metrics import report
 from .params import DetectorParams
 from .plant import Plant
-from .single import SingleLaw
 from .trace import SimulationResult as SimulationResult  # re-exported: the single-run API
 from .trace import Trace as Trace
 from .urdf import lane_arm
 
-if TYPE_CHECKING:  # the detector loads on first use: a plain simulate() does not need it
+if TYPE_CHECKING:  # the detector and the laws load on first use: importing the core needs neither
     from .detector import DetectionMetrics, TorqueRegressor
+    from .single import SingleLaw
 
 
 def make_controller(config: ControllerConfig, name: str | None = None) -> SingleLaw:
     """The control law ``name`` (default: the config's) for one run, as ``ftc_controller`` steps it."""
+    from .single import SingleLaw
+
     return SingleLaw(config, name)
 
 
