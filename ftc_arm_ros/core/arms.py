@@ -169,6 +169,7 @@ class AnalyticArm:
 
     params: Sequence[ArmParams]
     _k: FloatArray = field(init=False, repr=False, compare=False)
+    _size: int = field(init=False, repr=False, compare=False)
     """(B, 6): each lane's ``ArmModel`` constants, in the columns ``kernels.CONSTANTS`` names."""
 
     def __post_init__(self) -> None:
@@ -183,6 +184,7 @@ class AnalyticArm:
         k.flags.writeable = False
         object.__setattr__(self, "params", params)
         object.__setattr__(self, "_k", k)
+        object.__setattr__(self, "_size", len(params))
 
     @property
     def n(self) -> int:
@@ -191,8 +193,8 @@ class AnalyticArm:
 
     @property
     def size(self) -> int:
-        """One lane per ArmParams."""
-        return len(self.params)
+        """One lane per ArmParams (kept: every rule's shape check asks for it)."""
+        return self._size
 
     @property
     def joint_names(self) -> tuple[str, ...]:

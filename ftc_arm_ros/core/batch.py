@@ -549,36 +549,49 @@ def _state(x: FloatArray, i: int) -> tuple[float, ...]:
 
 
 class _Recorder:
-    """Every sample of every lane, for a :class:`~ftc_arm_ros.core.trace.Trace` per run (small batches only)."""
+    """Every sample of every lane, for a :class:`~ftc_arm_ros.core.trace.Trace` per run (small batches only).
+
+    Per step only what the segment does not hold: the command and the torque applied. The states,
+    estimates, references and alpha come a segment at a time from the arrays the metrics reduce,
+    and the measured state is their sum with the segment's sensor noise, as the loop forms it.
+    """
 
     def __init__(self, size: int, n: int, steps: int, dt: float) -> None:
         self.t = np.arange(steps + 1, dtype=np.float64) * dt  # k dt, as the loop
         shape = (steps + 1, size, n)
-        self.q, self.qdot, self.q_ref, self.qdot_ref = (np.empty(shape) for _ in range(4))
-        self.u, self.tau, self.alpha, self.alpha_hat = (np.empty(shape) for _ in range(4))
-        self.q_measured, self.qdot_measured = np.empty(shape), np.empty(shape)
+        self.x, self.y = np.empty((steps + 1, size, 2 * n)), np.empty((steps + 1, size, 2 * n))
+        self.q_ref, self.qdot_ref, self.alpha, self.alpha_hat = (np.empty(shape) for _ in range(4))
+        self.u, self.tau = np.empty(shape), np.empty(shape)
         self.n = n
 
-    def add(self, k: int, x: FloatArray, seg: Segment, j: int, y: FloatArray, u: FloatArray, tau: FloatArray,
-            alpha_hat: FloatArray) -> None:
-        """Sample k: the true state, the reference, the command, the torque applied, alpha, the estimate, y."""
-        n = self.n
-        self.q[k], self.qdot[k] = x[:, :n], x[:, n:]
-        self.q_ref[k], self.qdot_ref[k] = seg.q_ref[j], seg.qdot_ref[j]
-        self.u[k], self.tau[k], self.alpha[k], self.alpha_hat[k] = u, tau, seg.alpha[j], alpha_hat
-        self.q_measured[k], self.qdot_measured[k] = y[:, :n], y[:, n:]
+    def step(self, k: int, u: FloatArray, tau: FloatArray) -> None:
+        """Sample k's command and applied torque."""
+        self.u[k], self.tau[k] = u, tau
+
+    def segment(self, k0: int, xs: FloatArray, alpha_hats: FloatArray, seg: Segment) -> None:
+        """Samples k0 .. k0 + S - 1: true states ``xs`` (S, B, 2n), estimates (S, B, n), the segment's inputs."""
+        rows = slice(k0, k0 + xs.shape[0])
+        self.x[rows], self.alpha_hat[rows] = xs, alpha_hats
+        self.y[rows] = xs if seg.sensor_noise is None else xs + seg.sensor_noise
+        self.q_ref[rows], self.qdot_ref[rows], self.alpha[rows] = seg.q_ref, seg.qdot_ref, seg.alpha
 
     def trace(self, i: int) -> Trace:
         """Run ``i``'s record."""
-        return Trace(t=self.t.copy(), q=self.q[:, i].copy(), qdot=self.qdot[:, i].copy(),
+        n = self.n
+        return Trace(t=self.t.copy(), q=self.x[:, i, :n].copy(), qdot=self.x[:, i, n:].copy(),
                      q_ref=self.q_ref[:, i].copy(), qdot_ref=self.qdot_ref[:, i].copy(), u=self.u[:, i].copy(),
                      tau=self.tau[:, i].copy(), alpha=self.alpha[:, i].copy(), alpha_hat=self.alpha_hat[:, i].copy(),
-                     q_measured=self.q_measured[:, i].copy(), qdot_measured=self.qdot_measured[:, i].copy())
+                     q_measured=self.y[:, i, :n].copy(), qdot_measured=self.y[:, i, n:].copy())
 
 
 def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps: int,
                record: bool = False) -> tuple[list[BatchResult], _Recorder | None]:
-    """Runs with the same dt, number of steps and arm kind, advanced together; ``record``: every sample too."""
+    """Runs with the same dt, number of steps and arm kind, advanced together.
+
+    ``record``: every sample, for traces, instead of the reports. The trace's caller scores it
+    itself (``result_report``, ``detection_report``), so the run keeps no metrics and runs no
+    detector; its results say only where runs stopped.
+    """
     size = len(scenarios)
     model = lane_arm([s.controller.arm for s in scenarios], [s.controller.robot for s in scenarios])
     law = cast(BatchLaw, LAWS[controller]([s.controller for s in scenarios], model))
@@ -590,9 +603,9 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
     least_max_command = float(max_command.min())
     limit = no_limit(rows([s.plant.torque_limit for s in scenarios]))
     saturating = bool(np.isfinite(limit).any())
-    metrics = _Metrics(_column([s.fault.fault_time for s in scenarios]), np.arange(steps + 1, dtype=np.float64) * dt,
-                       n)
-    detection = _Detection(scenarios, dt, n)
+    metrics = None if record else _Metrics(_column([s.fault.fault_time for s in scenarios]),
+                                           np.arange(steps + 1, dtype=np.float64) * dt, n)
+    detection = None if record else _Detection(scenarios, dt, n)
     u_prev: FloatArray | None = None  # the command held since the previous sample: what the detector is handed
     stops: dict[int, _Stop] = {}
     alive = np.ones(size, dtype=bool)
@@ -636,7 +649,8 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
             y = x if seg.sensor_noise is None else x + seg.sensor_noise[j]
             # the detector sees what detect_trace sees: this sample's measured state, the previous command
             # (taken before the law runs again, so that no law can have reused the array it returned)
-            detection.update(seg_ns[j], y, u_prev)
+            if detection is not None:
+                detection.update(seg_ns[j], y, u_prev)
             u = law.command(y[:, :n], y[:, n:], ref)
             xs[j] = x
             alpha_hats[j] = law.alpha_hat
@@ -656,11 +670,11 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
                                None if seg.stuck is None else seg.stuck[j], output, seg.disturbance[j],
                                limit if saturating else None)
             if trace is not None:  # the last sample is controlled and recorded, not integrated
-                trace.add(k, x, seg, j, y, u, tau, law.alpha_hat)
+                trace.step(k, u, tau)
                 if k == steps:
                     break
             qn, vn = rk4_step(plant, x[:, :n], x[:, n:], tau, dt)
-            xn = np.hstack([qn, vn])
+            xn = np.concatenate((qn, vn), axis=1)
             if not math.isfinite(xn.sum()):  # some state may be non-finite (or the sum overflowed): look closer
                 bad = np.asarray(~np.isfinite(xn).all(axis=1), dtype=np.bool_)
                 if bad.any():
@@ -668,17 +682,23 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
                     xn[bad] = x0[bad]
                     out[bad] = 0.0
             x, output = xn, out
-        metrics.add(k0, xs, alpha_hats, seg)
-        detection.add(seg)
+        if trace is not None:
+            trace.segment(k0, xs, alpha_hats, seg)
+        else:
+            assert metrics is not None and detection is not None
+            metrics.add(k0, xs, alpha_hats, seg)
+            detection.add(seg)
         if not alive.any():
             break
 
     results = []
-    detected_ns = detection.detected_at_ns()
+    detected_ns = None if detection is None else detection.detected_at_ns()
     for i in range(size):
         if i in stops:
             s = stops[i]
             results.append(BatchResult(controller, None, True, s.at, s.reason, s.unsafe))
+        elif metrics is None or detection is None or detected_ns is None:  # recorded: the trace is the result
+            results.append(BatchResult(controller, None, False, None))
         elif metrics.post_error[i]:
             results.append(BatchResult(controller, None, False, None, metrics.post_error[i]))
         else:
