@@ -563,6 +563,8 @@ class _Recorder:
         self.q_ref, self.qdot_ref, self.alpha, self.alpha_hat = (np.empty(shape) for _ in range(4))
         self.u, self.tau = np.empty(shape), np.empty(shape)
         self.n = n
+        self.elapsed_s = 0.0
+        """Wall time of the step loop: a run's cost, without building its arm and law (or loading their kernels)."""
 
     def step(self, k: int, u: FloatArray, tau: FloatArray) -> None:
         """Sample k's command and applied torque."""
@@ -634,6 +636,7 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
         alive[lanes] = False
         law.reset(lanes)
 
+    loop_start = time.perf_counter()
     for k0 in range(0, steps + 1, span):
         k1 = min(steps + 1, k0 + span)
         seg = inputs.segment(k0, k1)
@@ -691,6 +694,8 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
         if not alive.any():
             break
 
+    if trace is not None:
+        trace.elapsed_s = time.perf_counter() - loop_start
     results = []
     detected_ns = None if detection is None else detection.detected_at_ns()
     for i in range(size):
@@ -752,15 +757,15 @@ def simulate_one(scenario: Scenario, controller: str | None = None) -> Simulatio
     """One run on the batch engine (B = 1) with its whole trace, as ``simulate`` returns it, for any arm.
 
     The run's stop, if any, is the :class:`SimulationError` ``simulate`` raises (same time, message
-    and ``unsafe``). ``exec_time_s`` is the run's wall time, recording included.
+    and ``unsafe``). ``exec_time_s`` is the step loop's wall time, recording included (the arm and
+    the law are built before it, as the scalar loop was timed).
     """
     name = scenario.controller.controller if controller is None else controller
     check_law(name)
     check_sample_period(scenario.detector.params, scenario.plant.dt)
-    start = time.perf_counter()
     with np.errstate(all="ignore"):
         (result,), recorder = _run_group([scenario], name, scenario.plant.dt, scenario.steps, record=True)
     if result.diverged:
         raise SimulationError(result.reason, at=result.stopped_at_s, unsafe=result.unsafe)
     assert recorder is not None
-    return SimulationResult(name, recorder.trace(0), time.perf_counter() - start)
+    return SimulationResult(name, recorder.trace(0), recorder.elapsed_s)
