@@ -1,4 +1,7 @@
-"""The arm model against independent truths: symmetry, Christoffel symbols, energy, eq. (2)-(4)."""
+"""The scalar reference arm against independent truths: symmetry, Christoffel symbols, energy, eq. (2)-(4).
+
+reference_arm.py is the closed form the tests hold the compiled arm to (test_arms.py); here it is checked itself.
+"""
 
 from __future__ import annotations
 
@@ -8,14 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from ftc_arm_ros.core.arm import (
-    ArmModel,
-    ArmParams,
-    coriolis_matrix,
-    forward_dynamics,
-    gravity_vector,
-    mass_matrix,
-)
+from ftc_arm_ros.core.arm import ArmModel, ArmParams
+
+from .reference_arm import coriolis_matrix, energy, forward_dynamics, gravity_vector, mass_matrix, rk4_step
 
 pytestmark = pytest.mark.unit
 
@@ -92,7 +90,7 @@ def test_gravity_is_the_gradient_of_potential_energy() -> None:
     for q in RNG.uniform(-3, 3, (25, 2)):
         eps = 1e-6
         def potential(a: float, b: float) -> float:
-            return TABLE1.energy(a, b, 0.0, 0.0)
+            return energy(TABLE1, a, b, 0.0, 0.0)
 
         grad = [
             (potential(q[0] + eps, q[1]) - potential(q[0] - eps, q[1])) / (2 * eps),
@@ -110,11 +108,11 @@ def test_forward_dynamics_solves_equation_1() -> None:
 
 def _free_energy_drift(model: ArmModel, dt: float, seconds: float = 10.0) -> float:
     x = (0.4, -0.9, 2.0, -3.0)
-    e0 = model.energy(*x)
+    e0 = energy(model, *x)
     worst = 0.0
     for _ in range(round(seconds / dt)):
-        x = model.rk4_step(x, 0.0, 0.0, dt)
-        worst = max(worst, abs(model.energy(*x) - e0))
+        x = rk4_step(model, x, 0.0, 0.0, dt)
+        worst = max(worst, abs(energy(model, *x) - e0))
     return worst / abs(e0)
 
 
@@ -135,7 +133,7 @@ def test_rk4_is_fourth_order() -> None:
     def end_state(dt: float) -> np.ndarray:
         x = (0.4, -0.9, 2.0, -3.0)
         for _ in range(round(0.5 / dt)):
-            x = TABLE1.rk4_step(x, 0.7, -0.2, dt)
+            x = rk4_step(TABLE1, x, 0.7, -0.2, dt)
         return np.array(x)
 
     fine = end_state(1e-4)

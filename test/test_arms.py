@@ -1,7 +1,8 @@
-"""AnalyticArm over a batch against the scalar ArmModel it vectorises: lane i is ArmModel(params[i]) bit for bit.
+"""AnalyticArm over a batch against the scalar reference: lane i is reference_arm's floats for params[i] bit for bit.
 
-The truth here is the scalar model (test_arm.py checks it against the Christoffel symbols, energy
-and the paper's equations); the batch must give its floats exactly, not merely close ones.
+The truth here is the scalar closed form in reference_arm.py (test_arm.py checks it against the
+Christoffel symbols, energy and the paper's equations); the batch must give its floats exactly,
+not merely close ones.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from ftc_arm_ros.core.arm import ArmModel, ArmParams
 from ftc_arm_ros.core.arms import AnalyticArm, Arm, SteppingArm, analytic_arm, lanes, rk4_step
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.core.kernels import arm as arm_kernels
+
+from . import reference_arm
 
 pytestmark = pytest.mark.unit
 
@@ -47,15 +50,15 @@ def test_every_lane_is_the_scalar_model_exactly(seed: int) -> None:
     for i, p in enumerate(params):
         model = ArmModel(p)
         q1, q2, v1, v2 = float(q[i, 0]), float(q[i, 1]), float(v[i, 0]), float(v[i, 1])
-        m11, m12, m22, cq1, cq2, g1, g2 = model.terms(q1, q2, v1, v2)
+        m11, m12, m22, cq1, cq2, g1, g2 = reference_arm.terms(model, q1, q2, v1, v2)
         # .tolist() gives Python floats: == is exact equality, lane by lane
         assert m[i].tolist() == [[m11, m12], [m12, m22]], f"lane {i}"
         assert mass[i].tolist() == [[m11, m12], [m12, m22]], f"lane {i}"
         assert bias[i].tolist() == [cq1 + g1, cq2 + g2], f"lane {i}"
         assert bias_alone[i].tolist() == [cq1 + g1, cq2 + g2], f"lane {i}"
         assert gravity[i].tolist() == [g1, g2], f"lane {i}"
-        assert acc[i].tolist() == list(model.acceleration(q1, q2, v1, v2, float(tau[i, 0]), float(tau[i, 1]))), \
-            f"lane {i}"
+        want = reference_arm.acceleration(model, q1, q2, v1, v2, float(tau[i, 0]), float(tau[i, 1]))
+        assert acc[i].tolist() == list(want), f"lane {i}"
 
 
 @pytest.mark.parametrize("dt", [1e-3, 0.005])
@@ -69,7 +72,7 @@ def test_rk4_step_repeats_the_scalar_steps_exactly(dt: float) -> None:
     states = [(float(q[i, 0]), float(q[i, 1]), float(v[i, 0]), float(v[i, 1])) for i in range(B)]
     for _ in range(200):  # 200 steps: any difference in grouping would show and grow
         q, v = rk4_step(arm, q, v, tau, dt)
-        states = [m.rk4_step(x, float(tau[i, 0]), float(tau[i, 1]), dt)
+        states = [reference_arm.rk4_step(m, x, float(tau[i, 0]), float(tau[i, 1]), dt)
                   for i, (m, x) in enumerate(zip(models, states, strict=True))]
     assert np.isfinite(q).all() and np.isfinite(v).all()
     for i, x in enumerate(states):

@@ -10,15 +10,14 @@ from typing import Any, NamedTuple
 import numpy as np
 import pytest
 
-from ftc_arm_ros.core import batch
+from ftc_arm_ros.core import batch, noise
 from ftc_arm_ros.core.arm import ArmModel
-from ftc_arm_ros.core.batch import BatchResult, BatchTimeline, simulate_batch
+from ftc_arm_ros.core.batch import BatchResult, simulate_batch
 from ftc_arm_ros.core.config import Scenario
 from ftc_arm_ros.core.detector import detection_metrics
 from ftc_arm_ros.core.errors import ConfigError, MetricsError, SimulationError
-from ftc_arm_ros.core.faults import PROFILES, Disturbance, DisturbanceParams, FaultTimeline, timeline_from
+from ftc_arm_ros.core.faults import PROFILES, BatchTimeline, FaultTimeline, timeline_from
 from ftc_arm_ros.core.params import CONTROLLER_NAMES
-from ftc_arm_ros.core.plant import SensorNoise, SensorNoiseParams
 from ftc_arm_ros.core.simulation import detect_trace, detection_report, result_report, simulate
 from ftc_arm_ros.core.stamps import to_ns
 
@@ -205,7 +204,7 @@ def assert_same(got: BatchResult, want: Want | SimulationError, controller: str)
 def small_segments(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """Segments of a few dozen steps and noise drawn in short blocks: every boundary gets crossed."""
     monkeypatch.setattr(batch, "SEGMENT_LANE_STEPS", 37 * len(SAMPLE))
-    monkeypatch.setattr(batch, "NOISE_LANE_STEPS", 101)
+    monkeypatch.setattr(noise, "NOISE_LANE_STEPS", 101)
     yield
 
 
@@ -374,35 +373,6 @@ def test_an_unknown_controller_or_chunk_is_refused() -> None:
 # --- the assumptions and parts the engine rests on -------------------------------------------
 
 
-@pytest.mark.parametrize("width", [2, 4])
-def test_drawing_ahead_gives_the_numbers_of_one_draw_per_step(width: int) -> None:
-    """Generator.standard_normal((m, w)) equals m draws of w, however the m steps are split."""
-    step_by_step = np.random.default_rng(7)
-    one_by_one = np.array([step_by_step.standard_normal(width) for _ in range(1000)])
-    np.testing.assert_array_equal(np.random.default_rng(7).standard_normal((1000, width)), one_by_one)
-    ahead = np.random.default_rng(7)
-    pieces = [ahead.standard_normal((m, width)) for m in (1, 99, 300, 600)]
-    np.testing.assert_array_equal(np.concatenate(pieces), one_by_one)
-
-
-def test_the_noise_streams_are_the_scalar_sensor_and_disturbance_draws(monkeypatch: pytest.MonkeyPatch) -> None:
-    sensor = SensorNoise(SensorNoiseParams((1e-3, 2e-3), (3e-3, 0.0), seed=11))
-    dist = Disturbance(DisturbanceParams(noise_std=(0.1, 0.2), seed=5))
-    x = (0.0, 0.0, 0.0, 0.0)
-    want_sensor, want_dist = [], []
-    for k in range(250):
-        want_sensor.append(sensor.measure(k, x))
-        want_dist.append(dist.at(0.0))
-        dist.commit()
-    monkeypatch.setattr(batch, "NOISE_LANE_STEPS", 33)  # blocks of 33 steps: refills within a take
-    s_stream = batch._NoiseStream([11], 4, np.array([[1e-3, 2e-3, 3e-3, 0.0]]), 250)  # (streams, width)
-    d_stream = batch._NoiseStream([5], 2, np.array([[0.1, 0.2]]), 250)
-    got_sensor = np.concatenate([s_stream.take(m) for m in (10, 40, 200)])[:, 0]  # (steps, streams, width)
-    got_dist = np.concatenate([d_stream.take(m) for m in (125, 125)])[:, 0]
-    np.testing.assert_array_equal(-0.0 + got_sensor, np.array(want_sensor))
-    np.testing.assert_array_equal(got_dist, np.array(want_dist))
-
-
 def random_timelines(rng: np.random.Generator, count: int) -> list[FaultTimeline]:
     out = []
     for i in range(count):
@@ -414,7 +384,8 @@ def random_timelines(rng: np.random.Generator, count: int) -> list[FaultTimeline
     return out
 
 
-def test_the_batch_timeline_is_the_scalar_timeline() -> None:
+def test_timelines_evaluated_together_are_each_timeline_alone() -> None:
+    """B lanes of every profile on one grid of times (the batch's way) give each lane's own answer."""
     timelines = random_timelines(np.random.default_rng(SEED), 60)
     edges = [to_ns(v) + d for tl in timelines for v in (tl.fault_time,) for d in (-1, 0, 1)]
     events = [t + d for tl in timelines for t, *_ in tl.events for d in (-1, 0, 1)]

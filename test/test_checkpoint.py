@@ -136,7 +136,7 @@ def test_a_snapshot_of_one_law_does_not_restore_another() -> None:
         make_controller(sc.controller, "mrac_pid").restore(ftc.snapshot())
 
 
-def _taken(d: Disturbance, t: float) -> tuple[float, float]:
+def _taken(d: Disturbance, t: float) -> tuple[float, ...]:
     """The disturbance of a step the plant takes (a taken step uses its draw up)."""
     out = d.at(t)
     d.commit()

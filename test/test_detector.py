@@ -29,6 +29,7 @@ from ftc_arm_ros.core.faults import timeline_from
 from ftc_arm_ros.core.simulation import Trace, detect_trace, simulate
 
 from .conftest import scenario_with
+from .reference_arm import terms
 
 pytestmark = pytest.mark.unit
 
@@ -80,7 +81,7 @@ def test_the_regressor_times_the_base_parameters_is_the_arms_torque_balance(cori
         q, v, acc = rng.uniform(-3, 3, (3, 4, 2))
         y = regressor(q, v, acc, np.full(4, kc))
         for b in range(4):
-            m11, m12, m22, cq1, cq2, g1, g2 = model.terms(q[b, 0], q[b, 1], v[b, 0], v[b, 1])
+            m11, m12, m22, cq1, cq2, g1, g2 = terms(model, q[b, 0], q[b, 1], v[b, 0], v[b, 1])
             tau = (m11 * acc[b, 0] + m12 * acc[b, 1] + cq1 + g1, m12 * acc[b, 0] + m22 * acc[b, 1] + cq2 + g2)
             assert float(y[b, 0] @ theta) == pytest.approx(tau[0], rel=1e-12, abs=1e-12)
             assert float(y[b, 1] @ theta) == pytest.approx(tau[1], rel=1e-12, abs=1e-12)

@@ -18,7 +18,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from ftc_arm_ros import topics
-from ftc_arm_ros.core.arm import ArmModel, ArmParams, gravity_vector
+from ftc_arm_ros.core.arm import ArmModel, ArmParams
 from ftc_arm_ros.core.faults import step_fault
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
@@ -29,6 +29,8 @@ from ftc_arm_ros.nodes.plant_realtime import RealtimeDriver
 from ftc_arm_ros.nodes.qos import LATCHED_QOS, STEP_QOS, STEP_READER_QOS
 from ftc_arm_ros.nodes.stamps import to_stamp
 from ftc_arm_ros.nodes.trajectory_generator import TrajectoryGenerator
+
+from . import reference_arm
 
 pytestmark = pytest.mark.graph
 
@@ -104,7 +106,7 @@ def test_controller_answers_a_state_with_the_cores_command_and_drops_bad_states(
     assert ctrl.drops.counts[topics.JOINT_STATES] == 3
     # independent truth: CTC at q = [0.1, -0.1] on the reference q_d = 0, qdot_d = 0.5, qddot_d = 0
     model = ArmModel(ArmParams())
-    m11, m12, m22, cq1, cq2, g1, g2 = model.terms(0.1, -0.1, 0.5, 0.5)
+    m11, m12, m22, cq1, cq2, g1, g2 = reference_arm.terms(model, 0.1, -0.1, 0.5, 0.5)
     lam, ks = 5.0, 8.0
     r1 = r2 = -lam * 0.0
     s1, s2 = lam * 0.1, lam * -0.1
@@ -169,7 +171,7 @@ def test_plant_integrates_publishes_and_survives_bad_commands(context: rclpy.Con
     model = ArmModel(ArmParams())
     x0 = plant.config.initial_state
     x1 = (*states[1].position, *states[1].velocity)
-    assert model.energy(*x1) == pytest.approx(model.energy(*x0), rel=1e-9)
+    assert reference_arm.energy(model, *x1) == pytest.approx(reference_arm.energy(model, *x0), rel=1e-9)
     assert states[1].header.stamp.nanosec == 1_000_000
     plant.destroy_node()
     probe.destroy_node()
@@ -243,7 +245,7 @@ def test_realtime_plant_holds_the_latest_command_and_counts_missing_ones(context
     model = ArmModel(ArmParams())
     x = (0.2, -0.3, 0.0, 0.0)
     for _ in range(k):
-        x = model.rk4_step(x, u[0], u[1], 1e-3)
+        x = reference_arm.rk4_step(model, x, u[0], u[1], 1e-3)
     assert plant.x == pytest.approx(x, abs=1e-12)
     assert plant.t == pytest.approx(k * 1e-3)
     plant.destroy_node()
@@ -353,7 +355,7 @@ def test_realtime_watchdog_applies_its_safe_action_and_releases(context: rclpy.C
         if action == "zero":
             want: tuple[float, ...] = (0.0, 0.0)
         elif action == "gravity":  # G(q) at the state the step started from
-            want = tuple(gravity_vector(model, np.array(prev.position)))
+            want = tuple(reference_arm.gravity_vector(model, np.array(prev.position)))
         else:
             want = u
         assert list(msg.effort) == pytest.approx(list(want), abs=1e-12)

@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ftc_arm_ros.core.arm import ArmModel, coriolis_matrix, gravity_vector, mass_matrix
+from ftc_arm_ros.core.arm import ArmParams
+from ftc_arm_ros.core.arms import AnalyticArm, analytic_arm
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.core.errors import SimulationError
 from ftc_arm_ros.core.gains import FtsmcGains
@@ -64,10 +65,14 @@ def sine_fit(t: FloatArray, y: FloatArray, w: float) -> tuple[float, float, floa
         float(np.linalg.cond(x))
 
 
-def nominal_torque(model: ArmModel, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
+def rows_of(params: ArmParams, rows: int) -> AnalyticArm:
+    """The arm once per row of a time series: the core's arm takes one state per lane."""
+    return analytic_arm([params] * rows)
+
+
+def nominal_torque(params: ArmParams, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
     """M(q) qdd + C(q, qd) qd + G(q) per row: the torque the arm needs on that motion."""
-    return np.array([mass_matrix(model, q[k]) @ qdd[k] + coriolis_matrix(model, q[k], qd[k]) @ qd[k]
-                     + gravity_vector(model, q[k]) for k in range(len(q))])
+    return rows_of(params, len(q)).inverse_dynamics(q, qd, qdd)
 
 
 def claim1(sc: Scenario, ctc: SimulationResult) -> None:
@@ -83,14 +88,14 @@ def claim1(sc: Scenario, ctc: SimulationResult) -> None:
     print(f"fit window t >= {FIT_FROM} s ({t[-1] - t[0]:.1f} s = {(t[-1] - t[0]) * w[0] / (2 * math.pi):.2f} periods)")
     alpha = sc.fault.alpha_fault
     ks, lam = sc.controller.gains.ks, sc.controller.gains.lam
-    model = ArmModel(sc.plant.arm)
+    params = sc.plant.arm
     # static balance: the arm gets alpha (tau_nom - Ks Lambda e), it needs tau_nom, so
     # Ks Lambda e = -(1/alpha - 1) tau_nom
     q_ref, qdot_ref = tr.q_ref[m], tr.qdot_ref[m]
     qdd_ref = np.column_stack([-amp[i] * w[i] ** 2 * np.sin(w[i] * t + ph[i]) for i in range(2)])
-    tau_nom = nominal_torque(model, q_ref, qdot_ref, qdd_ref)
-    grav_ref = np.array([gravity_vector(model, q) for q in q_ref])
-    grav_act = np.array([gravity_vector(model, q) for q in tr.q[m]])
+    tau_nom = nominal_torque(params, q_ref, qdot_ref, qdd_ref)
+    grav_ref = rows_of(params, len(q_ref)).gravity(q_ref)
+    grav_act = rows_of(params, len(q_ref)).gravity(tr.q[m])
     e = tr.q[m] - q_ref
     for i in range(2):
         off, a, phi, res, cond = sine_fit(t, tr.q[m, i], w[i])
@@ -109,7 +114,7 @@ def claim1(sc: Scenario, ctc: SimulationResult) -> None:
               f"with G(q_d) only {-gain * grav_ref[:, i].mean() / k:+.4f}; with G(q) of the run "
               f"{-gain * grav_act[:, i].mean() / k:+.4f}; the first-order -(1 - alpha) <G(q_d)> / (Ks Lambda) = "
               f"{-(1 - alpha[i]) * grav_ref[:, i].mean() / k:+.4f}; "
-              f"at q = 0: {-gain * gravity_vector(model, np.zeros(2))[i] / k:+.4f}")
+              f"at q = 0: {-gain * rows_of(params, 1).gravity(np.zeros((1, 2)))[0, i] / k:+.4f}")
         print(f"  RMS of e - prediction(t) {np.sqrt(np.mean((e[:, i] - pred) ** 2)):.4f} rad")
     plot_offset(tr, sc, grav_act, m)
 
@@ -240,7 +245,7 @@ def claim4(sc: Scenario, ftc: SimulationResult) -> None:
     """The residual 1/2 s' Mdot s of the implemented law, against the dissipation s' Ks s."""
     print("== 4. Lyapunov residual of the FTC law ==")
     tr = ftc.trace
-    model = ArmModel(sc.controller.arm)
+    params = sc.controller.arm
     lam, ks = np.array(sc.controller.gains.lam), np.array(sc.controller.gains.ks)
     s = (tr.qdot - tr.qdot_ref) + lam * (tr.q - tr.q_ref)
     h = 1e-6
@@ -248,7 +253,8 @@ def claim4(sc: Scenario, ftc: SimulationResult) -> None:
     resid = np.empty(len(tr.t))
     for k in range(len(tr.t)):
         q = tr.q[k]
-        dm = (mass_matrix(model, q + dq) - mass_matrix(model, q - dq)) / (2 * h)  # M depends on q2 only
+        one = rows_of(params, 1)
+        dm = (one.mass_matrix((q + dq)[None]) - one.mass_matrix((q - dq)[None]))[0] / (2 * h)  # M depends on q2 only
         resid[k] = 0.5 * s[k] @ (dm * tr.qdot[k, 1]) @ s[k]
     diss = (ks * s * s).sum(1)
     nz = diss > 1e-14

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from ftc_arm_ros.core.arm import ArmModel
+from ftc_arm_ros.core.arms import analytic_arm
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.core.errors import SimulationError
 from ftc_arm_ros.core.gains import FtsmcGains, MracGains, PidGains
@@ -73,7 +73,8 @@ Budget = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 def budget(scenario: Scenario) -> Budget:
     """Stiffness Ks_i Lambda_i and damping Ks_i + Lambda_i M_ii(0) per joint, with M_ii(0)."""
     lam, ks = scenario.controller.gains.lam, scenario.controller.gains.ks
-    m11, _, m22, *_ = ArmModel(scenario.controller.arm).terms(0.0, 0.0, 0.0, 0.0)
+    m = analytic_arm(scenario.controller.arm).mass_matrix(np.zeros((1, 2)))[0]
+    m11, m22 = float(m[0, 0]), float(m[1, 1])
     stiff = (ks[0] * lam[0], ks[1] * lam[1])
     damp = (round(ks[0] + lam[0] * m11, 3), round(ks[1] + lam[1] * m22, 3))
     return stiff, damp, (m11, m22)

@@ -11,12 +11,13 @@ Shapes: q, qdot, tau are (B, n) float64 with B == ``arm.size``; matrices are (B,
 An arm may also step itself (:class:`SteppingArm`): :func:`rk4_step` then makes one call
 instead of four accelerations and their stage arithmetic; the analytic arm does.
 
-Equality guarantee. Lane i of :class:`AnalyticArm` repeats the scalar arithmetic of
-``ArmModel(params[i])`` operation for operation (its compiled loops,
-:mod:`~ftc_arm_ros.core.kernels.arm`, make the IEEE operations of Python floats in the same order
-and call the same libm sin and cos), and :func:`rk4_step` and the analytic arm's fused step group
-their stages as ``ArmModel.rk4_step`` does, so a lane's floats are the scalar model's bit for bit
-(test/test_arms.py checks it).
+Equality guarantee. Lane i of :class:`AnalyticArm` is the closed form on ``ArmModel(params[i])``'s
+folded constants, and its compiled loops (:mod:`~ftc_arm_ros.core.kernels.arm`) make the IEEE
+operations of Python floats in a fixed order and call the same libm sin and cos; :func:`rk4_step`
+and the analytic arm's fused step group their stages the same way (h = dt/2, k2 = v + h a1,
+k3 = v + h a2, k4 = v + dt a3, then q + dt/6 (v + 2 (k2 + k3) + k4)). So a lane's floats are
+those of the scalar reference in the tests (test/reference_arm.py) bit for bit (test/test_arms.py
+checks it).
 """
 
 from __future__ import annotations
@@ -137,8 +138,8 @@ def rk4_step(
 ) -> tuple[FloatArray, FloatArray]:
     """One classical Runge-Kutta step of every lane, the torque held over the step.
 
-    The stages and their grouping are ``ArmModel.rk4_step``'s, so the analytic arm gives the
-    scalar model's floats exactly. A :class:`SteppingArm` takes the step itself.
+    The stages and their grouping are the scalar reference's in the tests (test/reference_arm.py),
+    so the analytic arm gives its floats exactly. A :class:`SteppingArm` takes the step itself.
     """
     if _steps_itself(type(arm)):
         return cast(SteppingArm, arm).rk4(q, qdot, tau, dt)
@@ -163,8 +164,9 @@ class AnalyticArm:
     """The paper's two-link arm for B lanes, each with its own :class:`ArmParams`.
 
     The constants are ``ArmModel``'s own folded ones, one row per lane, and every formula keeps
-    the scalar code's operation order, so lane i is ``ArmModel(params[i])`` bit for bit. The
-    formulas are compiled loops (:mod:`~ftc_arm_ros.core.kernels.arm`); the methods check shapes.
+    one fixed operation order, so lane i is the scalar reference in the tests (test/reference_arm.py)
+    on ``ArmModel(params[i])`` bit for bit. The formulas are compiled loops
+    (:mod:`~ftc_arm_ros.core.kernels.arm`); the methods check shapes.
     """
 
     params: Sequence[ArmParams]
@@ -210,7 +212,7 @@ class AnalyticArm:
         return kernels.gravity(self._k, lanes(q, "q", self.size, 2))
 
     def bias(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
-        """C(q, qdot) qdot + G(q), each term as ``ArmModel.terms`` computes it."""
+        """C(q, qdot) qdot + G(q), each term as :meth:`terms` computes it."""
         return self.terms(q, qdot)[1]
 
     def terms(self, q: ArrayLike, qdot: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -223,7 +225,7 @@ class AnalyticArm:
                                         lanes(qddot, "qddot", self.size, 2))
 
     def acceleration(self, q: ArrayLike, qdot: ArrayLike, tau: ArrayLike) -> FloatArray:
-        """Qddot = M^-1 (tau - C qdot - G) by Cramer's rule, as ``ArmModel.acceleration``."""
+        """Qddot = M^-1 (tau - C qdot - G) by Cramer's rule: r = tau - C qdot - G, det = M11 M22 - M12^2."""
         return kernels.acceleration(self._k, lanes(q, "q", self.size, 2), lanes(qdot, "qdot", self.size, 2),
                                     lanes(tau, "tau", self.size, 2))
 

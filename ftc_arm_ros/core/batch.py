@@ -58,7 +58,7 @@ m draws of w, so each stream is drawn ahead, a block of steps at a time (a test 
 Memory. Nothing of size B x N is kept. The inputs that do not depend on the state are computed
 for a segment of steps at a time (``SEGMENT_LANE_STEPS`` run-steps), the states and estimates of
 a segment are reduced at once into the sums ``metrics.report`` needs, noise is drawn
-``NOISE_LANE_STEPS`` run-steps ahead, and runs are advanced ``chunk`` at a time.
+``noise.NOISE_LANE_STEPS`` run-steps ahead, and runs are advanced ``chunk`` at a time.
 
 Restrictions. Runs of one call may differ in any parameter the schema allows, ``dt``,
 ``duration`` and the arm included. One control law per call. A run whose metrics are
@@ -80,30 +80,26 @@ from dataclasses import dataclass, replace
 from typing import Any, NamedTuple, cast
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .arms import rk4_step
 from .config import Scenario
 from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics, nominal_models
 from .errors import ConfigError, SimulationError
-from .faults import PROFILES, FaultTimeline
+from .faults import BatchTimeline, FaultTimeline, compensation
 from .laws import LAWS, BatchLaw, Sample, rows
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
+from .noise import NoiseStream
 from .plant import actuate, no_limit
 from .single import check_law
 from .trace import SimulationResult, Trace
-from .types import FloatArray
+from .trajectory import phase_angle, reference_terms
+from .types import BoolArray, FloatArray, IntArray
 from .urdf import lane_arm
-
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
 
 DEFAULT_CHUNK = 2048
 """Runs advanced together at most: past about a thousand, numpy's per-call overhead no longer dominates."""
 SEGMENT_LANE_STEPS = 1 << 15
 """Runs x steps whose state-independent inputs are computed at once (small enough to stay in cache)."""
-NOISE_LANE_STEPS = 1 << 18
-"""Runs x steps of noise drawn at once (2 MB per number drawn per step)."""
 
 SS_WINDOW = float(inspect.signature(tracking_metrics).parameters["ss_window"].default)
 MAE_WINDOW = float(inspect.signature(estimation_metrics).parameters["mae_window"].default)
@@ -145,82 +141,6 @@ def _arm_kind(s: Scenario) -> tuple[object, ...]:
     return tuple(("analytic",) if r is None else ("urdf", r.joint_names) for r in (s.plant.robot, s.controller.robot))
 
 
-# --- the fault timeline (core/faults.py), vectorised -----------------------------------------
-
-
-class BatchTimeline:
-    """B :class:`~ftc_arm_ros.core.faults.FaultTimeline` evaluated on a grid of times, profile by profile.
-
-    Each method takes whole-nanosecond times ``t_ns`` (S,) and returns (S, B, n): row s is what
-    the scalar method returns for every run at ``t_ns[s]`` (test/test_batch.py checks it).
-    """
-
-    def __init__(self, timelines: Sequence[FaultTimeline]) -> None:
-        self.size = len(timelines)
-        self.profile = np.array([PROFILES.index(tl.profile) for tl in timelines], dtype=np.int64)
-        self.fault_ns = np.array([tl.fault_time_ns for tl in timelines], dtype=np.int64)
-        self.alpha_fault = rows([tl.alpha_fault for tl in timelines])
-        n = self.alpha_fault.shape[1]
-        # a profile's own values; 1 where unused, so that no lane divides by 0
-        self.ramp_ns = np.array([max(tl.ramp_duration_ns, 1) for tl in timelines], dtype=np.int64)
-        self.period_ns = np.array([max(tl.period_ns, 1) for tl in timelines], dtype=np.int64)
-        self.on_ns = np.array([tl.on_ns for tl in timelines], dtype=np.int64)
-        self.bias_value = rows([tl.bias for tl in timelines])
-        self.stuck_joints = np.array([[bool(s) for s in tl.stuck_joints] for tl in timelines], dtype=np.bool_)
-        width = max(1, max((len(tl.events) for tl in timelines), default=0))
-        self.event_ns = np.full((self.size, width), np.iinfo(np.int64).max, dtype=np.int64)
-        self.event_alpha = np.ones((self.size, width, n))
-        for i, tl in enumerate(timelines):
-            for e, (t_e, *alphas) in enumerate(tl.events):
-                self.event_ns[i, e] = t_e
-                self.event_alpha[i, e] = alphas
-        self.lanes = {p: np.flatnonzero(self.profile == PROFILES.index(p)) for p in PROFILES}
-        self.has_bias = self.lanes["bias"].size > 0
-        self.has_stuck = self.lanes["stuck"].size > 0
-
-    def active(self, t_ns: IntArray) -> BoolArray:
-        """(S, B): from the first instant t >= fault_time on (never without a fault)."""
-        return (self.fault_ns >= 0) & (t_ns[:, None] >= self.fault_ns)
-
-    def alpha(self, t_ns: IntArray) -> FloatArray:
-        """The true effectiveness (0 for a stuck actuator), (S, B, n)."""
-        out = np.empty((t_ns.size, *self.alpha_fault.shape))
-        active = self.active(t_ns)
-        since = t_ns[:, None] - self.fault_ns
-        for profile, lanes in self.lanes.items():
-            if lanes.size == 0:
-                continue
-            sel: slice | IntArray = slice(None) if lanes.size == self.size else lanes  # a view when all lanes
-            af = self.alpha_fault[sel]
-            a: FloatArray
-            if profile == "ramp":
-                frac = np.minimum(since[:, sel] / self.ramp_ns[sel], 1.0)
-                a = 1.0 + (af - 1.0) * frac[:, :, None]
-            elif profile == "intermittent":
-                on = since[:, sel] % self.period_ns[sel] < self.on_ns[sel]
-                a = np.where(on[:, :, None], af, 1.0)
-            elif profile == "sequence":
-                taken = (self.event_ns[sel] <= t_ns[:, None, None]).sum(axis=2)  # events at or before t, (S, b)
-                latest = self.event_alpha[sel][np.arange(lanes.size)[None, :], np.maximum(taken - 1, 0)]
-                a = np.where(taken[:, :, None] > 0, latest, 1.0)
-            else:  # step, bias, stuck: alpha_fault from the fault on
-                a = np.broadcast_to(af, (t_ns.size, *af.shape))
-            if profile == "stuck":
-                a = np.where(self.stuck_joints[sel], 0.0, a)
-            out[:, sel] = np.where(active[:, sel][:, :, None], a, 1.0)
-        return out
-
-    def bias_at(self, t_ns: IntArray) -> FloatArray:
-        """The torque bias b(t) in N m, (S, B, n)."""
-        on = self.active(t_ns) & (self.profile == PROFILES.index("bias"))
-        return np.where(on[:, :, None], self.bias_value, 0.0)
-
-    def stuck_at(self, t_ns: IntArray) -> BoolArray:
-        """Which actuators are stuck, (S, B, n)."""
-        on = self.active(t_ns) & (self.profile == PROFILES.index("stuck"))
-        return np.asarray(on[:, :, None] & self.stuck_joints, dtype=np.bool_)
-
-
 def to_ns(t: FloatArray) -> IntArray:
     """:func:`ftc_arm_ros.core.stamps.to_ns` of an array: round half to even, as Python's round."""
     return np.rint(t * 1e9).astype(np.int64)
@@ -248,7 +168,7 @@ class _Sines:
 
     def sin_cos(self, t: FloatArray, want_cos: bool) -> tuple[FloatArray, FloatArray | None]:
         """(S, B, n) sin and (if ``want_cos``) cos at times ``t`` (S,)."""
-        arg = self.frequency * t[:, None] + self.phase  # w t + phase, as the scalar groups it
+        arg = phase_angle(self.frequency, self.phase, t[:, None])
         return self._spread(np.sin(arg)), self._spread(np.cos(arg)) if want_cos else None
 
 
@@ -270,36 +190,6 @@ class Segment(NamedTuple):
     """(S,): the samples' whole-ns times, round(k dt 1e9) (what the timeline and the detector use)."""
 
 
-class _NoiseStream:
-    """Standard normals of several runs' generators, ``width`` per step, in order, drawn a block at a time.
-
-    Numpy's Generator gives the same numbers for one draw of shape (m, width) as for m draws of
-    ``width`` (test/test_batch.py checks it), so drawing ahead changes nothing.
-    """
-
-    def __init__(self, seeds: Sequence[int], width: int, scale: FloatArray, steps: int) -> None:
-        self.generators = [np.random.default_rng(seed) for seed in seeds]
-        self.width = width
-        self.scale = scale  # (G, width)
-        self.block = max(1, min(steps, NOISE_LANE_STEPS // max(1, len(seeds))))
-        self._buffer = np.empty((len(seeds), self.block, width))  # generator, step, number
-        self._at = self.block  # used up: the first take draws
-
-    def take(self, steps: int) -> FloatArray:
-        """The next ``steps`` draws times the scale, shape (steps, G, width)."""
-        parts = []
-        while steps > 0:
-            if self._at == self.block:  # draw the next block of every stream in place
-                for i, rng in enumerate(self.generators):
-                    rng.standard_normal((self.block, self.width), out=self._buffer[i])
-                self._at = 0
-            m = min(steps, self.block - self._at)
-            parts.append(self.scale * self._buffer[:, self._at:self._at + m].transpose(1, 0, 2))
-            self._at += m
-            steps -= m
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
-
-
 class _Inputs:
     """Reference, disturbance, fault timeline and noise of B runs, segment by segment."""
 
@@ -310,20 +200,19 @@ class _Inputs:
         frequency = rows([tr.frequency for tr in traj])
         self.offset = rows([tr.offset for tr in traj])
         self.amplitude = amplitude
-        self.amp_w = amplitude * frequency  # a w c: (a w) c
-        self.amp_ww = -amplitude * frequency * frequency  # -a w w s: ((-a) w w) s
+        self.frequency = frequency
         self.reference = _Sines(frequency, rows([tr.phase for tr in traj]))
         dist = [s.plant.disturbance for s in scenarios]
         self.dist_amplitude = rows([p.amplitude for p in dist])
         self.dist = _Sines(rows([p.frequency for p in dist]), rows([p.phase for p in dist]))
         n = amplitude.shape[1]
         self.dist_noisy = np.flatnonzero([any(v > 0.0 for v in p.noise_std) for p in dist])
-        self.dist_noise = _NoiseStream([dist[i].seed for i in self.dist_noisy], n,
+        self.dist_noise = NoiseStream([dist[i].seed for i in self.dist_noisy], n,
                                        rows([p.noise_std for p in dist])[self.dist_noisy], steps + 1)
         sensor = [s.plant.sensor_noise for s in scenarios]
         self.sensor_noisy = np.flatnonzero([p.noisy for p in sensor])
         std = np.hstack([rows([p.position_std for p in sensor]), rows([p.velocity_std for p in sensor])])
-        self.sensor_noise = _NoiseStream([sensor[i].seed for i in self.sensor_noisy], 2 * n,
+        self.sensor_noise = NoiseStream([sensor[i].seed for i in self.sensor_noisy], 2 * n,
                                          std[self.sensor_noisy], steps + 1)
         self.timeline = BatchTimeline([s.fault for s in scenarios])
         self.size = len(scenarios)
@@ -345,13 +234,14 @@ class _Inputs:
             noise[:, self.sensor_noisy] = self.sensor_noise.take(k1 - k0)
         tl = self.timeline
         alpha = tl.alpha(t_ns)
+        q_ref, qdot_ref, qddot_ref = reference_terms(self.offset, self.amplitude, self.frequency, s, c)
         return Segment(
-            q_ref=self.offset + self.amplitude * s,
-            qdot_ref=self.amp_w * c,
-            qddot_ref=self.amp_ww * s,
+            q_ref=q_ref,
+            qdot_ref=qdot_ref,
+            qddot_ref=qddot_ref,
             disturbance=disturbance,
             alpha=alpha,
-            compensation=np.where(alpha > 0.0, alpha, 1.0) if tl.has_stuck else alpha,  # only stuck is 0
+            compensation=compensation(alpha) if tl.has_stuck else alpha,  # only stuck is 0
             bias=tl.bias_at(t_ns) if tl.has_bias else None,
             stuck=tl.stuck_at(t_ns) if tl.has_stuck else None,
             sensor_noise=noise,

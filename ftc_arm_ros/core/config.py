@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 from .. import topics
 from . import rosyaml
-from .arm import ArmParams, CoriolisForm
+from .arm import ArmModel, ArmParams, CoriolisForm
 from .errors import ConfigError, RobotDescriptionError
 from .faults import DisturbanceParams, FaultTimeline, timeline_from
 from .gains import (
@@ -283,17 +283,21 @@ def check_arm(v: Mapping[str, ParamValue], node: str) -> None:
     """Masses and lengths must give a finite, positive-definite inertia matrix at every q.
 
     Each value alone may pass its range (> 0) and still break the model: a mass of 5e-324
-    makes M singular, lengths of 1e200 overflow it. det M is smallest at q2 = 0.
+    makes M singular, lengths of 1e200 overflow it. det M is smallest at q2 = 0. Read from the
+    folded constants at cos q2 = +1 and -1 (q1 = 0): M11 = a + b c2, M12 = d + b/2 c2, M22 = d,
+    and G1 = g1 + g2 c2, G2 = g2 c2, which must be finite too (gravity has no upper bound).
     """
     try:
-        from .arm import ArmModel
-
         model = ArmModel(arm_from(v))
-        worst = [model.terms(0.0, q2, 0.0, 0.0) for q2 in (0.0, 3.141592653589793)]
-        ok = all(
-            all(math.isfinite(x) for x in t) and t[0] > 0 and t[0] * t[2] - t[1] * t[1] > 1e-12 * t[0] * t[2]
-            for t in worst
-        )
+        ok = True
+        for c2 in (1.0, -1.0):
+            m11 = model._a + model._b * c2
+            m12 = model._d + 0.5 * model._b * c2
+            m22 = model._d
+            g2 = model._g2 * c2
+            g1 = model._g1 + g2
+            ok = ok and (all(math.isfinite(x) for x in (m11, m12, m22, g1, g2)) and m11 > 0
+                         and m11 * m22 - m12 * m12 > 1e-12 * m11 * m22)
     except (ValueError, OverflowError, ZeroDivisionError):
         ok = False
     if not ok:

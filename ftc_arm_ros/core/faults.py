@@ -14,6 +14,7 @@ actuator, so :meth:`FaultTimeline.compensation` gives it 1 there.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -22,8 +23,10 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
+from .noise import NoiseStream
 from .stamps import to_ns
-from .types import Joints, Pair
+from .trajectory import phase_angle
+from .types import BoolArray, FloatArray, IntArray, Joints, Pair
 
 PROFILES: tuple[str, ...] = ("step", "ramp", "intermittent", "sequence", "bias", "stuck")
 """The fault profiles, in the order the docs list them."""
@@ -118,46 +121,38 @@ class FaultTimeline:
         """True from the first instant t >= fault_time (a faulted profile may still be at alpha 1)."""
         return 0 <= self.fault_time_ns <= t_ns
 
+    @functools.cached_property
+    def _arrays(self) -> BatchTimeline:
+        return BatchTimeline([self])
+
+    def _at(self, t_ns: int) -> IntArray:
+        return np.array([t_ns], dtype=np.int64)
+
     def alpha(self, t_ns: int) -> Joints:
         """The true effectiveness at ``t_ns`` (0 for a stuck actuator), one per actuator."""
         if not self.active(t_ns):
             return healthy(self.joints)
-        since = t_ns - self.fault_time_ns
-        a: Joints
-        if self.profile == "ramp":
-            frac = min(since / self.ramp_duration_ns, 1.0)
-            a = tuple(1.0 + (af - 1.0) * frac for af in self.alpha_fault)
-        elif self.profile == "intermittent":
-            a = self.alpha_fault if since % self.period_ns < self.on_ns else healthy(self.joints)
-        elif self.profile == "sequence":
-            a = healthy(self.joints)
-            for event in self.events:
-                if event[0] > t_ns:
-                    break
-                a = event[1:]
-        else:  # step, bias, stuck: alpha_fault from the fault on
-            a = self.alpha_fault
-        if self.profile == "stuck":
-            return tuple(0.0 if s else x for s, x in zip(self.stuck_joints, a, strict=True))
-        return a
+        return tuple(self._arrays.alpha(self._at(t_ns))[0, 0].tolist())
 
     def bias_at(self, t_ns: int) -> Joints:
         """The torque bias b(t) in N m, one per actuator."""
-        return self.bias if self.profile == "bias" and self.active(t_ns) else no_bias(self.joints)
+        if not (self.active(t_ns) and self._arrays.has_bias):
+            return no_bias(self.joints)
+        return tuple(self._arrays.bias_at(self._at(t_ns))[0, 0].tolist())
 
     def stuck_at(self, t_ns: int) -> tuple[bool, ...]:
         """Which actuators are stuck at ``t_ns``."""
-        if self.profile == "stuck" and self.active(t_ns):
-            return self.stuck_joints
-        return (False,) * self.joints
+        if not (self.active(t_ns) and self._arrays.has_stuck):
+            return (False,) * self.joints
+        return tuple(self._arrays.stuck_at(self._at(t_ns))[0, 0].tolist())
 
     def compensation(self, t_ns: int) -> Joints:
         """The alpha a fault-compensated law divides by: the truth, and 1 where nothing can be done."""
-        return tuple(a if a > 0.0 else 1.0 for a in self.alpha(t_ns))
+        return tuple(compensation(np.array(self.alpha(t_ns))).tolist())
 
     def alpha_series(self, t_ns: Sequence[int] | np.ndarray) -> np.ndarray:
         """Alpha at each of ``t_ns``, shape (N, n)."""
-        return np.array([self.alpha(int(t)) for t in t_ns], dtype=float).reshape(-1, self.joints)
+        return self._arrays.alpha(np.asarray(t_ns, dtype=np.int64).reshape(-1))[:, 0]
 
     # --- the /fault_injector/schedule message ----------------------------------------------
 
@@ -217,6 +212,89 @@ class FaultTimeline:
                 raise ConfigError(f"schedule: stuck joints {extra} are not 0 or 1")
             params["stuck_joints"] = [int(v) for v in extra]
         return timeline_from(params, where="schedule.", joints=n)
+
+
+def compensation(alpha: FloatArray) -> FloatArray:
+    """What a fault-compensated law divides by: alpha, and 1 where an actuator is stuck (alpha 0)."""
+    return np.where(alpha > 0.0, alpha, 1.0)
+
+
+# --- the rule itself, over times and runs ---------------------------------------------------
+
+
+class BatchTimeline:
+    """B :class:`FaultTimeline` evaluated on a grid of times, profile by profile: the profiles' one rule.
+
+    Each method takes whole-nanosecond times ``t_ns`` (S,) and returns (S, B, n). A
+    FaultTimeline's own methods are this with S = B = 1, the batch engine's a segment of
+    steps of B runs, so a plant node, a batch run and the analysis of a bag apply the same
+    code.
+    """
+
+    def __init__(self, timelines: Sequence[FaultTimeline]) -> None:
+        self.size = len(timelines)
+        self.profile = np.array([PROFILES.index(tl.profile) for tl in timelines], dtype=np.int64)
+        self.fault_ns = np.array([tl.fault_time_ns for tl in timelines], dtype=np.int64)
+        self.alpha_fault = np.array([tl.alpha_fault for tl in timelines], dtype=np.float64)
+        n = self.alpha_fault.shape[1]
+        # a profile's own values; 1 where unused, so that no lane divides by 0
+        self.ramp_ns = np.array([max(tl.ramp_duration_ns, 1) for tl in timelines], dtype=np.int64)
+        self.period_ns = np.array([max(tl.period_ns, 1) for tl in timelines], dtype=np.int64)
+        self.on_ns = np.array([tl.on_ns for tl in timelines], dtype=np.int64)
+        self.bias_value = np.array([tl.bias for tl in timelines], dtype=np.float64)
+        self.stuck_joints = np.array([[bool(s) for s in tl.stuck_joints] for tl in timelines], dtype=np.bool_)
+        width = max(1, max((len(tl.events) for tl in timelines), default=0))
+        self.event_ns = np.full((self.size, width), np.iinfo(np.int64).max, dtype=np.int64)
+        self.event_alpha = np.ones((self.size, width, n))
+        for i, tl in enumerate(timelines):
+            for e, (t_e, *alphas) in enumerate(tl.events):
+                self.event_ns[i, e] = t_e
+                self.event_alpha[i, e] = alphas
+        lanes = {p: np.flatnonzero(self.profile == PROFILES.index(p)) for p in PROFILES}
+        self.lanes = {p: ln for p, ln in lanes.items() if ln.size}
+        """The lanes of each profile that has any."""
+        self.has_bias = "bias" in self.lanes
+        self.has_stuck = "stuck" in self.lanes
+
+    def active(self, t_ns: IntArray) -> BoolArray:
+        """(S, B): from the first instant t >= fault_time on (never without a fault)."""
+        return (self.fault_ns >= 0) & (t_ns[:, None] >= self.fault_ns)
+
+    def alpha(self, t_ns: IntArray) -> FloatArray:
+        """The true effectiveness (0 for a stuck actuator), (S, B, n)."""
+        out = np.empty((t_ns.size, *self.alpha_fault.shape))
+        active = self.active(t_ns)
+        since = t_ns[:, None] - self.fault_ns
+        for profile, lanes in self.lanes.items():
+            sel: slice | IntArray = slice(None) if lanes.size == self.size else lanes  # a view when all lanes
+            af = self.alpha_fault[sel]
+            a: FloatArray
+            if profile == "ramp":
+                frac = np.minimum(since[:, sel] / self.ramp_ns[sel], 1.0)
+                a = 1.0 + (af - 1.0) * frac[:, :, None]
+            elif profile == "intermittent":
+                on = since[:, sel] % self.period_ns[sel] < self.on_ns[sel]
+                a = np.where(on[:, :, None], af, 1.0)
+            elif profile == "sequence":
+                taken = (self.event_ns[sel] <= t_ns[:, None, None]).sum(axis=2)  # events at or before t, (S, b)
+                latest = self.event_alpha[sel][np.arange(lanes.size)[None, :], np.maximum(taken - 1, 0)]
+                a = np.where(taken[:, :, None] > 0, latest, 1.0)
+            else:  # step, bias, stuck: alpha_fault from the fault on
+                a = np.broadcast_to(af, (t_ns.size, *af.shape))
+            if profile == "stuck":
+                a = np.where(self.stuck_joints[sel], 0.0, a)
+            out[:, sel] = np.where(active[:, sel][:, :, None], a, 1.0)
+        return out
+
+    def bias_at(self, t_ns: IntArray) -> FloatArray:
+        """The torque bias b(t) in N m, (S, B, n)."""
+        on = self.active(t_ns) & (self.profile == PROFILES.index("bias"))
+        return np.where(on[:, :, None], self.bias_value, 0.0)
+
+    def stuck_at(self, t_ns: IntArray) -> BoolArray:
+        """Which actuators are stuck, (S, B, n)."""
+        on = self.active(t_ns) & (self.profile == PROFILES.index("stuck"))
+        return np.asarray(on[:, :, None] & self.stuck_joints, dtype=np.bool_)
 
 
 def timeline_from(values: Mapping[str, Any], where: str = "fault_injector.", joints: int = 2) -> FaultTimeline:
@@ -471,7 +549,7 @@ class DisturbanceParams:
 
 
 class Disturbance:
-    """Deterministic given its parameters: the noise stream restarts from ``seed``.
+    """Deterministic given its parameters: the noise stream (:mod:`.noise`) restarts from ``seed``.
 
     One draw per *taken* step: :meth:`at` draws for a step only once, however often it is
     asked, and :meth:`commit` moves on to the next. A refused step (the plant kept its state)
@@ -482,32 +560,29 @@ class Disturbance:
         self.params = params
         self.noisy = any(s > 0.0 for s in params.noise_std)
         """True when noise is drawn: the generator then moves at every step."""
-        self._rng = np.random.default_rng(params.seed)
-        self._pending: tuple[float, float] | None = None
+        self._amplitude, self._frequency, self._phase, std = (
+            np.array(v, dtype=np.float64) for v in (params.amplitude, params.frequency, params.phase, params.noise_std))
+        self._stream = NoiseStream([params.seed], std.size, std.reshape(1, -1), steps=1)
+        self._pending: FloatArray | None = None
 
     def snapshot(self) -> dict[str, Any]:
         """The noise generator's position and a draw not yet used (JSON-able), for a resumed plant."""
-        return {"generator": dict(self._rng.bit_generator.state),
-                "pending": None if self._pending is None else list(self._pending)}
+        return {"generator": self._stream.state, "pending": None if self._pending is None else self._pending.tolist()}
 
     def restore(self, state: Mapping[str, Any]) -> None:
         """Continue the noise stream from a :meth:`snapshot`."""
-        self._rng.bit_generator.state = dict(state["generator"])
+        self._stream.state = dict(state["generator"])
         pending = state["pending"]
-        self._pending = None if pending is None else (float(pending[0]), float(pending[1]))
+        self._pending = None if pending is None else np.array([float(v) for v in pending])
 
-    def at(self, t: float) -> tuple[float, float]:
-        """Disturbance torque for the step starting at time t (the same until :meth:`commit`)."""
-        p = self.params
-        d1 = p.amplitude[0] * math.sin(p.frequency[0] * t + p.phase[0])
-        d2 = p.amplitude[1] * math.sin(p.frequency[1] * t + p.phase[1])
+    def at(self, t: float) -> Joints:
+        """Disturbance torque for the step starting at time t (the same until :meth:`commit`), one per joint."""
+        d = self._amplitude * np.sin(phase_angle(self._frequency, self._phase, t))
         if self.noisy:
             if self._pending is None:
-                n1, n2 = self._rng.standard_normal(2)
-                self._pending = (float(n1), float(n2))
-            d1 += p.noise_std[0] * self._pending[0]
-            d2 += p.noise_std[1] * self._pending[1]
-        return d1, d2
+                self._pending = self._stream.draws(1)[0, 0].copy()
+            d = d + self._stream.scale[0] * self._pending
+        return tuple(d.tolist())
 
     def commit(self) -> None:
         """The step was taken: the next :meth:`at` draws afresh."""

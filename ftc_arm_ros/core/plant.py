@@ -2,8 +2,10 @@
 
 Step k (t_k = k dt) applies tau_k = sat(diag(alpha(t_k)) u_k + b(t_k) + d(t_k)) over
 [t_k, t_k+1] and integrates; a stuck actuator delivers, instead of alpha_i u_i + b_i, the
-output it had when it stuck. The core simulation and ``arm_plant`` both step this class, so
-they agree to the last bit; ``arm_plant`` only adds the messages around it.
+output it had when it stuck. ``arm_plant`` steps :class:`Plant`, one run at a time; the batch
+engine steps B runs. Both take the fault timeline, the actuators (:func:`actuate`), the
+integration, the disturbance and the noise (:mod:`.noise`) from the same functions, so they
+agree to the last bit; ``arm_plant`` only adds the messages around it.
 
 A step whose integration breaks down (a runaway arm) is refused: nothing changes, no
 noise is used up and no saturation counted, so the step can be retried and gives what it
@@ -18,14 +20,12 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .arms import Arm, rk4_step
 from .faults import Disturbance, FaultState, FaultTimeline
+from .noise import NoiseStream
 from .stamps import to_ns
-from .types import FloatArray, Joints
-
-BoolArray = NDArray[np.bool_]
+from .types import BoolArray, FloatArray, Joints
 
 
 class Actuation(NamedTuple):
@@ -56,7 +56,7 @@ class SensorNoiseParams:
 
 
 class SensorNoise:
-    """What a controller measures of the state: the truth plus one draw of four per step.
+    """What a controller measures of the state: the truth plus one draw of 2n per step (:mod:`.noise`).
 
     The draw for step k is made once, however often step k is measured (a plant resends a
     state), so the core and a plant that resends see the same numbers.
@@ -65,9 +65,10 @@ class SensorNoise:
     def __init__(self, params: SensorNoiseParams) -> None:
         self._params = params
         self._noisy = params.noisy
-        self._rng = np.random.default_rng(params.seed)
+        self._scale = _scale(params)
+        self._stream = NoiseStream([params.seed], self._scale.shape[1], self._scale, steps=1)
         self._k: int | None = None
-        self._draw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+        self._draw = np.zeros(self._scale.shape[1])
 
     @property
     def params(self) -> SensorNoiseParams:
@@ -76,30 +77,37 @@ class SensorNoise:
 
     @params.setter
     def params(self, value: SensorNoiseParams) -> None:
-        self._params, self._noisy = value, value.noisy
+        scale = _scale(value)
+        if scale.shape != self._scale.shape:
+            raise ValueError(f"SensorNoise.params: {scale.shape[1]} standard deviations for a stream of "
+                             f"{self._scale.shape[1]}; expected one position and one velocity value per joint")
+        self._params, self._noisy, self._scale = value, value.noisy, scale
 
     def measure(self, k: int, x: Sequence[float]) -> tuple[float, ...]:
-        """The measured state of step ``k`` whose true state is ``x``."""
+        """The measured state of step ``k`` whose true state is ``x`` ([q, qdot])."""
         if not self._noisy:
             return tuple(x)
-        p = self._params
         if self._k != k:
-            n = self._rng.standard_normal(4)
-            self._k, self._draw = k, (float(n[0]), float(n[1]), float(n[2]), float(n[3]))
-        n1, n2, n3, n4 = self._draw
-        return (x[0] + p.position_std[0] * n1, x[1] + p.position_std[1] * n2,
-                x[2] + p.velocity_std[0] * n3, x[3] + p.velocity_std[1] * n4)
+            self._k, self._draw = k, self._stream.draws(1)[0, 0].copy()
+        return tuple((np.asarray(x, dtype=np.float64) + self._scale[0] * self._draw).tolist())
 
     def snapshot(self) -> dict[str, Any]:
         """The generator's position and the latest draw (JSON-able), for a resumed plant."""
-        return {"generator": dict(self._rng.bit_generator.state), "k": self._k, "draw": list(self._draw)}
+        return {"generator": self._stream.state, "k": self._k, "draw": self._draw.tolist()}
 
     def restore(self, state: Mapping[str, Any]) -> None:
         """Continue from a :meth:`snapshot`."""
-        self._rng.bit_generator.state = dict(state["generator"])
+        self._stream.state = dict(state["generator"])
         self._k = None if state["k"] is None else int(state["k"])
-        d = [float(v) for v in state["draw"]]
-        self._draw = (d[0], d[1], d[2], d[3])
+        draw = np.array([float(v) for v in state["draw"]])
+        if draw.shape != self._draw.shape:
+            raise ValueError(f"SensorNoise.restore: a draw of {draw.size} values for a stream of {self._draw.size}")
+        self._draw = draw
+
+
+def _scale(params: SensorNoiseParams) -> FloatArray:
+    """(1, 2n): the position then the velocity standard deviations, as the batch engine lays them out."""
+    return np.array([[*params.position_std, *params.velocity_std]], dtype=np.float64)
 
 
 def no_limit(limits: FloatArray) -> FloatArray:

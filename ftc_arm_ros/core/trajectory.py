@@ -3,40 +3,52 @@
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from dataclasses import dataclass
 
-from .types import Joints
+import numpy as np
 
-Reference = tuple[float, float, float, float, float, float]  # q_d1, q_d2, v_d1, v_d2, a_d1, a_d2
+from .types import FloatArray, Joints
+
+Reference = tuple[float, ...]
+"""q_d, then qdot_d, then qddot_d: n values each (q_d1, q_d2, v_d1, v_d2, a_d1, a_d2 on the paper's arm)."""
+
+
+def phase_angle(frequency: FloatArray, phase: FloatArray, t: FloatArray | float) -> FloatArray:
+    """The argument of every sinusoid a run has (reference, disturbance): frequency t + phase, grouped so."""
+    return frequency * t + phase
+
+
+def reference_terms(offset: FloatArray, amplitude: FloatArray, frequency: FloatArray, s: FloatArray,
+                    c: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """q_d, qdot_d and qddot_d from the sine ``s`` and cosine ``c`` of the phase angle, over any broadcast shape.
+
+    The one formula the trajectory generator, the batch engine and the offline run share;
+    (a w) c and ((-a) w w) s are grouped as written.
+    """
+    return offset + amplitude * s, amplitude * frequency * c, -amplitude * frequency * frequency * s
 
 
 @dataclass(frozen=True)
 class SinusoidalTrajectory:
-    """q_d,i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i), frequency in rad/s, one of each per joint.
-
-    :meth:`sample` is the paper arm's (two joints).
-    """
+    """q_d,i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i), frequency in rad/s, one of each per joint."""
 
     amplitude: Joints
     frequency: Joints
     phase: Joints = (0.0, 0.0)
     offset: Joints = (0.0, 0.0)
 
+    @functools.cached_property
+    def _arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        return tuple(np.array(v, dtype=np.float64) for v in (self.offset, self.amplitude, self.frequency, self.phase))  # type: ignore[return-value]
+
     def sample(self, t: float) -> Reference:
-        """Position, velocity and acceleration of both joints at time t."""
-        a1, a2 = self.amplitude
-        w1, w2 = self.frequency
-        s1, c1 = math.sin(w1 * t + self.phase[0]), math.cos(w1 * t + self.phase[0])
-        s2, c2 = math.sin(w2 * t + self.phase[1]), math.cos(w2 * t + self.phase[1])
-        return (
-            self.offset[0] + a1 * s1,
-            self.offset[1] + a2 * s2,
-            a1 * w1 * c1,
-            a2 * w2 * c2,
-            -a1 * w1 * w1 * s1,
-            -a2 * w2 * w2 * s2,
-        )
+        """Position, velocity and acceleration of every joint at time t."""
+        offset, amplitude, frequency, phase = self._arrays
+        arg = phase_angle(frequency, phase, t)
+        q, v, a = reference_terms(offset, amplitude, frequency, np.sin(arg), np.cos(arg))
+        return (*q.tolist(), *v.tolist(), *a.tolist())
 
 
 class QuinticTrajectory:

@@ -11,6 +11,9 @@ Pair = tuple[float, float]
 """Two numbers: one per joint of the paper's 2-joint arm (the scalar core), or an interval [min, max]."""
 FloatArray = NDArray[np.float64]
 """A numpy array of float64 (time series, matrices)."""
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+"""Whole nanoseconds, indices."""
 
 
 def as_pair(values: Joints) -> Pair:

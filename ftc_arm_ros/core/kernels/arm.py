@@ -5,7 +5,8 @@ overhead at B = 1, and a dozen passes over memory at large B; one compiled loop 
 does neither. Each kernel repeats, for one lane, the expressions of the numpy code it replaced:
 the same operations, order and parenthesisation (no fastmath, so no fused multiply-add or
 reassociation), and math.sin/math.cos, the libm calls whose bits np.sin/np.cos match here. So
-a lane is that code's floats, and ``ArmModel``'s, bit for bit.
+a lane is that code's floats, and those of the scalar reference in the tests
+(test/reference_arm.py), bit for bit.
 
 Every array argument is typed read-only and of any layout ('A'): one compiled version takes the
 engine's ``x[:, :n]`` views, read-only arrays and contiguous ones without a copy, and the
