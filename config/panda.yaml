@@ -42,6 +42,7 @@
     alpha_initial: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     model_mass_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     wait_for_readers: [bag_recorder]
+    wait_for_fault_injector: 1       # nor before the fault schedule has arrived
     pid_kp: [40.0, 40.0, 40.0, 40.0, 40.0, 40.0, 40.0]
     pid_ki: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]
     pid_kd: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
@@ -80,3 +81,4 @@
     output: bag
     storage: mcap
     topics: []
+    wait_for_fault_injector: 1       # read states and clock once the schedule is in the bag

@@ -115,12 +115,12 @@ def graph_nodes(controller: str | None, record: bool, bag: str, storage: str = "
     state_readers = ["ftc_controller", "fault_detector", *recorder,
                      *([WATCHER] if watcher and watcher_reads_states else [])]
     params: dict[str, list[tuple[str, str]]] = {
-        "bag_recorder": [("output", bag), ("storage", storage)],
+        "bag_recorder": [("output", bag), ("storage", storage), ("wait_for_fault_injector", "1")],
         "fault_injector": [],
         "trajectory_generator": [],
         "fault_detector": [],
         "ftc_controller": [*([("controller", controller)] if controller is not None else []),
-                           ("wait_for_readers", _names(recorder))],
+                           ("wait_for_readers", _names(recorder)), ("wait_for_fault_injector", "1")],
         "arm_plant": [("wait_for_readers", _names(state_readers)),
                       ("wait_for_clock_readers",
                        _names(["fault_injector", *recorder, *([WATCHER] if watcher else [])])),

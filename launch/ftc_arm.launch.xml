@@ -30,6 +30,7 @@
       <param name="use_sim_time" value="true"/>
       <param name="output" value="$(var bag)"/>
       <param name="storage" value="mcap"/>
+      <param name="wait_for_fault_injector" value="1"/>
       <remap from="/clock" to="clock"/>
     </node>
     <node pkg="ftc_arm_ros" exec="fault_injector" name="fault_injector" output="screen" respawn="$(var respawn)">
@@ -52,6 +53,7 @@
       <param name="use_sim_time" value="true"/>
       <param name="controller" value="$(var controller)"/>
       <param name="wait_for_readers" value="[bag_recorder]"/>
+      <param name="wait_for_fault_injector" value="1"/>
       <remap from="/clock" to="clock"/>
     </node>
     <node pkg="ftc_arm_ros" exec="ftc_controller" name="ftc_controller" output="screen" respawn="$(var respawn)" unless="$(var record)">
@@ -59,6 +61,7 @@
       <param name="use_sim_time" value="true"/>
       <param name="controller" value="$(var controller)"/>
       <param name="wait_for_readers" value="[]"/>
+      <param name="wait_for_fault_injector" value="1"/>
       <remap from="/clock" to="clock"/>
     </node>
     <node pkg="ftc_arm_ros" exec="arm_plant" name="arm_plant" output="screen" respawn="$(var respawn)" if="$(var record)">

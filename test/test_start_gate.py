@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 import rclpy
@@ -20,6 +21,7 @@ from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
 from ftc_arm_ros.nodes.qos import CLOCK_QOS, LATCHED_QOS, STATUS_QOS, STEP_QOS, STEP_READER_QOS
+from ftc_arm_ros.nodes.readers import missing_readers
 from ftc_arm_ros.nodes.stamps import to_stamp
 
 from .test_nodes import controller_probe, spin_until, state_msg
@@ -166,3 +168,91 @@ def test_the_recorder_reports_what_it_has_written(context: rclpy.Context, tmp_pa
         states.publish(state_msg(0.001 * k, [0.0, 0.0], [0.0, 0.0]))
     spin_until(context, [recorder, source], lambda: bool(reported) and reported[-1].get("/joint_states") == "3")
     recorder.close()
+
+
+def _controller_side(context: rclpy.Context) -> tuple[Node, list[list[float]], Any, Any, Any]:
+    """A plant's and an injector's ends of the controller's topics, with a 10-ms trajectory held at q_d = 0.3."""
+    side = Node("plant_side", context=context)
+    got: list[list[float]] = []
+    side.create_subscription(Float64MultiArray, topics.COMMANDS,
+                             lambda m: got.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
+    states = side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    traj = side.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
+    schedule = side.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
+    traj.publish(JointTrajectory(joint_names=list(topics.JOINT_NAMES), points=[
+        JointTrajectoryPoint(positions=[0.3, 0.2], velocities=[0.0, 0.0], accelerations=[0.0, 0.0],
+                             time_from_start=to_stamp(t)) for t in (0.0, 0.01)]))
+    return side, got, states, traj, schedule
+
+
+def test_a_controller_told_to_wait_answers_its_first_state_once_it_knows_the_fault(context: rclpy.Context) -> None:
+    """However late discovery brings the schedule, a fault-compensated law compensates from step 0."""
+    from ftc_arm_ros.core.config import controller_from
+    from ftc_arm_ros.core.faults import step_fault
+    from ftc_arm_ros.core.simulation import make_controller
+
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[
+        Parameter("controller", value="pid_fc"), Parameter("wait_for_fault_injector", value=1)])
+    side, got, states, _, schedule = _controller_side(context)
+    spin_until(context, [ctrl, side], lambda: len(ctrl.trajectories) == 1
+               and not missing_readers(side, states, ["ftc_controller"], 0)
+               and not missing_readers(side, schedule, ["ftc_controller"], 0))
+    x = (0.0, 0.0, 0.0, 0.0)
+    states.publish(state_msg(0.0, [0.0, 0.0], [0.0, 0.0]))
+    spin_until(context, [ctrl, side], lambda: ctrl._pending is not None)
+    assert got == [] and ctrl.answered == 0  # held, not answered without the fault
+    assert any("fault schedule" in w for w in ctrl.waiting_for())
+    schedule.publish(Float64MultiArray(data=[0.0, 0.5, 0.7]))  # a fault from t = 0
+    spin_until(context, [ctrl, side], lambda: len(got) == 1)
+    ref = ctrl.trajectories[0].sample(0.0)
+    knowing, unaware = (make_controller(controller_from(ctrl.params.values)) for _ in range(2))
+    knowing.know_fault(step_fault((0.5, 0.7), 0.0))
+    assert got[0] == list(knowing.command(0.0, x, ref))
+    assert got[0] != list(unaware.command(0.0, x, ref))  # the check above can tell the difference
+    for n in (ctrl, side):
+        n.destroy_node()
+
+
+def test_the_recorder_told_to_wait_reads_states_and_clock_only_after_the_schedule(
+        context: rclpy.Context, tmp_path: Path) -> None:
+    """The plant's gate waits for the recorder on both, so the bag has the fault truth from step 0."""
+    from ftc_arm_ros.nodes.bag_recorder import BagRecorder
+
+    recorder = BagRecorder(context=context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")), Parameter("wait_for_fault_injector", value=1),
+        Parameter("topics", value=[topics.JOINT_STATES, topics.CLOCK, topics.FAULT_SCHEDULE])])
+    source = Node("source", context=context)
+    states = source.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    source.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)  # a clock to discover (the node keeps it)
+    schedule = source.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
+    seen = ("/joint_states", "/clock", "/fault_injector/schedule")
+    spin_until(context, [recorder, source], lambda: all(recorder.get_publishers_info_by_topic(t) for t in seen)
+               and "/fault_injector/schedule" in recorder.counts)
+    recorder._discover()  # every publisher is known: only the held-back topics stay unread
+    assert "/joint_states" not in recorder.counts and "/clock" not in recorder.counts
+
+    def recorder_reads(topic: str) -> bool:  # by name: other nodes on the domain may read the clock
+        return any(i.node_name == "bag_recorder" for i in source.get_subscriptions_info_by_topic(topic))
+
+    assert not recorder_reads("/joint_states") and not recorder_reads("/clock")
+    schedule.publish(Float64MultiArray(data=[4.0, 0.5, 0.7]))
+    spin_until(context, [recorder, source], lambda: recorder_reads("/clock")
+               and not missing_readers(source, states, ["bag_recorder"], 0))
+    for k in range(3):
+        states.publish(state_msg(0.001 * k, [0.0, 0.0], [0.0, 0.0]))
+    spin_until(context, [recorder, source], lambda: recorder.counts.get("/joint_states") == 3)
+    assert recorder.counts["/fault_injector/schedule"] == 1
+    recorder.close()
+    for n in (recorder, source):
+        n.destroy_node()
+
+
+def test_a_recorder_told_to_wait_for_a_schedule_it_does_not_record_is_refused(
+        context: rclpy.Context, tmp_path: Path) -> None:
+    from ftc_arm_ros.nodes.bag_recorder import BagRecorder
+
+    with pytest.raises(ConfigError, match=r"wait_for_fault_injector: 1 waits for /fault_injector/schedule"):
+        BagRecorder(context=context, parameter_overrides=[
+            Parameter("output", value=str(tmp_path / "bag")), Parameter("wait_for_fault_injector", value=1),
+            Parameter("topics", value=[topics.JOINT_STATES])])
+    assert not (tmp_path / "bag").exists()  # refused before anything was written

@@ -51,6 +51,7 @@
     gravity: 9.81
     coriolis: consistent
     wait_for_readers: [bag_recorder]  # the first answer waits for the recorder ([] without one)
+    wait_for_fault_injector: 1       # nor before the fault schedule has arrived
     # Comparison methods of Table 3 (docs/comparison_methods.md; tools/tune_comparison.py):
     # the same feedback budget as ftc (stiffness <= Ks Lambda, damping <= Ks + Lambda M_ii),
     # free parameters from a grid search for the lowest post-fault RMSE(q).
@@ -102,3 +103,4 @@
     output: bag
     storage: mcap
     topics: []
+    wait_for_fault_injector: 1       # read states and clock once the schedule is in the bag

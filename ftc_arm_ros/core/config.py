@@ -108,6 +108,8 @@ class ControllerConfig:
     alpha_error: float = 0.6
     state_timeout: float = 1.0
     wait_for_readers: tuple[str, ...] = ()
+    wait_for_fault_injector: int = 0
+    """1: no state is answered before the fault schedule has arrived."""
     model_mass_scale: tuple[float, ...] = (1.0, 1.0)
     """The model error: the model's link masses and inertias over the true arm's, per joint.
     Already applied to :attr:`arm` (m1, m2) or :attr:`robot` (:func:`ftc_arm_ros.core.urdf.scaled`)."""
@@ -448,6 +450,7 @@ def controller_from(v: Mapping[str, ParamValue], robot: Robot | None = None) -> 
         alpha_error=cast(float, v["alpha_error"]),
         state_timeout=cast(float, v["state_timeout"]),
         wait_for_readers=cast(tuple[str, ...], v["wait_for_readers"]),
+        wait_for_fault_injector=cast(int, v["wait_for_fault_injector"]),
     )
 
 

@@ -438,6 +438,11 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "reference and the command before the first state is answered, e.g. [bag_recorder] "
               "so the bag has the answer to step 0",
               required=False, node_names=True),
+    ParamSpec("wait_for_fault_injector", "integer", 0,
+              "1 = answer the first state only once the fault schedule has arrived (ftc_arm run sets "
+              "it, so a fault-compensated law knows a fault from the run's start however late "
+              "discovery delivers the schedule)",
+              low=0.0, high=1.0, required=False),
     ParamSpec("state_timeout", "double", 1.0,
               "Wall seconds without a joint state, mid-run, before the plant is reported silent "
               "(/diagnostics ERROR and a log line)",
@@ -491,6 +496,11 @@ RECORDER_PARAMS: tuple[ParamSpec, ...] = (
               required=False),
     ParamSpec("topics", "string_array", (), "Topics to record; empty = the package's topics",
               required=False),
+    ParamSpec("wait_for_fault_injector", "integer", 0,
+              "1 = read joint_states and the clock only once the fault schedule is recorded (ftc_arm "
+              "run sets it: the plant's start gate, which waits for the recorder on both, then holds "
+              "until the bag has the schedule, so the bag's fault truth is right from step 0)",
+              low=0.0, high=1.0, required=False),
 )
 
 SETTLE_TIME_CONSTANTS = 5.0

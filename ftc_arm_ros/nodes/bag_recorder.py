@@ -189,6 +189,13 @@ class BagRecorder(Node):
         self._known_types = {self.resolve_topic_name(name): t for name, t in topics.RECORDED.items()}
         """The package's topics as this recorder resolves them (namespace, remapping), with types."""
         self._latched = {self.resolve_topic_name(name) for name in LATCHED_TOPICS}
+        self._schedule = self.resolve_topic_name(topics.FAULT_SCHEDULE)
+        self._held_back = {self.resolve_topic_name(name) for name in (topics.JOINT_STATES, topics.CLOCK)}
+        """What is read only once the schedule is recorded, with wait_for_fault_injector."""
+        self._heard_schedule = not values["wait_for_fault_injector"]
+        if not self._heard_schedule and self._schedule not in self.wanted:
+            raise ConfigError(f"{self.get_name()}.wait_for_fault_injector: 1 waits for {self._schedule}, which "
+                              f"{self.get_name()}.topics does not record; add it or set 0")
         self._latest_ns = 0
         self._conns: dict[str, Connection] = {}
         self._subs: list[Subscription] = []
@@ -268,6 +275,8 @@ class BagRecorder(Node):
         if self._closed:
             return
         for topic in list(self._pending):
+            if topic in self._held_back and not self._heard_schedule:
+                continue
             try:
                 infos = self.get_publishers_info_by_topic(topic)
             except Exception as exc:  # a graph query failing must not end the recording
@@ -333,12 +342,17 @@ class BagRecorder(Node):
 
     def _plain_callback(self, topic: str, conn: Connection) -> Callable[[bytes], None]:
         write = self._writer.write
+        schedule = topic == self._schedule
 
         def on_message(data: bytes) -> None:
             try:
                 write(conn, self._latest_ns, data)
             except Exception as exc:
                 self._write_failed(topic, exc)
+                return
+            if schedule and not self._heard_schedule:  # the states and the clock may come now
+                self._heard_schedule = True
+                self._discover()
 
         return on_message
 

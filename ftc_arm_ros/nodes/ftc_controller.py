@@ -131,7 +131,8 @@ class FtcControllerNode(Node):
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, STEP_READER_QOS)
         self.state_guard = StreamGuard(self, topics.JOINT_STATES, "the controller", "states going back in time")
         self.create_subscription(JointTrajectory, topics.JOINT_TRAJECTORY, self._on_trajectory, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS)
+        self._schedule_topic = self.create_subscription(
+            Float64MultiArray, topics.FAULT_SCHEDULE, self._on_schedule, LATCHED_QOS).topic_name
         self.known_fault: FaultTimeline | None = None
         self._outputs_matched = False
         self._waiting_logged = time.monotonic() - WAITING_LOG_PERIOD_S + 1.0  # first line after 1 s
@@ -231,6 +232,10 @@ class FtcControllerNode(Node):
             return
         self.known_fault = timeline
         self.law.know_fault(self.known_fault)
+        if self._pending is not None:  # a first state held for the schedule
+            t, x = self._pending
+            self._pending = None
+            self._answer(t, x)
 
     def _reconfigure(self, changed: set[str]) -> None:
         old = self.law
@@ -326,6 +331,8 @@ class FtcControllerNode(Node):
         missing = []
         for pub, at_least in ((self._alpha_pub, 0), (self._ref_pub, 0), (self._cmd_pub, 1)):
             missing += [f"{r} reading {pub.topic_name}" for r in missing_readers(self, pub, names, at_least)]
+        if self.config.wait_for_fault_injector and self.known_fault is None:
+            missing.append(f"the fault schedule on {self._schedule_topic} (fault_injector)")
         return missing
 
     def _record_resumed_answer(self) -> None:
@@ -360,7 +367,7 @@ class FtcControllerNode(Node):
             if now - self._waiting_logged >= WAITING_LOG_PERIOD_S:
                 self._waiting_logged = now
                 self.get_logger().info("holding the first answer until: " + "; ".join(self.waiting_for())
-                                       + " (parameter wait_for_readers)")
+                                       + " (parameters wait_for_readers, wait_for_fault_injector)")
 
     def _is_last_answered(self, t: float, x: State) -> bool:
         return self._last_answer is not None and self._last_answer[0] == t and self._last_answer[1] == x
