@@ -404,3 +404,23 @@ def test_state_names_every_attribute_a_command_changes() -> None:
                                                    rng.uniform(0.5, 1.0, (3, 2))))
             changed |= {a for a, v in vars(law).items() if a not in before or not same(before[a], v)}
         assert changed - {"_per_dt"} == set(law.STATE), name
+
+
+@pytest.mark.parametrize("name", sorted(LAWS))
+def test_a_law_that_says_it_ignores_the_fault_gives_the_same_commands_whatever_it_is_told(name: str) -> None:
+    """KNOWS_FAULT is what lets a one-run driver skip the timeline: it must be the truth about the law."""
+    rng = np.random.default_rng(23)
+    size, n = 6, 2
+    config = random_config(rng, n, limited=False)
+    arm = arm_for(rng, size, n)
+    laws = [LAWS[name]([config] * size, arm) for _ in range(2)]
+    told = [np.ones((size, n)), rng.uniform(0.2, 0.9, (size, n))]  # healthy, and a fault
+    differs = False
+    for k in range(40):
+        q, v = rng.uniform(-1.0, 1.0, (size, n)), rng.uniform(-1.0, 1.0, (size, n))
+        q_ref, qdot_ref, qddot_ref = (rng.uniform(-1.0, 1.0, (size, n)) for _ in range(3))
+        dt = 0.0 if k == 0 else 0.001
+        u = [law.command(q, v, Sample(0.001 * k, dt, q_ref, qdot_ref, qddot_ref, c))
+             for law, c in zip(laws, told, strict=True)]
+        differs = differs or not np.array_equal(u[0], u[1])
+    assert differs == LAWS[name].KNOWS_FAULT

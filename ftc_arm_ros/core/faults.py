@@ -280,7 +280,7 @@ class BatchTimeline:
                 latest = self.event_alpha[sel][np.arange(lanes.size)[None, :], np.maximum(taken - 1, 0)]
                 a = np.where(taken[:, :, None] > 0, latest, 1.0)
             else:  # step, bias, stuck: alpha_fault from the fault on
-                a = np.broadcast_to(af, (t_ns.size, *af.shape))
+                a = af[None]  # (1, b, n): broadcast over the times below
             if profile == "stuck":
                 a = np.where(self.stuck_joints[sel], 0.0, a)
             out[:, sel] = np.where(active[:, sel][:, :, None], a, 1.0)

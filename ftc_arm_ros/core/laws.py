@@ -202,6 +202,9 @@ class BatchLaw(Protocol):
     STATE: tuple[str, ...]
     """The attributes that carry state from one sample to the next, what a checkpoint keeps: (B, n)
     arrays, written in place by :meth:`command`, or None before the first sample."""
+    KNOWS_FAULT: bool
+    """True for a law that reads :attr:`Sample.compensation` (it is told the fault); a one-run
+    driver need not evaluate the fault timeline for a law that does not."""
 
     @property
     def alpha_hat(self) -> FloatArray:
@@ -222,6 +225,7 @@ class BatchCtc:
 
     name = "ctc"
     STATE: tuple[str, ...] = ()
+    KNOWS_FAULT = False
 
     def __init__(self, configs: Sequence[ControllerConfig], model: Arm) -> None:
         self.model = model
@@ -296,6 +300,7 @@ class BatchPidFc:
 
     name = "pid_fc"
     STATE: tuple[str, ...] = ("_integral", "_alpha_hat")
+    KNOWS_FAULT = True
 
     def __init__(self, configs: Sequence[ControllerConfig], model: Arm) -> None:
         self.kp = rows([c.pid.kp for c in configs])
@@ -327,6 +332,7 @@ class BatchMracPid(BatchPidFc):
 
     name = "mrac_pid"
     STATE: tuple[str, ...] = ("_integral", "_theta", "_qm", "_vm")
+    KNOWS_FAULT = False
 
     def __init__(self, configs: Sequence[ControllerConfig], model: Arm) -> None:
         super().__init__(configs, model)
@@ -374,6 +380,7 @@ class BatchFtsmcFc:
 
     name = "ftsmc_fc"
     STATE: tuple[str, ...] = ("_alpha_hat",)
+    KNOWS_FAULT = True
 
     def __init__(self, configs: Sequence[ControllerConfig], model: Arm) -> None:
         self.model = model

@@ -68,7 +68,7 @@ class SingleLaw:
         dt = 0.0 if self._last_t is None else t - self._last_t
         self._last_t = t
         fault = self._fault
-        compensation = self._ones if fault is None else fault.compensation(to_ns(t))
+        compensation = self._ones if fault is None or not self.law.KNOWS_FAULT else fault.compensation(to_ns(t))
         sample = Sample(t, dt, _row(ref[:n]), _row(ref[n:2 * n]), _row(ref[2 * n:3 * n]), _row(compensation))
         state = _row(x)
         u = self.law.command(state[:, :n], state[:, n:], sample)
