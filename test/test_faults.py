@@ -264,3 +264,57 @@ def test_the_fault_state_and_its_replay_for_three_actuators() -> None:
     got = replay(steps, make3("step"), [(4 * S + 1, make3("bias", bias=[1.0, 2.0, 3.0]))])
     assert got.shape == (2, 3)
     np.testing.assert_array_equal(got, [[1.0, 1.0, 1.0], A3])
+
+
+def _edges(timelines: list[FaultTimeline]) -> np.ndarray:
+    """Times around every change a timeline can have, plus a grid: where a held value would go wrong."""
+    edges = []
+    for tl in timelines:
+        f = tl.fault_time_ns
+        edges += [f - 1, f, f + 1, f + tl.ramp_duration_ns - 1, f + tl.ramp_duration_ns]
+        for period in range(15):
+            start = f + period * tl.period_ns
+            edges += [start - 1, start, start + tl.on_ns - 1, start + tl.on_ns]
+        edges += [t + d for t, *_ in tl.events for d in (-1, 0, 1)]
+    t_ns = np.unique(np.array([*range(0, 1_000_000_001, 9_970_000), *edges], dtype=np.int64))
+    return t_ns[t_ns >= 0]
+
+
+def test_a_value_holds_until_the_time_the_timeline_gives_and_no_longer_is_assumed() -> None:
+    """holds_until never reaches past a change: every sample up to it has the value at its start."""
+    from ftc_arm_ros.core.faults import BatchTimeline
+
+    from .test_batch import random_timelines
+
+    timelines = random_timelines(np.random.default_rng(29), 60)
+    t_ns = _edges(timelines)
+    arrays = BatchTimeline(timelines)
+    alpha, bias, stuck = arrays.alpha(t_ns), arrays.bias_at(t_ns), arrays.stuck_at(t_ns)
+    until = arrays.holds_until(t_ns)
+    assert np.all(until > t_ns[:, None])
+    samples = np.arange(t_ns.size)
+    for i, tl in enumerate(timelines):
+        value = np.concatenate([alpha[:, i], bias[:, i], stuck[:, i]], axis=1)
+        changes = np.flatnonzero(np.any(value[1:] != value[:-1], axis=1)) + 1  # samples unlike the one before
+        changes = np.append(changes, t_ns.size)  # past the last sample: no change seen
+        next_change = changes[np.searchsorted(changes, samples, side="right")]
+        covered = np.searchsorted(t_ns, until[:, i], side="left")  # samples before holds_until
+        assert np.all(next_change >= covered), tl
+
+
+def test_a_timeline_asked_step_by_step_answers_as_its_arrays_do_at_each_time() -> None:
+    """The reuse of a held value is invisible: forwards, backwards and at every edge."""
+    from ftc_arm_ros.core.faults import BatchTimeline
+
+    from .test_batch import random_timelines
+
+    timelines = random_timelines(np.random.default_rng(31), 18)
+    t_ns = _edges(timelines)
+    for tl in timelines:
+        truth = BatchTimeline([tl])
+        alpha, bias, stuck = truth.alpha(t_ns)[:, 0], truth.bias_at(t_ns)[:, 0], truth.stuck_at(t_ns)[:, 0]
+        for order in (range(t_ns.size), reversed(range(t_ns.size))):
+            for s in order:
+                t = int(t_ns[s])
+                assert tl.alpha(t) == tuple(alpha[s].tolist()), (tl, t)
+                assert tl.bias_at(t) == tuple(bias[s].tolist()) and tl.stuck_at(t) == tuple(stuck[s].tolist())

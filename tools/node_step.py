@@ -3,7 +3,8 @@
 Run: .venv/bin/python tools/node_step.py [SOURCE_TREE ...]   (default: this checkout). Each tree
 runs in its own process, so a worktree of an older commit (``git worktree add /tmp/before
 02f0c94``) is measured with its own code beside this one. A step is ``law.command`` then
-``plant.step`` on the paper scenario, as ``ftc_controller`` and ``arm_plant`` call them at B = 1:
+``plant.step`` on the paper scenario, as ``ftc_controller`` and ``arm_plant`` call them at B = 1,
+from t = 3.9 s on (across the fault at 4 s), the law told the fault as the controller is:
 
 - warm: steps back to back, everything in cache;
 - cold: 8 MB of other memory written between two steps, a stand-in for the other processes of a
@@ -27,16 +28,18 @@ from ftc_arm_ros.core.config import load_scenario
 from ftc_arm_ros.core.simulation import make_controller, make_plant
 sc = load_scenario(Path(sys.argv[1]) / "config" / "paper.yaml")
 law, plant = make_controller(sc.controller), make_plant(sc)
+law.know_fault(sc.fault)  # as the controller is told by the schedule
+plant.k = 3800  # across the fault at 4 s: the plant's timeline is in play
 ref = sc.trajectory.sample(0.0)
 other = np.ones(1 << 20)  # 8 MB
 def step(k):
     plant.step(tuple(law.command(k * 0.001, plant.x, ref)))
-for k in range(100):
+for k in range(3800, 3900):
     step(k)
 out = []
 for cold in (False, True):
     total = 0.0
-    for k in range(100, 100 + int(sys.argv[2])):
+    for k in range(plant.k, plant.k + int(sys.argv[2])):
         if cold:
             other += 1.0
         t = time.perf_counter()

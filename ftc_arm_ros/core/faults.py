@@ -125,26 +125,32 @@ class FaultTimeline:
     def _arrays(self) -> BatchTimeline:
         return BatchTimeline([self])
 
-    def _at(self, t_ns: int) -> IntArray:
-        return np.array([t_ns], dtype=np.int64)
+    def _state(self, t_ns: int) -> tuple[Joints, Joints, tuple[bool, ...]]:
+        """(alpha, bias, stuck) at ``t_ns``, reused while :meth:`BatchTimeline.holds_until` says they hold.
+
+        A plant asks at every step; most profiles change a few times a run, so one evaluation of
+        the arrays serves the steps until the next change.
+        """
+        held = self.__dict__.get("_held")
+        if held is not None and held[0] <= t_ns < held[1]:
+            return held[2]  # type: ignore[no-any-return]
+        arrays, at = self._arrays, np.array([t_ns], dtype=np.int64)
+        value = (tuple(arrays.alpha(at)[0, 0].tolist()), tuple(arrays.bias_at(at)[0, 0].tolist()),
+                 tuple(arrays.stuck_at(at)[0, 0].tolist()))
+        self.__dict__["_held"] = (t_ns, int(arrays.holds_until(at)[0, 0]), value)  # a frozen record's cache
+        return value
 
     def alpha(self, t_ns: int) -> Joints:
         """The true effectiveness at ``t_ns`` (0 for a stuck actuator), one per actuator."""
-        if not self.active(t_ns):
-            return healthy(self.joints)
-        return tuple(self._arrays.alpha(self._at(t_ns))[0, 0].tolist())
+        return healthy(self.joints) if not self.active(t_ns) else self._state(t_ns)[0]
 
     def bias_at(self, t_ns: int) -> Joints:
         """The torque bias b(t) in N m, one per actuator."""
-        if not (self.active(t_ns) and self._arrays.has_bias):
-            return no_bias(self.joints)
-        return tuple(self._arrays.bias_at(self._at(t_ns))[0, 0].tolist())
+        return no_bias(self.joints) if not self.active(t_ns) else self._state(t_ns)[1]
 
     def stuck_at(self, t_ns: int) -> tuple[bool, ...]:
         """Which actuators are stuck at ``t_ns``."""
-        if not (self.active(t_ns) and self._arrays.has_stuck):
-            return (False,) * self.joints
-        return tuple(self._arrays.stuck_at(self._at(t_ns))[0, 0].tolist())
+        return (False,) * self.joints if not self.active(t_ns) else self._state(t_ns)[2]
 
     def compensation(self, t_ns: int) -> Joints:
         """The alpha a fault-compensated law divides by: the truth, and 1 where nothing can be done."""
@@ -284,6 +290,37 @@ class BatchTimeline:
             if profile == "stuck":
                 a = np.where(self.stuck_joints[sel], 0.0, a)
             out[:, sel] = np.where(active[:, sel][:, :, None], a, 1.0)
+        return out
+
+    def holds_until(self, t_ns: IntArray) -> IntArray:
+        """(S, B): a time after ``t_ns`` up to which (exclusive) alpha, bias and stuck keep their values at ``t_ns``.
+
+        Never later than the next change: the fault time before the fault, the next edge of an
+        intermittent period, the next event of a sequence, ``t_ns + 1`` during a ramp, and never
+        (the int64 maximum) once a value holds for good.
+        """
+        never = np.iinfo(np.int64).max
+        t = t_ns[:, None]
+        out = np.full((t_ns.size, self.size), never, dtype=np.int64)
+        faulted = self.fault_ns >= 0
+        before = faulted & (t < self.fault_ns)
+        out = np.where(before, self.fault_ns, out)
+        after = faulted & ~before
+        since = t - self.fault_ns
+        for profile, lanes in self.lanes.items():
+            changes: IntArray
+            if profile == "ramp":
+                changes = np.where(since[:, lanes] < self.ramp_ns[lanes], t + 1, never)
+            elif profile == "intermittent":
+                phase = since[:, lanes] % self.period_ns[lanes]
+                start = t - phase  # this period's first instant
+                changes = np.where(phase < self.on_ns[lanes], start + self.on_ns[lanes], start + self.period_ns[lanes])
+            elif profile == "sequence":
+                events = self.event_ns[lanes][None]  # (1, b, E), unused slots at the int64 maximum
+                changes = np.where(events > t[:, :, None], events, never).min(axis=2)
+            else:  # step, bias, stuck: alpha_fault from the fault on, for good
+                continue
+            out[:, lanes] = np.where(after[:, lanes], changes, out[:, lanes])
         return out
 
     def bias_at(self, t_ns: IntArray) -> FloatArray:
