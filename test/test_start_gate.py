@@ -93,17 +93,24 @@ def test_the_injector_follows_a_best_effort_clock(context: rclpy.Context) -> Non
     player.destroy_node()
 
 
-def test_the_end_of_the_trajectory_is_a_zero_command_and_a_latched_status(context: rclpy.Context) -> None:
-    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="ctc")])
-    plant_side = Node("plant_side", context=context)
+def _controller_side(context: rclpy.Context, end: float) -> tuple[Node, list[list[float]], Any, Any, Any]:
+    """A plant's and an injector's ends of the controller's topics; the trajectory holds q_d = 0.3 up to ``end``."""
+    side = Node("plant_side", context=context)
     got: list[list[float]] = []
-    plant_side.create_subscription(Float64MultiArray, topics.COMMANDS,
-                                   lambda m: got.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
-    states = plant_side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
-    traj = plant_side.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
+    side.create_subscription(Float64MultiArray, topics.COMMANDS,
+                             lambda m: got.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
+    states = side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
+    traj = side.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
+    schedule = side.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
     traj.publish(JointTrajectory(joint_names=list(topics.JOINT_NAMES), points=[
         JointTrajectoryPoint(positions=[0.3, 0.2], velocities=[0.0, 0.0], accelerations=[0.0, 0.0],
-                             time_from_start=to_stamp(t)) for t in (0.0, 0.002)]))
+                             time_from_start=to_stamp(t)) for t in (0.0, end)]))
+    return side, got, states, traj, schedule
+
+
+def test_the_end_of_the_trajectory_is_a_zero_command_and_a_latched_status(context: rclpy.Context) -> None:
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="ctc")])
+    plant_side, got, states, _, _ = _controller_side(context, 0.002)
     spin_until(context, [ctrl, plant_side], lambda: len(ctrl.trajectories) == 1 and states.get_subscription_count() > 0)
     for k in range(3):  # t = 0, 1, 2 ms are on the trajectory
         states.publish(state_msg(0.001 * k, [0.0, 0.0], [0.0, 0.0]))
@@ -170,21 +177,6 @@ def test_the_recorder_reports_what_it_has_written(context: rclpy.Context, tmp_pa
     recorder.close()
 
 
-def _controller_side(context: rclpy.Context) -> tuple[Node, list[list[float]], Any, Any, Any]:
-    """A plant's and an injector's ends of the controller's topics, with a 10-ms trajectory held at q_d = 0.3."""
-    side = Node("plant_side", context=context)
-    got: list[list[float]] = []
-    side.create_subscription(Float64MultiArray, topics.COMMANDS,
-                             lambda m: got.append(list(m.data)), STEP_READER_QOS)  # type: ignore[attr-defined]
-    states = side.create_publisher(JointState, topics.JOINT_STATES, STEP_QOS)
-    traj = side.create_publisher(JointTrajectory, topics.JOINT_TRAJECTORY, LATCHED_QOS)
-    schedule = side.create_publisher(Float64MultiArray, topics.FAULT_SCHEDULE, LATCHED_QOS)
-    traj.publish(JointTrajectory(joint_names=list(topics.JOINT_NAMES), points=[
-        JointTrajectoryPoint(positions=[0.3, 0.2], velocities=[0.0, 0.0], accelerations=[0.0, 0.0],
-                             time_from_start=to_stamp(t)) for t in (0.0, 0.01)]))
-    return side, got, states, traj, schedule
-
-
 def test_a_controller_told_to_wait_answers_its_first_state_once_it_knows_the_fault(context: rclpy.Context) -> None:
     """However late discovery brings the schedule, a fault-compensated law compensates from step 0."""
     from ftc_arm_ros.core.config import controller_from
@@ -193,7 +185,7 @@ def test_a_controller_told_to_wait_answers_its_first_state_once_it_knows_the_fau
 
     ctrl = FtcControllerNode(context=context, parameter_overrides=[
         Parameter("controller", value="pid_fc"), Parameter("wait_for_fault_injector", value=1)])
-    side, got, states, _, schedule = _controller_side(context)
+    side, got, states, _, schedule = _controller_side(context, 0.01)
     spin_until(context, [ctrl, side], lambda: len(ctrl.trajectories) == 1
                and not missing_readers(side, states, ["ftc_controller"], 0)
                and not missing_readers(side, schedule, ["ftc_controller"], 0))
