@@ -191,25 +191,30 @@ class Plant:
 
     def actuation(self, u: Sequence[float]) -> Actuation:
         """What command ``u`` would do over the next step (draws its noise, uses nothing up)."""
+        return self._actuation(u)[0]
+
+    def _actuation(self, u: Sequence[float]) -> tuple[Actuation, FloatArray]:
+        """:meth:`actuation` and the applied torque as the (1, n) row the integration takes."""
         faults = self.faults
         faults.take()
         t = self.k * self.dt
         alpha, bias, stuck = faults.applied(round(t * 1e9))  # the stamp's nanoseconds (core.stamps.to_ns)
         d = self.disturbance.at(t)
-        out, tau = actuate(_row(alpha), _row(u), None if not any(bias) else _row(bias),
-                           None if stuck is None else np.array([stuck], dtype=np.bool_), _row(self.output), _row(d),
+        rows = np.array((alpha, u, self.output, d, bias), dtype=np.float64)  # one array, five (1, n) views
+        out, tau = actuate(rows[0:1], rows[1:2], rows[4:5] if any(bias) else None,
+                           None if stuck is None else np.array([stuck], dtype=np.bool_), rows[2:3], rows[3:4],
                            self._limit)
         taus = tuple(tau[0].tolist())
         sat = tuple(lim > 0.0 and abs(v) >= lim for v, lim in zip(taus, self.torque_limit, strict=True))
-        return Actuation(alpha, tuple(out[0].tolist()), taus, sat)
+        return Actuation(alpha, tuple(out[0].tolist()), taus, sat), tau
 
     def step(self, u: Sequence[float]) -> Actuation | None:
         """Apply ``u`` over one step and integrate; None (and nothing changed) if the state diverged."""
-        a = self.actuation(u)
+        a, tau = self._actuation(u)
         n = self.model.n
         x = _row(self.x)
         with np.errstate(all="ignore"):  # a runaway arm's inf and nan are caught below
-            q, v = rk4_step(self.model, x[:, :n], x[:, n:], _row(a.tau), self.dt)
+            q, v = rk4_step(self.model, x[:, :n], x[:, n:], tau, self.dt)
         state = (*q[0].tolist(), *v[0].tolist())
         if not all(math.isfinite(s) for s in state):
             return None

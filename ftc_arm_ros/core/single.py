@@ -69,7 +69,8 @@ class SingleLaw:
         self._last_t = t
         fault = self._fault
         compensation = self._ones if fault is None or not self.law.KNOWS_FAULT else fault.compensation(to_ns(t))
-        sample = Sample(t, dt, _row(ref[:n]), _row(ref[n:2 * n]), _row(ref[2 * n:3 * n]), _row(compensation))
+        rows = np.array((ref[:n], ref[n:2 * n], ref[2 * n:3 * n], compensation), dtype=np.float64)  # one array
+        sample = Sample(t, dt, rows[0:1], rows[1:2], rows[2:3], rows[3:4])
         state = _row(x)
         u = self.law.command(state[:, :n], state[:, n:], sample)
         return tuple(u[0].tolist())
