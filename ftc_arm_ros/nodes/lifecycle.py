@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import threading
 import time
@@ -93,7 +94,6 @@ def die_with_parent() -> None:
     if not expected or not sys.platform.startswith("linux"):
         return
     import ctypes
-    import signal
 
     pr_set_pdeathsig = 1
     libc = ctypes.CDLL(None, use_errno=True)
@@ -109,8 +109,6 @@ def interruptible() -> None:
     A shell starts ``cmd &`` from a script with SIGINT ignored, and Python then installs no
     handler: ``kill -INT`` would do nothing. rclpy chains to the handler found here.
     """
-    import signal
-
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
@@ -187,8 +185,13 @@ def teardown(node: Node | None, last_words: Callable[[], None], code: int, limit
 
     The node has closed by now (checkpoint, summary, bag): only the middleware's teardown is left, so
     ending the process there loses nothing. ``last_words`` runs before such an exit.
+
+    A hang inside the middleware's C code that holds the GIL stops the watchdog thread too. For
+    that case the kernel ends the process: an interval timer raises SIGALRM, left at its default
+    action, at :func:`hard_stop_s` of ``limit_s`` (status -14, 142 in a shell; no last words).
     """
     done = threading.Event()
+    armed = _arm_hard_stop(hard_stop_s(limit_s))
 
     def watchdog() -> None:
         if done.wait(limit_s):
@@ -206,6 +209,23 @@ def teardown(node: Node | None, last_words: Callable[[], None], code: int, limit
         rclpy.try_shutdown()
     finally:
         done.set()
+        if armed:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+
+
+def hard_stop_s(limit_s: float) -> float:
+    """When the kernel ends a teardown the watchdog thread could not: well after the watchdog's own limit."""
+    return 2.0 * limit_s + 5.0
+
+
+def _arm_hard_stop(after_s: float) -> bool:
+    """SIGALRM at its default action (the kernel ends the process) after ``after_s``; False where that cannot be set."""
+    try:
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)  # only the main thread may
+    except ValueError:
+        return False
+    signal.setitimer(signal.ITIMER_REAL, after_s)
+    return True
 
 
 def closing_logger(node: Node) -> RcutilsLogger:
