@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from ..core import CONTROLLER_NAMES, FtcArmError, MetricsError, Scenario, load_scenario
-from .bag import BagData, IntArray, read_bag
+from ..core.types import IntArray
+from .bag import BagData, read_bag
 from .errors import BagError
 from .recover import Recovery, needs_recovery, recover_bag
 from .report import bag_report

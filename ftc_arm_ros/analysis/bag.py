@@ -43,9 +43,8 @@ from .. import topics
 from ..core import NS_PER_S, FloatArray, stamp_ns
 from ..core.errors import ConfigError
 from ..core.faults import FaultTimeline
+from ..core.types import IntArray
 from .errors import BagError
-
-IntArray = NDArray[np.int64]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"

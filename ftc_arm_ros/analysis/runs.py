@@ -25,7 +25,8 @@ from .paper import method_label
 
 if TYPE_CHECKING:  # only for the annotations: this module must not need rosbags at import
     from ..core.simulation import Trace
-    from .bag import BagData, IntArray, JointStates, Schedules, Series
+    from ..core.types import IntArray
+    from .bag import BagData, JointStates, Schedules, Series
 
 
 _LABELS = {"ftc": "FTC (proposed)", "ctc": "no FTC (CTC)"}

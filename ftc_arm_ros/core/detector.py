@@ -68,17 +68,15 @@ from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple, NoReturn, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .arm import ArmModel, ArmParams
 from .errors import ConfigError, FtcArmError
 from .faults import FaultTimeline
 from .kernels import detector as kernels
 from .params import DetectorParams
-from .types import FloatArray
+from .types import FloatArray, IntArray
 from .urdf import BaseRegressor, Robot
-
-IntArray = NDArray[np.int64]
 
 OK, WARN, ERROR = 0, 1, 2
 """The levels of :attr:`FaultDetector.level` (those of diagnostic_msgs/DiagnosticStatus)."""

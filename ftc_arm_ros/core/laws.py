@@ -161,15 +161,12 @@ from collections.abc import Sequence
 from typing import NamedTuple, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .arms import Arm
 from .config import ControllerConfig
 from .kernels import laws as kernels
 from .plant import no_limit
-from .types import FloatArray
-
-BoolArray = NDArray[np.bool_]
+from .types import BoolArray, FloatArray
 
 
 def rows(values: Sequence[Sequence[float]]) -> FloatArray:

@@ -16,12 +16,9 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
-from numpy.typing import NDArray
 
-from ..types import FloatArray
+from ..types import FloatArray, IntArray
 
-IntArray = NDArray[np.int64]
 Row = tuple[float, float, float, float, float]
 """One joint's row of the paper arm's regressor: its five base parameters' coefficients."""
 

@@ -30,13 +30,10 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 from numba import types
-from numpy.typing import NDArray
 
-from ..types import FloatArray
+from ..types import FloatArray, IntArray
 
-IntArray = NDArray[np.int64]
 _IN = types.Array(types.float64, 2, "A", readonly=True)
 """A float array the kernel reads: any layout, read-only or not (one compiled version for all)."""
 _OUT = types.Array(types.float64, 2, "A")
