@@ -65,10 +65,11 @@ class SensorNoise:
     def __init__(self, params: SensorNoiseParams) -> None:
         self._params = params
         self._noisy = params.noisy
-        self._scale = _scale(params)
-        self._stream = NoiseStream([params.seed], self._scale.shape[1], self._scale, steps=1)
+        scale = _scale(params)
+        self._stream = NoiseStream([params.seed], scale.shape[1], scale, steps=1)
+        """Its scale is the standard deviations in force."""
         self._k: int | None = None
-        self._draw = np.zeros(self._scale.shape[1])
+        self._draw = np.zeros(scale.shape[1])
 
     @property
     def params(self) -> SensorNoiseParams:
@@ -78,10 +79,10 @@ class SensorNoise:
     @params.setter
     def params(self, value: SensorNoiseParams) -> None:
         scale = _scale(value)
-        if scale.shape != self._scale.shape:
+        if scale.shape != self._stream.scale.shape:
             raise ValueError(f"SensorNoise.params: {scale.shape[1]} standard deviations for a stream of "
-                             f"{self._scale.shape[1]}; expected one position and one velocity value per joint")
-        self._params, self._noisy, self._scale = value, value.noisy, scale
+                             f"{self._stream.width}; expected one position and one velocity value per joint")
+        self._params, self._noisy, self._stream.scale = value, value.noisy, scale
 
     def measure(self, k: int, x: Sequence[float]) -> tuple[float, ...]:
         """The measured state of step ``k`` whose true state is ``x`` ([q, qdot])."""
@@ -89,7 +90,7 @@ class SensorNoise:
             return tuple(x)
         if self._k != k:
             self._k, self._draw = k, self._stream.draws(1)[0, 0].copy()
-        return tuple((np.asarray(x, dtype=np.float64) + self._scale[0] * self._draw).tolist())
+        return tuple((np.asarray(x, dtype=np.float64) + self._stream.scale[0] * self._draw).tolist())
 
     def snapshot(self) -> dict[str, Any]:
         """The generator's position and the latest draw (JSON-able), for a resumed plant."""
