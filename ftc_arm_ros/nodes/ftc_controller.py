@@ -232,10 +232,7 @@ class FtcControllerNode(Node):
             return
         self.known_fault = timeline
         self.law.know_fault(self.known_fault)
-        if self._pending is not None:  # a first state held for the schedule
-            t, x = self._pending
-            self._pending = None
-            self._answer(t, x)
+        self._retry_pending()  # a first state held for the schedule goes out now, not at the next tick
 
     def _reconfigure(self, changed: set[str]) -> None:
         old = self.law
