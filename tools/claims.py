@@ -70,11 +70,6 @@ def rows_of(params: ArmParams, rows: int) -> AnalyticArm:
     return analytic_arm([params] * rows)
 
 
-def nominal_torque(params: ArmParams, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
-    """M(q) qdd + C(q, qd) qd + G(q) per row: the torque the arm needs on that motion."""
-    return rows_of(params, len(q)).inverse_dynamics(q, qd, qdd)
-
-
 def claim1(sc: Scenario, ctc: SimulationResult) -> None:
     """Ctc after the fault: offset, amplitude and phase, and the gravity-deficit prediction."""
     print("== 1. no-FTC (ctc) error after the fault ==")
@@ -93,9 +88,9 @@ def claim1(sc: Scenario, ctc: SimulationResult) -> None:
     # Ks Lambda e = -(1/alpha - 1) tau_nom
     q_ref, qdot_ref = tr.q_ref[m], tr.qdot_ref[m]
     qdd_ref = np.column_stack([-amp[i] * w[i] ** 2 * np.sin(w[i] * t + ph[i]) for i in range(2)])
-    tau_nom = nominal_torque(params, q_ref, qdot_ref, qdd_ref)
-    grav_ref = rows_of(params, len(q_ref)).gravity(q_ref)
-    grav_act = rows_of(params, len(q_ref)).gravity(tr.q[m])
+    arm = rows_of(params, len(q_ref))
+    tau_nom = arm.inverse_dynamics(q_ref, qdot_ref, qdd_ref)  # M qdd + C qd + G: what the arm needs on that motion
+    grav_ref, grav_act = arm.gravity(q_ref), arm.gravity(tr.q[m])
     e = tr.q[m] - q_ref
     for i in range(2):
         off, a, phi, res, cond = sine_fit(t, tr.q[m, i], w[i])
