@@ -21,6 +21,16 @@ def node_executables() -> list[str]:
     raise RuntimeError("ftc_arm_ros/bringup.py defines no NODE_CLASSES literal")
 
 
+def law_names() -> list[str]:
+    """The package's own laws from ftc_arm_ros/core/params.py's CONTROLLER_NAMES literal (read as text, as above)."""
+    tree = ast.parse((Path(__file__).resolve().parent / PACKAGE / "core" / "params.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.AnnAssign) and getattr(node.target, "id", "") == "CONTROLLER_NAMES":
+            assert node.value is not None
+            return list(ast.literal_eval(node.value))
+    raise RuntimeError("ftc_arm_ros/core/params.py defines no CONTROLLER_NAMES literal")
+
+
 setup(
     name=PACKAGE,
     version="0.1.0",
@@ -48,5 +58,7 @@ setup(
         # the same lines as bringup.console_script (test_launch.py checks)
         "console_scripts": ["ftc_arm = ftc_arm_ros.cli:main",
                             *(f"{exe} = ftc_arm_ros.nodes.{exe}:main" for exe in node_executables())],
+        # the package's own laws, registered as any other package's law is (docs/your_law.md)
+        "ftc_arm_ros.laws": [f"{name} = ftc_arm_ros.core.builtin_laws:{name.upper()}" for name in law_names()],
     },
 )

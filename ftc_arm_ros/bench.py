@@ -159,6 +159,8 @@ def format_batch(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+TABLE3_LAWS = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc", "ftc_rls")
+"""The laws of ``--table3``: the paper's methods and ftc_rls, the rows of Table 3 and Fig. 5."""
 GRAPH_LAYOUTS = ("separate", "respawn", "pinned", "composed")
 """Separate processes; separate with the checkpoints ``ftc_arm run --respawn`` writes (their cost
 side by side with separate); separate with the lockstep pair on one CPU (``ftc_arm run --pin``);
@@ -289,16 +291,16 @@ def table3(
 
     from .analysis import analyse_bag, series_from_trace
     from .analysis.plots import fig5_comparison
-    from .core import CONTROLLER_NAMES, load_scenario, result_report
+    from .core import load_scenario, result_report
     from .core.metrics import total_variation_rate
 
     scenario = load_scenario(config)
     t_f = scenario.fault.fault_time
     simulated: dict[str, SimulationResult] = {}
-    timing = offline(scenario, CONTROLLER_NAMES, repeat=repeat, progress=progress, results=simulated)
+    timing = offline(scenario, TABLE3_LAWS, repeat=repeat, progress=progress, results=simulated)
     rows: dict[str, dict[str, Any]] = {}
     runs = []
-    for name in CONTROLLER_NAMES:
+    for name in TABLE3_LAWS:
         res = simulated[name]
         rep = result_report(res, t_f)
         rep["exec_time_s"] = timing["controllers"][name]["median_s"]
@@ -309,9 +311,9 @@ def table3(
         from .graph import Progress, isolated_env, run_composed
 
         with tempfile.TemporaryDirectory(prefix="ftc_arm_table3_") as tmp:
-            for i, name in enumerate(CONTROLLER_NAMES):
+            for i, name in enumerate(TABLE3_LAWS):
                 if progress is not None:
-                    print(f"  table3 bench: graph run {i + 1}/{len(CONTROLLER_NAMES)} ({name})",
+                    print(f"  table3 bench: graph run {i + 1}/{len(TABLE3_LAWS)} ({name})",
                           file=progress, flush=True)
                 watch = Progress(duration=scenario.duration, out=None)
                 bag = Path(tmp) / name / "bag"

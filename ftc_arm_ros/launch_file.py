@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 from .bringup import CLOCK_REMAP, NODE_EXECUTABLES, NodeStart, graph_nodes
-from .core import CONTROLLER_NAMES
 
 PACKAGE = "ftc_arm_ros"
 REGENERATE = "python -m ftc_arm_ros.launch_file > launch/ftc_arm.launch.xml"
@@ -42,8 +41,8 @@ class LaunchArg:
 # DeclareLaunchArgument appends "Valid choices are: [...]" to the description itself
 # (launch/launch/actions/declare_launch_argument.py), so the descriptions do not list them.
 ARGUMENTS: tuple[LaunchArg, ...] = (
-    LaunchArg("controller", "ftc", "Control law of ftc_controller (ftc_arm run --controller)",
-              CONTROLLER_NAMES),
+    LaunchArg("controller", "ftc", "Control law of ftc_controller (ftc_arm run --controller): a law installed "
+              "here (ftc_arm laws); the file is written with those installed when it was generated"),
     LaunchArg("params_file", DEFAULT_PARAMS_FILE,
               "Parameter file every node reads first (ftc_arm run --config); launch skips a path "
               "it cannot find with only a warning, so give an absolute one"),

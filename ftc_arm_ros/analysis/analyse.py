@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from ..core import CONTROLLER_NAMES, FtcArmError, MetricsError, Scenario, load_scenario
+from ..core import FtcArmError, MetricsError, Scenario, law_names, load_scenario
+from ..core.lawplugin import LAW_NAME
 from ..core.types import IntArray
 from .bag import BagData, read_bag
 from .errors import BagError
@@ -183,9 +184,9 @@ def analyse_bag(bag: Path, controller: str | None, default_fault_time: float,
     name = controller or recorded
     if name is None:
         raise BagError(f"{bag}: cannot tell which controller recorded it (no {RUN_INFO} beside it); "
-                       f"pass --controller with one of {', '.join(CONTROLLER_NAMES)} per bag")
-    if name not in CONTROLLER_NAMES:
-        raise BagError(f"{bag}: unknown controller {name!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+                       f"pass --controller with one of {', '.join(law_names())} per bag")
+    if not LAW_NAME.match(name):
+        raise BagError(f"{bag}: controller {name!r} is not a law name; expected one of {', '.join(law_names())}")
     warnings: list[str] = []
     if scenario is None:
         scenario, problem = scenario_of_run(bag)

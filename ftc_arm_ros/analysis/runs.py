@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 
 from ..core import FloatArray
 from ..core.faults import NO_FAULT, FaultChange, replay
-from ..core.params import ESTIMATING_CONTROLLERS
+from ..core.registry import registry
 from .errors import BagError, PlotError
 from .paper import method_label
 
@@ -131,7 +131,7 @@ class RunSeries:
 
 
 def _estimates(controller: str, estimates: bool | None) -> bool:
-    return controller in ESTIMATING_CONTROLLERS if estimates is None else estimates
+    return registry().estimates(controller) if estimates is None else estimates
 
 
 def series_from_trace(
@@ -145,7 +145,7 @@ def series_from_trace(
     """The run record of a core simulation trace (``simulate(...).trace``), of any arm: n columns.
 
     ``alpha_hat`` is kept if ``estimates`` (default: the controller is one of
-    :data:`ESTIMATING_CONTROLLERS`); the label defaults to :func:`default_label`.
+    :attr:`LawPlugin.estimates` of the installed law); the label defaults to :func:`default_label`.
     """
     return RunSeries(
         label=label or default_label(controller),

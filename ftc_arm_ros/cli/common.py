@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..analysis import detection_table, table2, table3
 from ..analysis.tables import table3_joints
-from ..core import ESTIMATING_CONTROLLERS
+from ..core import registry
 
 
 def add_config(p: argparse.ArgumentParser) -> None:
@@ -27,7 +27,7 @@ def print_tables(reports: Sequence[dict[str, object]]) -> None:
         print()
         print(per_joint)
     for rep in reports:
-        if rep["controller"] in ESTIMATING_CONTROLLERS:
+        if registry().estimates(str(rep["controller"])):
             print()
             print(table2(rep))
     detections = detection_table(reports)

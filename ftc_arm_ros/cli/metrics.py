@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from ..core import (
-    CONTROLLER_NAMES,
     FtcArmError,
     default_config_path,
     load_scenario,
@@ -23,7 +22,7 @@ def add_parser(sub: Any) -> None:
         "metrics", help="Tables 2 and 3 (and Figs. 3-5) from recorded bags, one bag per controller run")
     p.add_argument("bags", type=Path, nargs="+", metavar="BAG",
                    help="rosbag2 folder (or .mcap / .db3 file); one killed mid-run is recovered first")
-    p.add_argument("--controller", choices=CONTROLLER_NAMES, nargs="+",
+    p.add_argument("--controller", nargs="+", metavar="LAW",
                    help="the controller of each bag, in order (default: from run.json beside each bag); "
                         "refused if run.json or the bag's alpha_hat says otherwise")
     p.add_argument("--config", type=Path, default=None,

@@ -12,10 +12,10 @@ from typing import Any
 
 from .. import topics
 from ..core import (
-    CONTROLLER_NAMES,
     FtcArmError,
     default_config_path,
     early_stop_hint,
+    get_law,
     load_scenario,
 )
 from ..domain import MAX_DOMAIN_ID, domain_for
@@ -26,8 +26,9 @@ def add_parser(sub: Any) -> None:
     """The verb's arguments, on ``ftc_arm``'s subparsers."""
     p = sub.add_parser("run", help="run the node graph on the scenario, record a bag, print Tables 2 and 3")
     add_config(p)
-    p.add_argument("--controller", choices=CONTROLLER_NAMES, default=None,
-                   help="control law (default: the config's ftc_controller.controller)")
+    p.add_argument("--controller", default=None, metavar="LAW",
+                   help="control law, by name (ftc_arm laws lists those installed; default: the config's "
+                        "ftc_controller.controller)")
     p.add_argument("--out", type=Path, required=True, help="folder for bag/, logs/ and metrics.json")
     p.add_argument("--composed", action="store_true", help="all nodes in this process on one executor")
     p.add_argument("--domain-id", default=None, metavar="N",
@@ -81,6 +82,7 @@ def command(args: argparse.Namespace) -> int:
                           "robot_description); the ROS graph runs the paper's analytic 2-joint arm only: "
                           "run it with ftc_arm sim")
     args.controller = args.controller or scenario.controller.controller
+    get_law(args.controller)  # installed and not broken, before any node starts
     out: Path = args.out
     bag = out / "bag"
     if bag.exists():

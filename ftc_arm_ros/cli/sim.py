@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from ..core import (
-    CONTROLLER_NAMES,
     Scenario,
     SimulationError,
     SimulationResult,
@@ -29,8 +28,9 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("sim", help="run the scenario on the pure core (no ROS) and print Tables 2 and 3")
     add_config(p)
     p.add_argument(
-        "--controller", nargs="+", choices=CONTROLLER_NAMES, default=None,
-        help="control law(s) to run (default: the config's ftc_controller.controller)",
+        "--controller", nargs="+", default=None, metavar="LAW",
+        help="control law(s) to run, by name (ftc_arm laws lists those installed; default: the config's "
+             "ftc_controller.controller)",
     )
     p.add_argument("--json", action="store_true", help="print the metrics as JSON (keys: docs/analysis.md)")
     p.add_argument(

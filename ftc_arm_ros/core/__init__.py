@@ -7,15 +7,16 @@ The names below are its public API; the other modules' names are for the package
 from .config import ControllerConfig, PlantConfig, Scenario, TrajectoryConfig, default_config_path, load_scenario
 from .errors import CheckpointError, ConfigError, FtcArmError, MetricsError, ParamFileError, SimulationError
 from .faults import NO_FAULT, PROFILES, FaultState, FaultTimeline, describe, step_fault, timeline_from
-from .params import CONTROLLER_NAMES, ESTIMATING_CONTROLLERS, EXECUTOR_NAMES, NODE_PARAMS, ParamSpec, ParamValue
+from .lawplugin import EffectiveGains, LawError, LawPlugin, PluginError
+from .params import CONTROLLER_NAMES, EXECUTOR_NAMES, NODE_PARAMS, ParamSpec, ParamValue
 from .plant import Actuation, Plant, SensorNoise, SensorNoiseParams
+from .registry import get_law, law_names, registry
 from .simulation import SimulationResult, detection_report, early_stop_hint, result_report, simulate
 from .stamps import NS_PER_S, from_stamp, split_ns, stamp_ns, to_ns
 from .types import FloatArray, Pair
 
 __all__ = [
     "CONTROLLER_NAMES",
-    "ESTIMATING_CONTROLLERS",
     "EXECUTOR_NAMES",
     "NODE_PARAMS",
     "NO_FAULT",
@@ -25,10 +26,13 @@ __all__ = [
     "CheckpointError",
     "ConfigError",
     "ControllerConfig",
+    "EffectiveGains",
     "FaultState",
     "FaultTimeline",
     "FloatArray",
     "FtcArmError",
+    "LawError",
+    "LawPlugin",
     "MetricsError",
     "Pair",
     "ParamFileError",
@@ -36,6 +40,7 @@ __all__ = [
     "ParamValue",
     "Plant",
     "PlantConfig",
+    "PluginError",
     "Scenario",
     "SensorNoise",
     "SensorNoiseParams",
@@ -47,7 +52,10 @@ __all__ = [
     "detection_report",
     "early_stop_hint",
     "from_stamp",
+    "get_law",
+    "law_names",
     "load_scenario",
+    "registry",
     "result_report",
     "simulate",
     "split_ns",

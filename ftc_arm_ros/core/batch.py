@@ -77,7 +77,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any, NamedTuple, cast
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -86,10 +86,12 @@ from .config import Scenario
 from .detector import DetectorParams, FaultDetector, check_sample_period, detection_metrics, nominal_models
 from .errors import ConfigError, SimulationError
 from .faults import BatchTimeline, FaultTimeline, compensation
-from .laws import LAWS, BatchLaw, Sample, rows
+from .lawplugin import LawError, build_law, guarded_command
+from .laws import Sample, rows
 from .metrics import TIME_SLACK, EstimationMetrics, TrackingMetrics, estimation_metrics, tracking_metrics
 from .noise import NoiseStream
 from .plant import actuate, no_limit
+from .registry import get_law
 from .single import check_law
 from .trace import SimulationResult, Trace
 from .trajectory import phase_angle, reference_terms
@@ -486,7 +488,7 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
     """
     size = len(scenarios)
     model = lane_arm([s.controller.arm for s in scenarios], [s.controller.robot for s in scenarios])
-    law = cast(BatchLaw, LAWS[controller]([s.controller for s in scenarios], model))
+    law = build_law(get_law(controller), [s.controller for s in scenarios], model)
     plant = lane_arm([s.plant.arm for s in scenarios], [s.plant.robot for s in scenarios])
     n = plant.n
     inputs = _Inputs(scenarios, dt, steps)
@@ -519,9 +521,11 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
             if unsafe:
                 reason = (f"{law.name}: the run stopped at t = {t:g} s: the plant refuses its command {command} "
                           f"beyond max_command {max_command[i]:g} N m; last state {_state(x, i)}")
-            else:
-                problem = "" if command is None else f" (command {command})"
-                reason = f"{law.name}: the state diverged at t = {t:g} s{problem}; last state {_state(x, i)}"
+            elif command is None:
+                reason = f"{law.name}: the state diverged at t = {t:g} s; last state {_state(x, i)}"
+            else:  # on a finite state: the law ran away with it, or (a plugin) computed garbage
+                reason = (f"{law.name}: its command is not finite at t = {t:g} s (command {command}); "
+                          f"last state {_state(x, i)}")
             stops[i] = _Stop(t, reason, unsafe)
         alive[lanes] = False
         law.reset(lanes)
@@ -544,7 +548,13 @@ def _run_group(scenarios: Sequence[Scenario], controller: str, dt: float, steps:
             # (taken before the law runs again, so that no law can have reused the array it returned)
             if detection is not None:
                 detection.update(seg_ns[j], y, u_prev)
-            u = law.command(y[:, :n], y[:, n:], ref)
+            try:
+                u = guarded_command(law, y[:, :n], y[:, n:], ref)
+            except LawError as exc:  # the law itself failed: every live run stops with its reason
+                for i in np.flatnonzero(alive).tolist():
+                    stops[i] = _Stop(t, str(exc), False)
+                alive[:] = False
+                break
             xs[j] = x
             alpha_hats[j] = law.alpha_hat
             if not np.abs(u).max() <= least_max_command:  # some command may be refused or non-finite: look closer

@@ -115,6 +115,16 @@ class ControllerConfig:
     Already applied to :attr:`arm` (m1, m2) or :attr:`robot` (:func:`ftc_arm_ros.core.urdf.scaled`)."""
     robot: Robot | None = None
     """The URDF arm of the law's model (model_mass_scale applied); None: the analytic :attr:`arm`."""
+    law_params: tuple[tuple[str, ParamValue], ...] = ()
+    """Every installed law's own parameters as checked (name, value): what a plugin law reads (:meth:`param`);
+    the package's laws read the typed records above, built from the same values."""
+
+    def param(self, name: str) -> ParamValue:
+        """The value of law parameter ``name`` (a plugin's own, or any law's); KeyError if no law declares it."""
+        for key, value in self.law_params:
+            if key == name:
+                return value
+        raise KeyError(f"ftc_controller.{name}: no installed law declares this parameter")
 
 
 @dataclass(frozen=True)
@@ -198,9 +208,11 @@ def node_values(node: str, raw: dict[str, Any], where: str | None = None,
     known = {s.name for s in specs} | {"use_sim_time"}
     unknown = sorted(set(raw) - known)
     if unknown:
+        hint = " (a law's own parameter is known once the package of that law is installed: ftc_arm laws " \
+            "lists them)" if node == "ftc_controller" else ""
         raise ConfigError(
             f"{prefix}{unknown[0]}: unknown parameter; {node} accepts "
-            + ", ".join(sorted(known))
+            + ", ".join(sorted(known)) + hint
         )
     values: dict[str, ParamValue] = {}
     for spec in specs:
@@ -332,6 +344,9 @@ def check_controller(v: Mapping[str, ParamValue], analytic: bool = True) -> None
 
     ``analytic``: the model is the analytic arm, whose masses and lengths must then make one.
     """
+    from .registry import get_law
+
+    get_law(cast(str, v["controller"]))  # installed and not broken, else why not
     if analytic:
         check_arm(v, "ftc_controller")
     lo, hi = cast(Pair, v["alpha_bounds"])
@@ -416,6 +431,8 @@ def controller_from(v: Mapping[str, ParamValue], robot: Robot | None = None) -> 
     model_mass_scale then scales; None: the analytic arm (its m1, m2 scaled by :func:`arm_from`),
     and robot_description must be empty.
     """
+    from .registry import registry
+
     _no_urdf_without_robot(v, "ftc_controller", robot)
     check_controller(v, analytic=robot is None)
     scale = cast(Joints, v["model_mass_scale"])
@@ -451,6 +468,7 @@ def controller_from(v: Mapping[str, ParamValue], robot: Robot | None = None) -> 
         state_timeout=cast(float, v["state_timeout"]),
         wait_for_readers=cast(tuple[str, ...], v["wait_for_readers"]),
         wait_for_fault_injector=cast(int, v["wait_for_fault_injector"]),
+        law_params=tuple((spec.name, v[spec.name]) for spec in registry().params()),
     )
 
 

@@ -1,4 +1,4 @@
-"""The six control laws over a batch of B runs of an n-joint arm: arrays of shape (B, n).
+"""The package's control laws over a batch of B runs of an n-joint arm: arrays of shape (B, n).
 
 Every law is sampled: ``command`` is called once per control step with the measured state
 and the reference, and the plant holds the returned u over the step; integrals use the time
@@ -525,8 +525,71 @@ class BatchFtcRls(BatchCtc):
                 a[lanes] = 0.0
 
 
+class BatchCtcI(BatchCtc):
+    """ctc_i: ctc plus ftc_rls's integral disturbance estimate, u = tau_des - d_hat (alpha_hat stays 1).
+
+    The baseline that shows what ftc_rls's integral alone is worth (docs/comparison.md): the same
+    d_hat_dot = K_I s, the same anti-windup (beyond ``torque_limit`` the command is clipped and d_hat
+    held), the same kernel as ftc_rls's command with alpha_hat = 1.
+    """
+
+    name = "ctc_i"
+    STATE: tuple[str, ...] = ("_dhat",)
+
+    def __init__(self, configs: Sequence[ControllerConfig], model: Arm) -> None:
+        super().__init__(configs, model)
+        self.ki = rows([c.rls.integral_gain for c in configs])
+        self.limit = no_limit(rows([c.torque_limit for c in configs]))
+        self._dhat = np.zeros(self.ki.shape)
+        self._last = (np.empty(self.ki.shape), np.empty(self.ki.shape))  # the kernel's q_prev, v_prev: unused here
+
+    def command(self, q: FloatArray, v: FloatArray, ref: Sample) -> FloatArray:
+        """d_hat += dt K_I s, then u = tau_des - d_hat."""
+        s, r = self._errors(q, v, ref)
+        u = self.model.inverse_dynamics(q, v, r)  # tau_des + Ks s, made the command in place
+        kernels.rls_command(u, s, self.ks, ref.dt, self.ki, self.limit, self._ones, self._dhat, q, v, *self._last)
+        return u
+
+    def reset(self, lanes: BoolArray) -> None:
+        """No integral."""
+        self._dhat[lanes] = 0.0
+
+
+class BatchFtcI(BatchFtc):
+    """ftc_i: ftc plus ftc_rls's integral disturbance estimate, u = (tau_des - d_hat) / alpha_hat.
+
+    Eq. (14) adapts alpha_hat on the torque the command carries, tau_des - d_hat (the exact sqrt
+    update of ``ftc`` with that torque); beyond ``torque_limit`` the command is clipped, alpha_hat
+    and d_hat both held. ftc_rls with eq. (14) in place of its least-squares fit.
+    """
+
+    name = "ftc_i"
+    STATE: tuple[str, ...] = ("_alpha", "_dhat")
+
+    def __init__(self, configs: Sequence[ControllerConfig], model: Arm) -> None:
+        super().__init__(configs, model)
+        self.ki = rows([c.rls.integral_gain for c in configs])
+        self._dhat = np.zeros(self.ki.shape)
+
+    def command(self, q: FloatArray, v: FloatArray, ref: Sample) -> FloatArray:
+        """d_hat += dt K_I s; alpha_hat by eq. (14) on tau_des - d_hat; u = (tau_des - d_hat) / alpha_hat."""
+        s, r = self._errors(q, v, ref)
+        u = self.model.inverse_dynamics(q, v, r)
+        dhat = self._dhat + ref.dt * self.ki * s
+        u -= dhat  # ftc's kernel then forms (M r + C qdot + G - d_hat) - Ks s = tau_des - d_hat
+        kernels.ftc_command(u, s, self.ks, ref.dt, self.gamma, self.lo, self.hi, self.lo2, self.limit, self._alpha)
+        np.copyto(self._dhat, dhat, where=np.abs(u) < self.limit)  # clipped: d_hat held (anti-windup)
+        return u
+
+    def reset(self, lanes: BoolArray) -> None:
+        """Back to ``adaptation.initial``, no integral."""
+        super().reset(lanes)
+        self._dhat[lanes] = 0.0
+
+
 LAWS: dict[str, type[BatchCtc] | type[BatchPidFc] | type[BatchFtsmcFc]] = {
     "ftc": BatchFtc, "ctc": BatchCtc, "pid_fc": BatchPidFc, "mrac_pid": BatchMracPid, "ftsmc_fc": BatchFtsmcFc,
-    "ftc_rls": BatchFtcRls,
+    "ftc_rls": BatchFtcRls, "ctc_i": BatchCtcI, "ftc_i": BatchFtcI,
 }
-"""The batched law of each controller name (:data:`~ftc_arm_ros.core.params.CONTROLLER_NAMES`)."""
+"""The package's batched law of each of its names (:data:`~ftc_arm_ros.core.params.CONTROLLER_NAMES`); the
+registry builds them through :mod:`~ftc_arm_ros.core.builtin_laws`, as any law."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -186,7 +187,7 @@ def validate(spec: ParamSpec, value: object, where: str = "", joints: ArmJoints 
     return values
 
 
-def _pair(
+def pair_param(
     name: str,
     default: tuple[float, float],
     description: str,
@@ -196,7 +197,7 @@ def _pair(
     return ParamSpec(name, "double_array", default, description, length=2, **limits)  # type: ignore[arg-type]
 
 
-def _joints(
+def joints_param(
     name: str,
     default: tuple[float, float],
     description: str,
@@ -210,8 +211,9 @@ def _joints(
 _URDF_GIVES = "; unused for a URDF arm (robot_description), whose URDF gives it"
 
 ANALYTIC_ARM_PARAMS: tuple[ParamSpec, ...] = (
-    _joints("link_masses", (1.0, 0.8), "Link masses m1, m2 in kg (Table 1)" + _URDF_GIVES, low=0.0, low_open=True),
-    _joints("link_lengths", (0.5, 0.4), "Link lengths l1, l2 in m (Table 1)" + _URDF_GIVES, low=0.0, low_open=True),
+    joints_param("link_masses", (1.0, 0.8), "Link masses m1, m2 in kg (Table 1)" + _URDF_GIVES, low=0.0, low_open=True),
+    joints_param("link_lengths", (0.5, 0.4), "Link lengths l1, l2 in m (Table 1)" + _URDF_GIVES, low=0.0,
+                 low_open=True),
     ParamSpec(
         "gravity", "double", 9.81, "Gravitational acceleration in m/s^2 (acts along -y of the arm plane)" + _URDF_GIVES,
         low=0.0, read_only=True,
@@ -264,8 +266,8 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     *ARM_MODEL_PARAMS,
     ParamSpec("dt", "double", STEP_S, "Integration step in s (RK4, torque held over the step)",
               low=0.0, high=0.1, low_open=True, read_only=True),
-    _joints("initial_positions", (0.0, 0.0), "Initial joint angles q(0) in rad"),
-    _joints("initial_velocities", (0.0, 0.0), "Initial joint velocities qdot(0) in rad/s"),
+    joints_param("initial_positions", (0.0, 0.0), "Initial joint angles q(0) in rad"),
+    joints_param("initial_velocities", (0.0, 0.0), "Initial joint velocities qdot(0) in rad/s"),
     ParamSpec("sync", "string", "lockstep",
               "'lockstep': step only when the command for the current step arrived; "
               "'realtime': step on a wall-clock timer holding the latest command",
@@ -273,13 +275,13 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("real_time_factor", "double", 0.0,
               "Sim seconds per wall second in realtime sync; 0 in lockstep = as fast as possible",
               low=0.0, required=False),
-    _joints("torque_limit", (0.0, 0.0), "Applied-torque saturation per joint in N m; 0 = no limit",
+    joints_param("torque_limit", (0.0, 0.0), "Applied-torque saturation per joint in N m; 0 = no limit",
           low=0.0, required=False),
-    _joints("disturbance_amplitude", (0.0, 0.0), "Amplitude of the sinusoidal disturbance d_i in N m",
+    joints_param("disturbance_amplitude", (0.0, 0.0), "Amplitude of the sinusoidal disturbance d_i in N m",
           low=0.0),
-    _joints("disturbance_frequency", (0.0, 0.0), "Angular frequency of d_i in rad/s", low=0.0),
-    _joints("disturbance_phase", (0.0, 0.0), "Phase of d_i in rad"),
-    _joints("disturbance_noise_std", (0.0, 0.0),
+    joints_param("disturbance_frequency", (0.0, 0.0), "Angular frequency of d_i in rad/s", low=0.0),
+    joints_param("disturbance_phase", (0.0, 0.0), "Phase of d_i in rad"),
+    joints_param("disturbance_noise_std", (0.0, 0.0),
           "Standard deviation of seeded Gaussian noise added to d_i per step, N m", low=0.0,
           required=False),
     ParamSpec("disturbance_seed", "integer", 0, "Seed of the disturbance noise", low=0.0,
@@ -316,10 +318,10 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               "Lockstep: wall seconds waiting for the command before the controller is reported "
               "silent (a log line and /diagnostics WARN; sim time keeps waiting)",
               low=0.0, low_open=True, required=False),
-    _joints("position_noise_std", (0.0, 0.0),
+    joints_param("position_noise_std", (0.0, 0.0),
           "Standard deviation of the seeded Gaussian noise on the measured joint positions in "
           "joint_states, rad (ground_truth carries the true state)", low=0.0, required=False),
-    _joints("velocity_noise_std", (0.0, 0.0),
+    joints_param("velocity_noise_std", (0.0, 0.0),
           "Standard deviation of the seeded Gaussian noise on the measured joint velocities in "
           "joint_states, rad/s", low=0.0, required=False),
     ParamSpec("noise_seed", "integer", 0, "Seed of the sensor noise (the same seed gives the same noise "
@@ -327,9 +329,10 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     *_checkpoint_params("the step, the arm state, the faults in force and both noise streams"),
 )
 
-CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc", "ftc_rls")
-ESTIMATING_CONTROLLERS: frozenset[str] = frozenset({"ftc", "ftc_rls"})
-"""Laws whose alpha_hat is an estimate (Table 2, Fig. 4); the others publish a constant [1, 1]."""
+CONTROLLER_NAMES: tuple[str, ...] = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc", "ftc_rls", "ctc_i", "ftc_i")
+"""The package's own laws, in the order every listing gives them: registered through the entry-point
+group ``ftc_arm_ros.laws`` as any other package's law is (:mod:`~ftc_arm_ros.core.registry`); the
+laws installed are :func:`~ftc_arm_ros.core.registry.law_names`."""
 
 EXECUTOR_NAMES: tuple[str, ...] = ("events", "single")
 """rclpy executors the nodes can run on (environment FTC_ARM_EXECUTOR; docs/benchmarks.md, "Node graph")."""
@@ -337,93 +340,12 @@ EXECUTOR_NAMES: tuple[str, ...] = ("events", "single")
 GAIN_BOUNDS = "docs/gain_bounds.md"
 """Where each gain's upper bound is argued and measured (paper arm, dt = 1 ms, margin about 2)."""
 
-CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("controller", "string", "ftc",
-              "Control law: 'ftc' (eq. 13-14, adaptive effectiveness), 'ctc' (eq. 17, no FTC), the "
-              "comparison methods 'pid_fc', 'mrac_pid', 'ftsmc_fc' (docs/comparison_methods.md), or "
-              "'ftc_rls' (least-squares effectiveness estimate with covariance resetting, docs/estimator.md)",
-              choices=CONTROLLER_NAMES),
-    _joints("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s; at most 400: "
-          f"the sampled ftc loop diverges from 827 at dt = 1 ms ({GAIN_BOUNDS})",
-          low=0.0, low_open=True, high=400.0),
-    _joints("ks", (1.0, 1.0), "Diagonal of Ks, the robust gain of eq. (11), N m s/rad; at most 10: "
-          f"dt ks (M^-1)_22 < 2 - dt lambda puts the sampled limit at 23 ({GAIN_BOUNDS})",
-          low=0.0, low_open=True, high=10.0),
-    _joints("gamma", (1.0, 1.0), "Diagonal of Gamma, the adaptation gain of eq. (14); at most 100: the "
-          f"sampled adaptation diverges from 276 on the paper scenario at dt = 1 ms ({GAIN_BOUNDS})",
-          low=0.0, low_open=True, high=100.0),
-    _pair("alpha_bounds", (0.1, 1.0), "Projection interval [min, max] of alpha_hat",
-          low=0.0, high=1.0, low_open=True),
-    _joints("alpha_initial", (1.0, 1.0), "alpha_hat at start", low=0.0, high=1.0, low_open=True,
-          required=False),
-    _joints("pid_kp", (400.0, 400.0), "PID+FC and MRAC-PID: proportional gain, N m/rad; at most 8000: "
-          f"kp < 2 kd / dt is the sampled limit, 16400 for joint 2 ({GAIN_BOUNDS})",
-          low=0.0, high=8000.0, required=False),
-    _joints("pid_ki", (800.0, 800.0), "PID+FC and MRAC-PID: integral gain, N m/(rad s); at most 15000: "
-          f"joint 2 diverges from 38500 (joint 1's own limit is kp kd / M_11, {GAIN_BOUNDS})",
-          low=0.0, high=15000.0, required=False),
-    _joints("pid_kd", (10.0, 10.0), "PID+FC and MRAC-PID: derivative gain, N m s/rad; at most 11: "
-          f"dt kd (M^-1)_22 < 2 puts the sampled limit at 23 ({GAIN_BOUNDS})",
-          low=0.0, high=11.0, required=False),
-    _joints("mrac_gamma", (1.0, 1.0), "MRAC-PID: adaptation gain of theta; at most 300, the shipped "
-          f"value: MRAC-PID diverges from 386 ({GAIN_BOUNDS})",
-          low=0.0, high=300.0, required=False),
-    ParamSpec("mrac_theta_max", "double", 10.0,
-              "MRAC-PID: upper projection bound of theta (1/theta is the implied effectiveness)",
-              low=1.0, required=False),
-    ParamSpec("mrac_model_frequency", "double", 20.0,
-              "MRAC-PID: natural frequency of the critically damped reference model, rad/s; at most "
-              f"350: its semi-implicit Euler step is stable for w dt < 0.83 ({GAIN_BOUNDS})",
-              low=0.0, low_open=True, high=350.0, required=False),
-    _joints("smc_lambda", (5.0, 5.0), "FTSMC-FC: slope of the sliding surface sigma = edot + Lambda e, 1/s; "
-          f"at most 500: (smc_lambda + smc_k1) dt < 2 is the sampled limit ({GAIN_BOUNDS})",
-          low=0.0, low_open=True, high=500.0, required=False),
-    _joints("smc_k1", (10.0, 10.0), "FTSMC-FC: linear reaching gain, 1/s; at most 500: "
-          f"(smc_lambda + smc_k1) dt < 2 is the sampled limit ({GAIN_BOUNDS})",
-          low=0.0, high=500.0, required=False),
-    _joints("smc_k2", (10.0, 10.0), "FTSMC-FC: terminal (power) reaching gain; at most 500: its chattering "
-          f"passes arm_plant's max_command of 1000 N m from 1231 ({GAIN_BOUNDS})",
-          low=0.0, high=500.0, required=False),
-    ParamSpec("smc_power", "double", 0.5, "FTSMC-FC: terminal power rho of |sigma|^rho",
-              low=0.0, high=1.0, low_open=True, high_open=True, required=False),
-    ParamSpec("smc_boundary", "double", 0.01, "FTSMC-FC: boundary layer phi of sat(sigma / phi), rad/s",
-              low=0.0, low_open=True, required=False),
-    ParamSpec("rls_bandwidth", "double", 300.0,
-              "ftc_rls: bandwidth of the low-pass on both sides of the torque balance, rad/s",
-              low=0.0, low_open=True, high=1.0e4, required=False),
-    ParamSpec("rls_weight", "double", 1.0,
-              "ftc_rls: weight of one second of prediction error in the fit against its start covariance "
-              "diag(gamma, rls_bias_variance), 1/((N m)^2 s); at most 50: from about 95 the fit of [alpha, b] "
-              "is ill-conditioned and a healthy alpha_hat_1 drifts below alpha_warn, from about 1e24 the "
-              "covariance update loses its precision and the run stops in its first steps (docs/estimator.md)",
-              low=1e-6, high=50.0, required=False),
-    ParamSpec("rls_forgetting_time", "double", 2.0,
-              "ftc_rls: memory of the fit between changes (exponential forgetting), s",
-              low=0.01, required=False),
-    ParamSpec("rls_bias_variance", "double", 1.0,
-              "ftc_rls: start and reset variance of the fitted additive torque b, (N m)^2 (0 = fit alpha alone); "
-              "the start variance of alpha_hat is gamma",
-              low=0.0, required=False),
-    ParamSpec("rls_reset_ratio", "double", 0.05,
-              "ftc_rls: the fit's covariance is reset when its prediction error exceeds this fraction of "
-              "the command (plus rls_reset_floor)",
-              low=0.0, high=1.0, low_open=True, high_open=True, required=False),
-    ParamSpec("rls_reset_floor", "double", 0.05,
-              "ftc_rls: prediction error in N m that never resets the fit (disturbance, noise)",
-              low=0.0, required=False),
-    ParamSpec("rls_reset_steps", "integer", 2,
-              "ftc_rls: consecutive samples beyond the reset threshold before a reset",
-              low=1.0, high=1000.0, required=False),
-    _joints("integral_gain", (10000.0, 1000.0),
-          "ftc_rls: K_I of the disturbance estimate d_hat_dot = K_I s per joint, N m/rad; at most 10000: "
-          f"joint 2's sampled integral loop diverges from about 25000 on the paper scenario at dt = 1 ms "
-          f"({GAIN_BOUNDS})",
-          low=0.0, high=10000.0, required=False),
-    _joints("torque_limit", (0.0, 0.0),
+CONTROLLER_COMMON_PARAMS: tuple[ParamSpec, ...] = (
+    joints_param("torque_limit", (0.0, 0.0),
           "Command limit per joint in N m (0 = none): ftc, ftc_rls and mrac_pid clip their command to it "
           "and freeze their adaptation (ftc_rls: its integral) while they do (anti-windup)",
           low=0.0, required=False),
-    _joints("model_mass_scale", (1.0, 1.0),
+    joints_param("model_mass_scale", (1.0, 1.0),
             "The controller's model error: its model's link masses and inertias are the arm's (link_masses, or "
             "robot_description's URDF) times these, one factor per joint's link (1 = the true arm)",
             low=0.0, low_open=True, required=False),
@@ -450,12 +372,14 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     *_checkpoint_params("the law's internal state (alpha_hat, integrals) and its last answer"),
     *ARM_MODEL_PARAMS,
 )
+"""ftc_controller's parameters that are not a law's own: the node's schema is ``controller``, then every
+installed law's parameters, then these (:func:`controller_params`)."""
 
 TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
-    _joints("amplitude", (0.0, 0.0), "Amplitude A_i of q_d,i = offset_i + A_i sin(w_i t + phase_i), rad"),
-    _joints("frequency", (1.0, 1.0), "Angular frequency w_i in rad/s", low=0.0),
-    _joints("phase", (0.0, 0.0), "Phase in rad"),
-    _joints("offset", (0.0, 0.0), "Offset in rad"),
+    joints_param("amplitude", (0.0, 0.0), "Amplitude A_i of q_d,i = offset_i + A_i sin(w_i t + phase_i), rad"),
+    joints_param("frequency", (1.0, 1.0), "Angular frequency w_i in rad/s", low=0.0),
+    joints_param("phase", (0.0, 0.0), "Phase in rad"),
+    joints_param("offset", (0.0, 0.0), "Offset in rad"),
     ParamSpec("duration", "double", RUN_S, "Length of the scenario in s", low=0.0, low_open=True),
     ParamSpec("point_period", "double", 0.01,
               "Spacing in s of the JointTrajectory points (quintic interpolation between them)",
@@ -463,7 +387,7 @@ TRAJECTORY_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 FAULT_PARAMS: tuple[ParamSpec, ...] = (
-    _joints("alpha_fault", (0.5, 0.7), "Effectiveness alpha_i after the fault (eq. 6)",
+    joints_param("alpha_fault", (0.5, 0.7), "Effectiveness alpha_i after the fault (eq. 6)",
           low=0.0, high=1.0, low_open=True),
     ParamSpec("fault_time", "double", 4.0, "Sim time t_f of the scheduled fault in s; < 0 = none",
               low=-1e9, high=1e9, low_open=True, high_open=True),
@@ -483,7 +407,7 @@ FAULT_PARAMS: tuple[ParamSpec, ...] = (
               "sequence: [t, alpha1, alpha2, t, alpha1, alpha2, ...] with t increasing from fault_time "
               "and each alpha in (0, 1]; each event's alpha holds from its t (n alphas per event on an "
               "n-joint arm)", required=False),
-    _joints("bias", (0.0, 0.0), "bias: torque added to each actuator from fault_time, N m", required=False),
+    joints_param("bias", (0.0, 0.0), "bias: torque added to each actuator from fault_time, N m", required=False),
     ParamSpec("stuck_joints", "integer_array", (0, 0),
               "stuck: one flag per joint, 1 = that actuator keeps delivering the torque it had at fault_time",
               length=PAPER_JOINTS, per_joint=True, low=0.0, high=1.0, required=False),
@@ -603,11 +527,61 @@ DETECTOR_PARAMS: tuple[ParamSpec, ...] = (
     *(dataclasses.replace(s, read_only=True, required=False) for s in ARM_MODEL_PARAMS),
 )
 
-NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
+def controller_spec(names: Sequence[str]) -> ParamSpec:
+    """ftc_controller's ``controller``: one of the laws installed (``names``); its check is the registry's."""
+    return ParamSpec("controller", "string", "ftc",
+                     "Control law, by its registered name (ftc_arm laws lists those installed): 'ftc' (eq. 13-14, "
+                     "adaptive effectiveness), 'ctc' (eq. 17, no FTC), the comparison methods 'pid_fc', "
+                     "'mrac_pid', 'ftsmc_fc' (docs/comparison_methods.md), 'ftc_rls' (least-squares effectiveness "
+                     "estimate, docs/estimator.md), the equal-integral baselines 'ctc_i' and 'ftc_i' "
+                     "(docs/comparison.md), or a law another package installs (docs/your_law.md). Installed here: "
+                     + ", ".join(names))
+
+
+def controller_params() -> tuple[ParamSpec, ...]:
+    """ftc_controller's schema: ``controller``, every installed law's own parameters, the common ones.
+
+    Computed from the law registry (one entry-point scan per process, cached there), so a law
+    that ``pip install`` added is declared by the node and checked by the config loader alike.
+    """
+    from .registry import registry
+
+    laws = registry()
+    return (controller_spec(laws.names()), *laws.params(), *CONTROLLER_COMMON_PARAMS)
+
+
+_STATIC_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
     "arm_plant": PLANT_PARAMS,
-    "ftc_controller": CONTROLLER_PARAMS,
     "trajectory_generator": TRAJECTORY_PARAMS,
     "fault_injector": FAULT_PARAMS,
     "bag_recorder": RECORDER_PARAMS,
     "fault_detector": DETECTOR_PARAMS,
 }
+NODE_ORDER: tuple[str, ...] = ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector",
+                               "bag_recorder", "fault_detector")
+
+
+class _NodeParams(Mapping[str, tuple[ParamSpec, ...]]):
+    """Every node's schema by node name; ftc_controller's from the installed laws at each lookup."""
+
+    def __getitem__(self, node: str) -> tuple[ParamSpec, ...]:
+        if node == "ftc_controller":
+            return controller_params()
+        return _STATIC_PARAMS[node]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(NODE_ORDER)
+
+    def __len__(self) -> int:
+        return len(NODE_ORDER)
+
+
+NODE_PARAMS: Mapping[str, tuple[ParamSpec, ...]] = _NodeParams()
+"""The schema of each node, by name (ftc_controller's depends on the laws installed)."""
+
+
+def __getattr__(name: str) -> tuple[ParamSpec, ...]:
+    """``CONTROLLER_PARAMS``: ftc_controller's schema as :func:`controller_params` gives it now."""
+    if name == "CONTROLLER_PARAMS":
+        return controller_params()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -15,18 +15,21 @@ from typing import Any
 import numpy as np
 
 from .config import ControllerConfig
-from .errors import CheckpointError, ConfigError
+from .errors import CheckpointError
 from .faults import FaultTimeline
-from .laws import LAWS, BatchLaw, Sample
-from .params import CONTROLLER_NAMES
+from .lawplugin import build_law, guarded_command
+from .laws import BatchLaw, Sample
+from .registry import get_law
 from .stamps import to_ns
 from .urdf import lane_arm
 
 
 def check_law(name: str) -> None:
-    """:class:`ConfigError` for a name that is no law: every entry point refuses alike."""
-    if name not in CONTROLLER_NAMES:
-        raise ConfigError(f"controller: unknown name {name!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+    """:class:`~ftc_arm_ros.core.lawplugin.PluginError` (a ConfigError) for no installed law, or a broken one.
+
+    Every entry point refuses alike.
+    """
+    get_law(name)
 
 
 def _row(values: Sequence[float]) -> np.ndarray:
@@ -43,7 +46,8 @@ class SingleLaw:
         self.config = config
         self._model = lane_arm([config.arm], [config.robot])
         self.n = self._model.n
-        self.law: BatchLaw = LAWS[chosen]([config], self._model)
+        self.plugin = get_law(chosen)
+        self.law: BatchLaw = build_law(self.plugin, [config], self._model)
         self._last_t: float | None = None
         self._fault: FaultTimeline | None = None
         self._ones = (1.0,) * self.n
@@ -72,12 +76,12 @@ class SingleLaw:
         rows = np.array((ref[:n], ref[n:2 * n], ref[2 * n:3 * n], compensation), dtype=np.float64)  # one array
         sample = Sample(t, dt, rows[0:1], rows[1:2], rows[2:3], rows[3:4])
         state = _row(x)
-        u = self.law.command(state[:, :n], state[:, n:], sample)
+        u = guarded_command(self.law, state[:, :n], state[:, n:], sample)
         return tuple(u[0].tolist())
 
     def reset(self) -> None:
         """Start afresh: the law's initial state and no time base."""
-        self.law = LAWS[self.name]([self.config], self._model)
+        self.law = build_law(self.plugin, [self.config], self._model)
         self._last_t = None
 
     def carry_over(self, previous: object) -> None:

@@ -31,8 +31,10 @@ from ..core import rosyaml
 from ..core.config import Scenario, _refuse_integers, default_config_path, scenario_from_mapping, section_node
 from ..core.detector import check_sample_period
 from ..core.errors import ConfigError
+from ..core.lawplugin import PluginError
 from ..core.metrics import TIME_SLACK
-from ..core.params import CONTROLLER_NAMES, NODE_PARAMS, PAPER_JOINTS, ParamSpec, validate
+from ..core.params import NODE_PARAMS, PAPER_JOINTS, ParamSpec, validate
+from ..core.registry import get_law
 from .errors import CampaignError
 
 FORMAT = 1
@@ -41,7 +43,7 @@ DEFAULT_MAX_RUNS = 100_000
 TOP_KEYS = ("base", "controllers", "grid", "random")
 DISTRIBUTIONS = ("uniform", "integers", "choice")
 RANDOM_KEYS = ("samples", "seed")
-RUN_ID = re.compile(r"r(\d+)-([a-z_]+)")
+RUN_ID = re.compile(r"r(\d+)-([a-z][a-z0-9_]*)")
 """``r<point>-<controller>``: the point (grid combination x random sample) and the controller of a row."""
 WILDCARD_SECTION = "/**/{node}"
 """The section added for a node the base file has none for."""
@@ -513,9 +515,12 @@ def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir:
     if not isinstance(controllers, list) or not controllers:
         raise CampaignError(f"controllers: expected a list of controller names, e.g. [ftc, ctc] (got {controllers!r})")
     for name in controllers:
-        if name not in CONTROLLER_NAMES:
-            raise CampaignError(f"controllers: unknown controller {name!r}; expected some of "
-                                + ", ".join(CONTROLLER_NAMES))
+        if not isinstance(name, str):
+            raise CampaignError(f"controllers: {name!r} is not a law name")
+        try:
+            get_law(name)
+        except PluginError as exc:
+            raise CampaignError(f"controllers: {str(exc).removeprefix('controller: ')}") from None
     _no_duplicates(controllers, "controllers")
 
     grid_raw = raw.get("grid") or {}
