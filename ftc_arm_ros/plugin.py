@@ -25,8 +25,8 @@ _LAZY = {"BatchCtc": "laws", "BatchFtc": "laws", "BatchLaw": "laws", "Sample": "
          "column": "laws", "no_limit": "plant", "Arm": "arms"}
 
 __all__ = ["Arm", "BatchCtc", "BatchFtc", "BatchLaw", "BoolArray", "ControllerConfig", "EffectiveGains", "FloatArray",
-           "Joints", "LawError", "LawPlugin", "ParamSpec", "PluginError", "Sample", "column", "joints_param", "no_limit",
-           "pair_param", "rows"]
+           "Joints", "LawError", "LawPlugin", "ParamSpec", "PluginError", "Sample", "column", "joints_param",
+           "no_limit", "pair_param", "rows"]
 
 
 def __getattr__(name: str) -> Any:
