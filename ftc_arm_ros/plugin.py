@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .core.config import ControllerConfig
+from .core.law_config import ControllerConfig
 from .core.lawplugin import EffectiveGains, LawError, LawPlugin, PluginError
 from .core.params import ParamSpec, joints_param, pair_param
 from .core.types import BoolArray, FloatArray, Joints

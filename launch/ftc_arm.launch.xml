@@ -4,14 +4,7 @@
      ros2 launch ftc_arm_ros ftc_arm.launch.xml [controller:=ctc] [record:=false] [bag:=DIR]
        [params_file:=FILE] [namespace:=/arm1] [respawn:=true] starts the graph of ftc_arm run. -->
 <launch>
-  <arg name="controller" default="ftc" description="Control law of ftc_controller (ftc_arm run --controller)">
-    <choice value="ftc"/>
-    <choice value="ctc"/>
-    <choice value="pid_fc"/>
-    <choice value="mrac_pid"/>
-    <choice value="ftsmc_fc"/>
-    <choice value="ftc_rls"/>
-  </arg>
+  <arg name="controller" default="ftc" description="Control law of ftc_controller (ftc_arm run --controller): a law installed here (ftc_arm laws); the file is written with those installed when it was generated"/>
   <arg name="params_file" default="$(find-pkg-share ftc_arm_ros)/config/paper.yaml" description="Parameter file every node reads first (ftc_arm run --config); launch skips a path it cannot find with only a warning, so give an absolute one"/>
   <arg name="record" default="true" description="Start bag_recorder writing the bag; the start gates wait for it only when it runs">
     <choice value="true"/>

@@ -20,7 +20,6 @@ import numpy as np
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.core.errors import SimulationError
 from ftc_arm_ros.core.faults import PROFILES
-from ftc_arm_ros.core.params import CONTROLLER_NAMES
 from ftc_arm_ros.core.plant import SensorNoiseParams
 from ftc_arm_ros.core.simulation import simulate
 
@@ -33,12 +32,16 @@ MODEL_SCALE = (1.2, 0.8)
 """The controller's link masses times these: +20 % on link 1, -20 % on link 2."""
 
 
+RECORDED_LAWS = ("ftc", "ctc", "pid_fc", "mrac_pid", "ftsmc_fc", "ftc_rls")
+"""The laws the traces were recorded for, before issue 22 (ctc_i and ftc_i came after it)."""
+
+
 def cases() -> dict[str, tuple[Scenario, str]]:
     """Name -> (scenario, controller) of every recorded case."""
     out: dict[str, tuple[Scenario, str]] = {}
     for profile in PROFILES:
         scenario = load_scenario(ROOT / "config" / "faults" / f"{profile}.yaml")
-        for law in CONTROLLER_NAMES:
+        for law in RECORDED_LAWS:
             out[f"{law}/{profile}"] = (scenario, law)
     paper = load_scenario(ROOT / "config" / "paper.yaml")
     noisy = dataclasses.replace(paper, plant=dataclasses.replace(paper.plant, sensor_noise=NOISE))

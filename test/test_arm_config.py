@@ -25,7 +25,8 @@ from ftc_arm_ros.core.config import (
     scenario_from_mapping,
 )
 from ftc_arm_ros.core.errors import ConfigError
-from ftc_arm_ros.core.params import CONTROLLER_PARAMS, FAULT_PARAMS, joint_default, validate
+from ftc_arm_ros.core.params import FAULT_PARAMS, joint_default, validate
+from ftc_arm_ros.core.schema import CONTROLLER_PARAMS
 
 from .conftest import REPO, paper_document, params
 

@@ -23,8 +23,9 @@ from ftc_arm_ros.core.config import (
 from ftc_arm_ros.core.errors import ConfigError
 from ftc_arm_ros.core.faults import DisturbanceParams, FaultTimeline
 from ftc_arm_ros.core.gains import AdaptationGains, CtcGains, FtsmcGains, MracGains, PidGains, RlsGains
-from ftc_arm_ros.core.params import NODE_PARAMS, DetectorParams, validate
+from ftc_arm_ros.core.params import DetectorParams, validate
 from ftc_arm_ros.core.plant import SensorNoiseParams
+from ftc_arm_ros.core.schema import NODE_PARAMS
 from ftc_arm_ros.core.trajectory import SinusoidalTrajectory
 
 from .conftest import PAPER_YAML, paper_document, params
@@ -70,7 +71,7 @@ def test_paper_config_loads_the_table_1_arm_and_fault() -> None:
         (_with("arm_plant", "dt", float("nan")), r"arm_plant\.dt: not finite"),
         (_with("arm_plant", "gravity", True), r"arm_plant\.gravity: not a number \(got True\)"),
         (_with("ftc_controller", "controller", "pid"),
-         r"ftc_controller\.controller: unknown value \(got 'pid'\); expected one of 'ftc', 'ctc'"),
+         r"ftc_controller\.controller: unknown law 'pid'; installed: ftc, ctc, pid_fc"),
         (_with("arm_plant", "disturbance_seed", 1.5), r"arm_plant\.disturbance_seed: not an integer"),
         (_with("arm_plant", "sync", "fast"), r"expected one of 'lockstep', 'realtime'"),
         (_with("arm_plant", "frobnicate", 1), r"arm_plant\.frobnicate: unknown parameter; arm_plant accepts"),
@@ -208,5 +209,8 @@ SHIPPED_FAULTS: dict[str, FaultTimeline] = {
 def test_each_shipped_paper_file_loads_to_its_values_as_before(name: str) -> None:
     loaded = load_scenario(default_config_path(name))
     assert loaded.joints == 2 and loaded.joint_names == ("joint1", "joint2")
+    law_params = dict(loaded.controller.law_params)  # every law's own values, which the typed records repeat
+    assert law_params["gamma"] == (50.0, 50.0) and law_params["integral_gain"] == (10000.0, 1000.0)
+    loaded = replace(loaded, controller=replace(loaded.controller, law_params=()))
     assert replace(loaded, source=None) == _paper_at_head(SHIPPED_FAULTS[name])
     assert loaded.fault.to_message() == FaultTimeline.to_message(SHIPPED_FAULTS[name])

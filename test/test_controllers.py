@@ -112,7 +112,7 @@ def test_unknown_controller_lists_the_valid_names(paper: object) -> None:
     from ftc_arm_ros.core.config import Scenario
 
     assert isinstance(paper, Scenario)
-    with pytest.raises(ConfigError, match=r"unknown name 'pid'; expected one of ftc, ctc"):
+    with pytest.raises(ConfigError, match=r"unknown law 'pid'; installed: ftc, ctc"):
         make_controller(paper.controller, "pid")
 
 

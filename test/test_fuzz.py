@@ -30,7 +30,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ftc_arm_ros import topics
 from ftc_arm_ros.core.errors import ConfigError
-from ftc_arm_ros.core.params import CONTROLLER_PARAMS, FAULT_PARAMS, PLANT_PARAMS, ParamSpec, validate
+from ftc_arm_ros.core.params import FAULT_PARAMS, PLANT_PARAMS, ParamSpec, validate
+from ftc_arm_ros.core.schema import CONTROLLER_PARAMS
 from ftc_arm_ros.nodes.arm_plant import ArmPlant
 from ftc_arm_ros.nodes.fault_injector import FaultInjector
 from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode

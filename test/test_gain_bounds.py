@@ -22,7 +22,8 @@ from rclpy.parameter import Parameter
 
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.core.errors import ConfigError, SimulationError
-from ftc_arm_ros.core.params import CONTROLLER_PARAMS, PLANT_PARAMS, ParamSpec, validate
+from ftc_arm_ros.core.params import PLANT_PARAMS, ParamSpec, validate
+from ftc_arm_ros.core.schema import CONTROLLER_PARAMS
 from ftc_arm_ros.core.simulation import simulate
 
 from .conftest import PAPER_YAML, scenario_with

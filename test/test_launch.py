@@ -565,7 +565,8 @@ def test_launch_py_declares_the_xml_arguments_and_builds_nodes_from_graph_nodes(
 
     tree = ast.parse(LAUNCH_PY.read_text(), filename=str(LAUNCH_PY))
     assert [(a.name, a.default, a.description, a.choices) for a in ARGUMENTS] == _xml_arguments()
-    assert [a[3] for a in _xml_arguments() if a[0] == "controller"] == [CONTROLLER_NAMES]
+    # no choices: a law installed after the file was written must be accepted (the node checks the name)
+    assert [a[3] for a in _xml_arguments() if a[0] == "controller"] == [()]
     imported = {(n.module, a.name) for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) for a in n.names}
     assert {("ftc_arm_ros.bringup", "graph_nodes"), ("ftc_arm_ros.launch_file", "ARGUMENTS")} <= imported
     declares = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") ==

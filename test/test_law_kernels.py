@@ -27,6 +27,7 @@ from ftc_arm_ros.core.config import ControllerConfig, load_scenario
 from ftc_arm_ros.core.laws import (
     LAWS,
     BatchCtc,
+    BatchCtcI,
     BatchFtc,
     BatchFtcRls,
     BatchFtsmcFc,
@@ -185,10 +186,23 @@ class NumpyFtcRls(BatchFtcRls):
         self._alpha = np.minimum(np.maximum(alpha, self.lo), self.hi)
 
 
+class NumpyCtcI(BatchCtcI):
+    def command(self, q: FloatArray, v: FloatArray, ref: Sample) -> FloatArray:
+        tau, s = numpy_desired_torque(self, q, v, ref)
+        old = self._dhat
+        new = old + ref.dt * self.ki * s
+        u: FloatArray = (tau - new) / 1.0
+        over = np.abs(u) > self.limit
+        self._dhat = np.where(over, old, new)
+        return np.where(over, np.copysign(np.minimum(np.abs((tau - old) / 1.0), self.limit), u), u)
+
+
 TWINS: dict[str, type[BatchCtc] | type[BatchPidFc] | type[BatchFtsmcFc]] = {
     "ctc": NumpyCtc, "ftc": NumpyFtc, "pid_fc": NumpyPidFc, "mrac_pid": NumpyMracPid, "ftsmc_fc": NumpyFtsmcFc,
-    "ftc_rls": NumpyFtcRls,
+    "ftc_rls": NumpyFtcRls, "ctc_i": NumpyCtcI,
 }
+"""Each law with a kernel of its own, and its numpy expressions (ftc_i is numpy expressions itself:
+test_laws_baselines.py checks it against ftc instead)."""
 
 
 # --- random runs ---------------------------------------------------------------------------------
@@ -325,15 +339,15 @@ def drive(name: str, twin_class: type[BatchCtc] | type[BatchPidFc] | type[BatchF
 CASES = [(size, limited, spoilt) for size in (1, 3, 1000) for limited in (False, True) for spoilt in (False, True)]
 
 
-@pytest.mark.parametrize("name", list(LAWS))
+@pytest.mark.parametrize("name", list(TWINS))
 @pytest.mark.parametrize(("size", "limited", "spoilt"), CASES)
 def test_every_law_is_its_numpy_expressions_bit_for_bit(name: str, size: int, limited: bool, spoilt: bool) -> None:
     steps = 40 if size == 1000 else 300
-    seed = SEED + 7 * size + 2 * limited + spoilt + 1000 * list(LAWS).index(name)
+    seed = SEED + 7 * size + 2 * limited + spoilt + 1000 * list(TWINS).index(name)
     drive(name, TWINS[name], size, 2, limited, spoilt, seed, steps)
 
 
-@pytest.mark.parametrize("name", list(LAWS))
+@pytest.mark.parametrize("name", list(TWINS))
 def test_any_number_of_joints(name: str) -> None:
     drive(name, TWINS[name], 5, 3, True, True, SEED + 1, 200)
 

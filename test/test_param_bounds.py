@@ -24,7 +24,8 @@ from ftc_arm_ros.core import early_stop_hint
 from ftc_arm_ros.core.config import Scenario, load_scenario
 from ftc_arm_ros.core.detector import hold_steps
 from ftc_arm_ros.core.errors import ConfigError, SimulationError
-from ftc_arm_ros.core.params import CONTROLLER_PARAMS, DETECTOR_PARAMS, PLANT_PARAMS, ParamSpec, validate
+from ftc_arm_ros.core.params import DETECTOR_PARAMS, PLANT_PARAMS, ParamSpec, validate
+from ftc_arm_ros.core.schema import CONTROLLER_PARAMS
 from ftc_arm_ros.core.simulation import START_STEPS_S, detect_result, simulate
 
 from .conftest import PAPER_YAML, scenario_with

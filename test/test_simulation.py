@@ -75,7 +75,8 @@ def test_divergence_is_reported_not_returned() -> None:
     sc = scenario_with(arm_plant__max_command=1e300)  # no command refused: the state itself runs away
     c = sc.controller
     wild = replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=(5000.0, 5000.0))))
-    with pytest.raises(SimulationError, match=r"ftc: the state diverged at t =") as diverged:
+    stopped = r"ftc: (the state diverged|its command is not finite) at t ="
+    with pytest.raises(SimulationError, match=stopped) as diverged:
         simulate(wild, "ftc")  # a gain the schema refuses (docs/gain_bounds.md); the core runs it as given
     assert not diverged.value.unsafe and diverged.value.at is not None and diverged.value.at > 4.0
 

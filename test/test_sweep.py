@@ -150,7 +150,7 @@ REFUSALS: list[tuple[str, dict[str, Any], list[str]]] = [
      ["integers draws integers", "use uniform"]),
     ("a choice the schema refuses", {"random": {"samples": 2, "fault_injector.profile": {"choice": ["step", "sag"]}}},
      ["fault_injector.profile: unknown value (got 'sag')"]),
-    ("unknown controller", {"controllers": ["ftc", "lqr"]}, ["unknown controller 'lqr'", "mrac_pid"]),
+    ("unknown controller", {"controllers": ["ftc", "lqr"]}, ["unknown law 'lqr'", "mrac_pid"]),
     ("the first run of a categorical value", {"random": {"samples": 6,
                                                           "fault_injector.profile": {"choice": ["step", "sequence"]}}},
      ["(the first with fault_injector.profile = \"sequence\") is refused", "fault_injector.events: 0 values"]),

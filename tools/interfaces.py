@@ -24,7 +24,8 @@ import sys
 from dataclasses import dataclass
 
 from ftc_arm_ros import bringup, topics
-from ftc_arm_ros.core import params
+from ftc_arm_ros.core import params, schema
+from ftc_arm_ros.core import registry as law_registry
 
 REGENERATE = "python -m tools.interfaces > docs/interfaces.md"
 """The command that rewrites the document (run from the repository root)."""
@@ -167,7 +168,7 @@ def check() -> list[str]:
     for name in SERVICE_NOTES:
         if name not in service_names.values():
             problems.append(f"SERVICE_NOTES names {name}, which ftc_arm_ros/topics.py does not define")
-    for node in [*bringup.NODE_EXECUTABLES, *params.NODE_PARAMS]:
+    for node in [*bringup.NODE_EXECUTABLES, *schema.NODE_PARAMS]:
         if node not in NODE_ROLES:
             problems.append(f"node {node}: no entry in NODE_ROLES")
     for node in NODE_ROLES:
@@ -285,7 +286,10 @@ def render() -> str:
         "refused. \"optional\": a config file may leave it out and gets the default. Every node also",
         "takes `use_sim_time`.",
     ]
-    for node, specs in params.NODE_PARAMS.items():
+    for node in schema.NODE_PARAMS:
+        # the package's own laws only: a law installed from another package adds its parameters here
+        specs = schema.controller_params(law_registry.builtins()) if node == "ftc_controller" else \
+            schema.NODE_PARAMS[node]
         out += ["", f"### {node}", ""]
         rows = [[_code(s.name), _kind(s), _code(_value(s.default)), s.allowed(), _flags(s), s.description]
                 for s in specs]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..analysis import detection_table, table2, table3
 from ..analysis.tables import table3_joints
-from ..core import registry
+from ..core.registry import registry
 
 
 def add_config(p: argparse.ArgumentParser) -> None:

@@ -8,9 +8,10 @@ from .config import ControllerConfig, PlantConfig, Scenario, TrajectoryConfig, d
 from .errors import CheckpointError, ConfigError, FtcArmError, MetricsError, ParamFileError, SimulationError
 from .faults import NO_FAULT, PROFILES, FaultState, FaultTimeline, describe, step_fault, timeline_from
 from .lawplugin import EffectiveGains, LawError, LawPlugin, PluginError
-from .params import CONTROLLER_NAMES, EXECUTOR_NAMES, NODE_PARAMS, ParamSpec, ParamValue
+from .params import CONTROLLER_NAMES, EXECUTOR_NAMES, ParamSpec, ParamValue
 from .plant import Actuation, Plant, SensorNoise, SensorNoiseParams
-from .registry import get_law, law_names, registry
+from .registry import get_law, law_names
+from .schema import NODE_PARAMS
 from .simulation import SimulationResult, detection_report, early_stop_hint, result_report, simulate
 from .stamps import NS_PER_S, from_stamp, split_ns, stamp_ns, to_ns
 from .types import FloatArray, Pair
@@ -55,7 +56,6 @@ __all__ = [
     "get_law",
     "law_names",
     "load_scenario",
-    "registry",
     "result_report",
     "simulate",
     "split_ns",

@@ -25,7 +25,7 @@ from .types import Joints
 
 if TYPE_CHECKING:
     from .arms import Arm
-    from .config import ControllerConfig
+    from .law_config import ControllerConfig
     from .laws import BatchLaw
 
 LAMBDA = joints_param("lambda", (1.0, 1.0), "Diagonal of Lambda in s = edot + Lambda e (eq. 8), 1/s; at most 400: "

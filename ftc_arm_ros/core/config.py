@@ -24,10 +24,6 @@ from .arm import ArmModel, ArmParams, CoriolisForm
 from .errors import ConfigError, RobotDescriptionError
 from .faults import DisturbanceParams, FaultTimeline, timeline_from
 from .gains import (
-    DEFAULT_FTSMC,
-    DEFAULT_MRAC,
-    DEFAULT_PID,
-    DEFAULT_RLS,
     AdaptationGains,
     CtcGains,
     FtsmcGains,
@@ -35,9 +31,9 @@ from .gains import (
     PidGains,
     RlsGains,
 )
+from .law_config import ControllerConfig as ControllerConfig  # re-exported: where callers have always found it
 from .params import (
     ANALYTIC_ARM_KEYS,
-    NODE_PARAMS,
     PAPER_JOINTS,
     ROBOT_DESCRIPTION,
     ArmJoints,
@@ -49,6 +45,7 @@ from .params import (
     validate,
 )
 from .plant import SensorNoiseParams
+from .schema import NODE_PARAMS
 from .trajectory import SinusoidalTrajectory
 from .types import Joints, Pair
 
@@ -89,42 +86,6 @@ class PlantConfig:
     def clock_every(self) -> int:
         """Steps between /clock messages (at least 1)."""
         return max(1, round(self.clock_period / self.dt))
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """What ftc_controller runs; its model may differ from the plant's."""
-
-    controller: str
-    arm: ArmParams
-    gains: CtcGains
-    adaptation: AdaptationGains
-    pid: PidGains = DEFAULT_PID
-    mrac: MracGains = DEFAULT_MRAC
-    ftsmc: FtsmcGains = DEFAULT_FTSMC
-    rls: RlsGains = DEFAULT_RLS
-    torque_limit: Joints = (0.0, 0.0)
-    alpha_warn: float = 0.9
-    alpha_error: float = 0.6
-    state_timeout: float = 1.0
-    wait_for_readers: tuple[str, ...] = ()
-    wait_for_fault_injector: int = 0
-    """1: no state is answered before the fault schedule has arrived."""
-    model_mass_scale: tuple[float, ...] = (1.0, 1.0)
-    """The model error: the model's link masses and inertias over the true arm's, per joint.
-    Already applied to :attr:`arm` (m1, m2) or :attr:`robot` (:func:`ftc_arm_ros.core.urdf.scaled`)."""
-    robot: Robot | None = None
-    """The URDF arm of the law's model (model_mass_scale applied); None: the analytic :attr:`arm`."""
-    law_params: tuple[tuple[str, ParamValue], ...] = ()
-    """Every installed law's own parameters as checked (name, value): what a plugin law reads (:meth:`param`);
-    the package's laws read the typed records above, built from the same values."""
-
-    def param(self, name: str) -> ParamValue:
-        """The value of law parameter ``name`` (a plugin's own, or any law's); KeyError if no law declares it."""
-        for key, value in self.law_params:
-            if key == name:
-                return value
-        raise KeyError(f"ftc_controller.{name}: no installed law declares this parameter")
 
 
 @dataclass(frozen=True)
@@ -344,9 +305,13 @@ def check_controller(v: Mapping[str, ParamValue], analytic: bool = True) -> None
 
     ``analytic``: the model is the analytic arm, whose masses and lengths must then make one.
     """
+    from .lawplugin import PluginError
     from .registry import get_law
 
-    get_law(cast(str, v["controller"]))  # installed and not broken, else why not
+    try:
+        get_law(cast(str, v["controller"]))  # installed and not broken, else why not
+    except PluginError as exc:
+        raise PluginError(f"ftc_controller.{exc}") from None
     if analytic:
         check_arm(v, "ftc_controller")
     lo, hi = cast(Pair, v["alpha_bounds"])

@@ -32,7 +32,7 @@ from .types import FloatArray, Joints
 
 if TYPE_CHECKING:
     from .arms import Arm
-    from .config import ControllerConfig
+    from .law_config import ControllerConfig
     from .laws import BatchLaw, Sample
 
 LAW_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")

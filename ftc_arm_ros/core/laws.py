@@ -163,8 +163,8 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from .arms import Arm
-from .config import ControllerConfig
 from .kernels import laws as kernels
+from .law_config import ControllerConfig
 from .plant import no_limit
 from .types import BoolArray, FloatArray
 
@@ -572,13 +572,25 @@ class BatchFtcI(BatchFtc):
         self._dhat = np.zeros(self.ki.shape)
 
     def command(self, q: FloatArray, v: FloatArray, ref: Sample) -> FloatArray:
-        """d_hat += dt K_I s; alpha_hat by eq. (14) on tau_des - d_hat; u = (tau_des - d_hat) / alpha_hat."""
+        """d_hat += dt K_I s; alpha_hat by eq. (14) on tau_des - d_hat; u = (tau_des - d_hat) / alpha_hat.
+
+        In numpy expressions (no kernel of its own): with ``integral_gain`` 0 they are ftc's kernel's
+        float operations in its order, so ftc_i then equals ftc bit for bit (test_laws_baselines.py).
+        """
         s, r = self._errors(q, v, ref)
-        u = self.model.inverse_dynamics(q, v, r)
+        raw = self.model.inverse_dynamics(q, v, r)  # M r + C qdot + G
         dhat = self._dhat + ref.dt * self.ki * s
-        u -= dhat  # ftc's kernel then forms (M r + C qdot + G - d_hat) - Ks s = tau_des - d_hat
-        kernels.ftc_command(u, s, self.ks, ref.dt, self.gamma, self.lo, self.hi, self.lo2, self.limit, self._alpha)
-        np.copyto(self._dhat, dhat, where=np.abs(u) < self.limit)  # clipped: d_hat held (anti-windup)
+        tau = (raw - dhat) - self.ks * s  # tau_des - d_hat
+        old = self._alpha.copy()
+        sq = old * old + 2.0 * (ref.dt * self.gamma * tau * s)
+        new = np.where(sq <= self.lo2, self.lo, np.minimum(np.sqrt(np.maximum(sq, self.lo2)), self.hi))
+        u: FloatArray = tau / new
+        over = np.abs(u) > self.limit  # beyond the limit: alpha_hat and d_hat held, the command clipped
+        if over.any():
+            held = (raw - self._dhat) - self.ks * s
+            u = np.where(over, np.copysign(np.minimum(np.abs(held / old), self.limit), u), u)
+        np.copyto(self._alpha, new, where=~over)
+        np.copyto(self._dhat, dhat, where=~over)
         return u
 
     def reset(self, lanes: BoolArray) -> None:

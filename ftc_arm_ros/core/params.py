@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -342,8 +342,8 @@ GAIN_BOUNDS = "docs/gain_bounds.md"
 
 CONTROLLER_COMMON_PARAMS: tuple[ParamSpec, ...] = (
     joints_param("torque_limit", (0.0, 0.0),
-          "Command limit per joint in N m (0 = none): ftc, ftc_rls and mrac_pid clip their command to it "
-          "and freeze their adaptation (ftc_rls: its integral) while they do (anti-windup)",
+          "Command limit per joint in N m (0 = none): ftc, ftc_rls, mrac_pid, ctc_i and ftc_i clip their "
+          "command to it and freeze their adaptation and integrals while they do (anti-windup)",
           low=0.0, required=False),
     joints_param("model_mass_scale", (1.0, 1.0),
             "The controller's model error: its model's link masses and inertias are the arm's (link_masses, or "
@@ -538,50 +538,3 @@ def controller_spec(names: Sequence[str]) -> ParamSpec:
                      + ", ".join(names))
 
 
-def controller_params() -> tuple[ParamSpec, ...]:
-    """ftc_controller's schema: ``controller``, every installed law's own parameters, the common ones.
-
-    Computed from the law registry (one entry-point scan per process, cached there), so a law
-    that ``pip install`` added is declared by the node and checked by the config loader alike.
-    """
-    from .registry import registry
-
-    laws = registry()
-    return (controller_spec(laws.names()), *laws.params(), *CONTROLLER_COMMON_PARAMS)
-
-
-_STATIC_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
-    "arm_plant": PLANT_PARAMS,
-    "trajectory_generator": TRAJECTORY_PARAMS,
-    "fault_injector": FAULT_PARAMS,
-    "bag_recorder": RECORDER_PARAMS,
-    "fault_detector": DETECTOR_PARAMS,
-}
-NODE_ORDER: tuple[str, ...] = ("arm_plant", "ftc_controller", "trajectory_generator", "fault_injector",
-                               "bag_recorder", "fault_detector")
-
-
-class _NodeParams(Mapping[str, tuple[ParamSpec, ...]]):
-    """Every node's schema by node name; ftc_controller's from the installed laws at each lookup."""
-
-    def __getitem__(self, node: str) -> tuple[ParamSpec, ...]:
-        if node == "ftc_controller":
-            return controller_params()
-        return _STATIC_PARAMS[node]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(NODE_ORDER)
-
-    def __len__(self) -> int:
-        return len(NODE_ORDER)
-
-
-NODE_PARAMS: Mapping[str, tuple[ParamSpec, ...]] = _NodeParams()
-"""The schema of each node, by name (ftc_controller's depends on the laws installed)."""
-
-
-def __getattr__(name: str) -> tuple[ParamSpec, ...]:
-    """``CONTROLLER_PARAMS``: ftc_controller's schema as :func:`controller_params` gives it now."""
-    if name == "CONTROLLER_PARAMS":
-        return controller_params()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -25,7 +25,7 @@ from .params import CONTROLLER_COMMON_PARAMS, CONTROLLER_NAMES, ParamSpec
 ENTRY_POINT_GROUP = "ftc_arm_ros.laws"
 OWN_DISTRIBUTION = "ftc_arm_ros"
 if TYPE_CHECKING:
-    from .config import ControllerConfig
+    from .law_config import ControllerConfig
 
 _COMMON = frozenset(s.name for s in CONTROLLER_COMMON_PARAMS)
 
@@ -162,6 +162,13 @@ def load(entry_points: list[metadata.EntryPoint] | None = None) -> Registry:
         except PluginError as exc:
             broken[ep.name] = Broken(ep.name, source, str(exc).removeprefix(f"law {ep.name!r}: "))
     return Registry(laws, broken, tuple(notes))
+
+
+def builtins() -> Registry:
+    """The package's own laws alone, whatever else is installed (what its documentation lists)."""
+    from .builtin_laws import BUILTINS
+
+    return Registry({p.name: Installed(p, f"{OWN_DISTRIBUTION} ({p.name})", True) for p in BUILTINS})
 
 
 _REGISTRY: Registry | None = None

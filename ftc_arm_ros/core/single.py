@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .config import ControllerConfig
 from .errors import CheckpointError
 from .faults import FaultTimeline
+from .law_config import ControllerConfig
 from .lawplugin import build_law, guarded_command
 from .laws import BatchLaw, Sample
 from .registry import get_law

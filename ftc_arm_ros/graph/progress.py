@@ -21,6 +21,7 @@ from .. import topics
 from ..bringup import WATCHER
 from ..core import from_stamp
 from ..nodes import plant_status
+from ..nodes.diagnostics import LAW_FAILED_KEY
 from ..nodes.plant_status import PlantStatus
 from ..nodes.qos import CLOCK_QOS, STATUS_QOS, STEP_READER_QOS
 from ..nodes.streams import ALARM_KEY
@@ -232,7 +233,7 @@ class Progress:
             if self._ours(status.name):
                 self.latest[status.name] = SeenStatus(status.level == DiagnosticStatus.OK, status.message, now)
             if status.level == DiagnosticStatus.ERROR and self.alarm is None and self._ours(status.name) \
-                    and any(kv.key in (ALARM_KEY, plant_status.STALLED_KEY) for kv in status.values):
+                    and any(kv.key in (ALARM_KEY, LAW_FAILED_KEY, plant_status.STALLED_KEY) for kv in status.values):
                 self.alarm = f"{status.name}: {status.message}"
                 if self.out is not None:
                     print(f"ftc_arm run: {self.alarm}", file=self.out, flush=True)

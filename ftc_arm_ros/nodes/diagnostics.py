@@ -12,6 +12,8 @@ from .stamps import steady_clock
 
 DIAGNOSTICS_PERIOD_S = 1.0
 """Steady seconds between /diagnostics reports (diagnostic_updater's usual rate)."""
+LAW_FAILED_KEY = "law_failed"
+"""The key of ftc_controller's ERROR once its law's step failed: ftc_arm run ends the run on it."""
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
 

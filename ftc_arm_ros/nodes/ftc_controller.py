@@ -47,12 +47,14 @@ from ..core.checkpoint import flatten, unflatten
 from ..core.config import check_controller, controller_from
 from ..core.errors import ConfigError
 from ..core.faults import FaultTimeline
-from ..core.params import CONTROLLER_PARAMS, ParamValue
+from ..core.lawplugin import LawError
+from ..core.params import CONTROLLER_NAMES, ParamValue
+from ..core.schema import CONTROLLER_PARAMS
 from ..core.simulation import make_controller
 from ..core.stamps import from_stamp
 from ..core.trajectory import QuinticTrajectory
 from .checkpoints import open_checkpoint
-from .diagnostics import diagnostic, diagnostics_publisher
+from .diagnostics import LAW_FAILED_KEY, diagnostic, diagnostics_publisher
 from .drops import DropCounter
 from .lifecycle import closing_logger, run_node
 from .parameters import SchemaParameters
@@ -118,6 +120,10 @@ class FtcControllerNode(Node):
         self.answered = 0
         self.withheld = 0
         """States whose command came out non-finite and was not sent."""
+        self.law_failed: str | None = None
+        """Why the law's step failed (it raised or returned no command): no state is answered after it."""
+        self.unanswered = 0
+        """States that arrived after the law failed."""
         self.runs_started = 0
         """Times sim time went back to 0 (a restarted plant) and the law was reset."""
         self.finished = False
@@ -160,7 +166,7 @@ class FtcControllerNode(Node):
         """What a resume must not change: the law, its gains and its arm model (what its state means)."""
         c = self.config
         return checkpoint.fingerprint(c.controller, c.arm, c.gains, c.adaptation, c.pid, c.mrac, c.ftsmc, c.rls,
-                                      c.torque_limit)
+                                      c.torque_limit, *(c.law_params if c.controller not in CONTROLLER_NAMES else ()))
 
     def _restore(self, snap: checkpoint.Snapshot) -> str:
         answered, last_t, *rest = snap.hot
@@ -216,6 +222,8 @@ class FtcControllerNode(Node):
 
     def _check(self, proposed: dict[str, ParamValue]) -> None:
         check_controller(proposed)
+        if hasattr(self, "params"):  # a change at run time: the law must build with it (a plugin may refuse)
+            make_controller(controller_from(proposed))
         current = self.params.values.get("controller") if hasattr(self, "params") else None
         if current is not None and proposed["controller"] != current and self.answered > 0:
             raise ConfigError(
@@ -369,7 +377,20 @@ class FtcControllerNode(Node):
     def _is_last_answered(self, t: float, x: State) -> bool:
         return self._last_answer is not None and self._last_answer[0] == t and self._last_answer[1] == x
 
+    def _fail_law(self, reason: str) -> None:
+        """The law failed: answer nothing more, say why once, and let /diagnostics end the run.
+
+        Nothing is sent in its place: the plant's own watchdog (realtime: ``watchdog_action``) decides
+        what the arm gets, as it does when a controller stops answering for any reason.
+        """
+        self.law_failed = reason
+        self.get_logger().error(f"{reason}; the controller answers no more states (ERROR on /diagnostics, which "
+                                "ends an ftc_arm run)")
+
     def _answer(self, t: float, x: State) -> None:
+        if self.law_failed is not None:
+            self.unanswered += 1
+            return
         if not self._outputs_ready():
             self._pending = (t, x)  # answered by _retry_pending once the recorders have matched
             return
@@ -394,6 +415,9 @@ class FtcControllerNode(Node):
         ref = traj.sample(t)
         try:
             u = self.law.command(t, x, ref)
+        except LawError as exc:
+            self._fail_law(str(exc))
+            return
         except (ValueError, OverflowError, ZeroDivisionError):
             u = (math.nan, math.nan)
         self.last_t = t
@@ -477,6 +501,11 @@ class FtcControllerNode(Node):
             statuses.append(diagnostic(self, "joint states", "OK",
                                        "arriving" if self.answered else "waiting for the first", {}))
         statuses.append(self.state_guard.status())
+        if self.law_failed is not None:
+            statuses.append(diagnostic(self, "law", "ERROR", self.law_failed,
+                                       {LAW_FAILED_KEY: self.law.name, "unanswered": self.unanswered}))
+        else:
+            statuses.append(diagnostic(self, "law", "OK", f"{self.law.name} answering", {}))
         return statuses
 
     def close(self) -> None:
