@@ -30,7 +30,7 @@ demo: $(STAMP)
 	@echo "everything is in $(RUN_DIR)"
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check ftc_arm_ros test tools setup.py
+	$(VENV)/bin/ruff check ftc_arm_ros test tools setup.py examples
 	$(VENV)/bin/mypy
 
 test: lint

@@ -235,8 +235,12 @@ def test_controller_survives_random_states_trajectories_schedules_and_parameters
     for topic, expected in bad.items():
         got = ctrl.drops.counts[topic]
         assert got == expected, f"seed {SEED}: {topic}: dropped {got}, sent {expected} bad"
-    # a state is answered or, if a fuzzed gain made the law's command non-finite, withheld
-    assert ctrl.answered + ctrl.withheld == answered, f"seed {SEED}: answered {ctrl.answered}, expected {answered}"
+    # a state is answered or, once a fuzzed gain made the law's command non-finite, withheld and the law
+    # failed: the states after it are left unanswered
+    assert ctrl.withheld <= 1 and (ctrl.law_failed is None) == (ctrl.withheld == 0)
+    assert ctrl.law_failed is not None or ctrl.unanswered == 0
+    assert ctrl.answered + ctrl.withheld + ctrl.unanswered == answered, \
+        f"seed {SEED}: answered {ctrl.answered}, expected {answered}"
     assert all(math.isfinite(v) for m in commands for v in m.data), f"seed {SEED}: a non-finite command went out"
     for n in (ctrl, fuzzer):
         n.destroy_node()

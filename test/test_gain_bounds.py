@@ -186,7 +186,9 @@ def test_the_controller_node_refuses_a_gain_above_its_bound_at_run_time(context:
 def test_a_gain_at_its_bound_runs_the_paper_scenario(name: str, law: str, joint: int | None) -> None:
     value = at(name, bound(name), joint)
     scenario = scenario_with(**{f"ftc_controller__{name}": as_yaml(value)})  # the loader accepts it
-    assert scenario.controller == with_gain(paper(), name, value).controller
+    loaded, wanted = scenario.controller, with_gain(paper(), name, value).controller
+    assert dataclasses.replace(loaded, law_params=()) == dataclasses.replace(wanted, law_params=())  # law_params: again
+    assert dict(loaded.law_params)[name] == (tuple(value) if isinstance(value, list) else value)
     assert blows_up(scenario, law) is None
 
 

@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -38,17 +39,35 @@ class Explodes(BatchCtc):
         return super().command(q, v, ref)
 
 
+class Vanishes(BatchCtc):
+    """ctc until FAILS_AT, then NaN: a law whose arithmetic broke down."""
+
+    name = "vanishes"
+
+    def command(self, q: FloatArray, v: FloatArray, ref: Sample) -> FloatArray:
+        u = super().command(q, v, ref)
+        return u * np.nan if ref.t >= FAILS_AT else u
+
+
 def _gains(c: Any, inertia: tuple[float, ...]) -> EffectiveGains:
     return EffectiveGains((0.0,) * len(inertia), (0.0,) * len(inertia), (0.0,) * len(inertia))
 
 
 EXPLODES = LawPlugin("explodes", "ctc until it fails", (), lambda c, m: Explodes(c, m), _gains)
+VANISHES = LawPlugin("vanishes", "ctc until it gives NaN", (), lambda c, m: Vanishes(c, m), _gains)
+REASONS = {
+    "explodes": f"explodes: its command raised RuntimeError: the law's table has no entry for this state "
+                f"at t = {FAILS_AT:g} s",
+    "vanishes": f"vanishes: its command is not finite at t = {FAILS_AT:g} s (command [nan, nan]",
+}
 
 
-def test_a_law_that_raises_mid_run_stops_the_run_with_its_reason(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                                 capfd: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize("plugin", [EXPLODES, VANISHES], ids=["raises", "nan"])
+def test_a_law_that_fails_mid_run_stops_the_run_with_its_reason(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                capfd: pytest.CaptureFixture[str],
+                                                                plugin: LawPlugin) -> None:
     current = law_registry.registry()
-    laws = dict(current.laws) | {"explodes": law_registry.Installed(EXPLODES, "the tests", False)}
+    laws = dict(current.laws) | {plugin.name: law_registry.Installed(plugin, "the tests", False)}
     monkeypatch.setattr(law_registry, "_REGISTRY", law_registry.Registry(laws))
     doc = yaml.safe_load(PAPER_YAML.read_text())
     params(doc, "trajectory_generator")["duration"] = 2.0
@@ -56,11 +75,10 @@ def test_a_law_that_raises_mid_run_stops_the_run_with_its_reason(tmp_path: Path,
     config = tmp_path / "short.yaml"
     config.write_text(yaml.safe_dump(doc))
     out = tmp_path / "run"
-    code = main(["run", "--config", str(config), "--controller", "explodes", "--composed", "--out", str(out)])
+    code = main(["run", "--config", str(config), "--controller", plugin.name, "--composed", "--out", str(out)])
     err = capfd.readouterr().err
     assert code == 2, err[-3000:]
-    reason = ("explodes: its command raised RuntimeError: the law's table has no entry for this state "
-              f"at t = {FAILS_AT:g} s")
+    reason = REASONS[plugin.name]
     assert reason in err and "Traceback" not in err, err[-3000:]
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "failed" and reason in info["reason"]

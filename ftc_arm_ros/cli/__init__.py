@@ -1,6 +1,6 @@
 """The ``ftc_arm`` command: run the paper scenario and the benchmarks without ros2cli.
 
-One module per verb (sim, run, metrics, fault, bench, sweep), each with its arguments
+One module per verb (sim, run, metrics, fault, bench, sweep, compare, laws), each with its arguments
 (``add_parser``) and what it does (``command``); :mod:`.common` holds what they share.
 """
 
@@ -11,9 +11,9 @@ import sys
 from collections.abc import Sequence
 
 from ..core import FtcArmError
-from . import bench, fault, metrics, run, sim, sweep
+from . import bench, compare, fault, laws, metrics, run, sim, sweep
 
-VERBS = (sim, run, metrics, fault, bench, sweep)
+VERBS = (sim, run, metrics, fault, bench, sweep, compare, laws)
 """In the order ``ftc_arm --help`` lists them."""
 
 

@@ -15,9 +15,9 @@ from ..core import (
     FtcArmError,
     default_config_path,
     early_stop_hint,
-    get_law,
     load_scenario,
 )
+from ..core.simulation import make_controller
 from ..domain import MAX_DOMAIN_ID, domain_for
 from .common import add_config, print_tables
 
@@ -82,7 +82,7 @@ def command(args: argparse.Namespace) -> int:
                           "robot_description); the ROS graph runs the paper's analytic 2-joint arm only: "
                           "run it with ftc_arm sim")
     args.controller = args.controller or scenario.controller.controller
-    get_law(args.controller)  # installed and not broken, before any node starts
+    make_controller(scenario.controller, args.controller)  # installed, not broken, builds: before any node starts
     out: Path = args.out
     bag = out / "bag"
     if bag.exists():

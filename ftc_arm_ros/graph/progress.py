@@ -95,7 +95,7 @@ class Progress:
     """
 
     duration: float
-    out: IO[str] | None = sys.stderr
+    out: IO[str] | None = field(default_factory=lambda: sys.stderr)  # the stderr of when it is made
     sim_time: float = -1.0
     finished: bool = False
     started_wall: float = field(default_factory=time.monotonic)

@@ -119,7 +119,8 @@ class FtcControllerNode(Node):
         self.last_t: float | None = None
         self.answered = 0
         self.withheld = 0
-        """States whose command came out non-finite and was not sent."""
+        """States the law failed on: its command raised or came out non-finite, and nothing was sent. The law
+        then answers no more, so this is 0 or 1."""
         self.law_failed: str | None = None
         """Why the law's step failed (it raised or returned no command): no state is answered after it."""
         self.unanswered = 0
@@ -388,9 +389,6 @@ class FtcControllerNode(Node):
                                 "ends an ftc_arm run)")
 
     def _answer(self, t: float, x: State) -> None:
-        if self.law_failed is not None:
-            self.unanswered += 1
-            return
         if not self._outputs_ready():
             self._pending = (t, x)  # answered by _retry_pending once the recorders have matched
             return
@@ -413,20 +411,24 @@ class FtcControllerNode(Node):
                 self._pending = (t, x)
             return
         ref = traj.sample(t)
+        if self.law_failed is not None:  # the state is used up, as an answered one, and not answered
+            self.last_t = t
+            self.unanswered += 1
+            return
         try:
             u = self.law.command(t, x, ref)
         except LawError as exc:
+            self.withheld += 1
             self._fail_law(str(exc))
             return
         except (ValueError, OverflowError, ZeroDivisionError):
             u = (math.nan, math.nan)
         self.last_t = t
         if not (isfinite(u[0]) and isfinite(u[1])):
-            # never send the arm a NaN or Inf: the state is used up, the command withheld
+            # never send the arm a NaN or Inf: the command is withheld, and the law answers no more
             self.withheld += 1
-            self.get_logger().error(
-                f"the {self.law.name} law gave a non-finite command {list(u)} at t = {t:.3f} s (gains "
-                f"too large?); withheld ({self.withheld} so far)", throttle_duration_sec=1.0)
+            self._fail_law(f"{self.law.name}: its command is not finite at t = {t:g} s (command {list(u)}; "
+                           "gains too large, or a diverged state?)")
             return
         self.answered += 1
         if self.answered == 1:

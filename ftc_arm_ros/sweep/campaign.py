@@ -19,7 +19,7 @@ import json
 import math
 import re
 import zlib
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -33,14 +33,19 @@ from ..core.detector import check_sample_period
 from ..core.errors import ConfigError
 from ..core.lawplugin import PluginError
 from ..core.metrics import TIME_SLACK
-from ..core.params import NODE_PARAMS, PAPER_JOINTS, ParamSpec, validate
+from ..core.params import PAPER_JOINTS, ParamSpec, validate
 from ..core.registry import get_law
+from ..core.schema import NODE_PARAMS
 from .errors import CampaignError
 
 FORMAT = 1
 """Version of campaign.json and of what the fingerprint covers."""
 DEFAULT_MAX_RUNS = 100_000
-TOP_KEYS = ("base", "controllers", "grid", "random")
+TOP_KEYS = ("base", "controllers", "grid", "random", "compare")
+COMPARE_KEYS = ("reference", "confidence", "tolerance", "bootstrap", "seed")
+"""The keys of ``compare:``, read by ``ftc_arm compare`` only (docs/comparison.md)."""
+MIN_BOOTSTRAP = 100
+"""Fewer resamples than this give percentile bounds that move with the seed more than with the data."""
 DISTRIBUTIONS = ("uniform", "integers", "choice")
 RANDOM_KEYS = ("samples", "seed")
 RUN_ID = re.compile(r"r(\d+)-([a-z][a-z0-9_]*)")
@@ -119,6 +124,65 @@ class RandomPart:
         """The section as resolved (parameters as [path, distribution] pairs, in file order)."""
         return {"samples": self.samples, "seed": self.seed,
                 "parameters": [[p, d.to_json()] for p, d in self.parameters]}
+
+
+@dataclass(frozen=True)
+class CompareSpec:
+    """``compare:``: how ``ftc_arm compare`` reads a campaign's results; ``ftc_arm sweep`` ignores it.
+
+    Not part of the fingerprint: it changes no run, so another confidence or reference reuses
+    the rows already in an output folder.
+    """
+
+    reference: str
+    """The law the others are paired against and whose feedback is the budget (default: the first)."""
+    confidence: float = 0.95
+    tolerance: float = 0.1
+    """How far a law's stiffness, damping or integral may exceed the reference's before it is flagged (0.1: 10 %)."""
+    bootstrap: int = 2000
+    """Bootstrap resamples per interval."""
+    seed: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        """The block as resolved (defaults filled in)."""
+        return {"reference": self.reference, "confidence": self.confidence, "tolerance": self.tolerance,
+                "bootstrap": self.bootstrap, "seed": self.seed}
+
+
+def _compare_part(raw: object, controllers: Sequence[str]) -> CompareSpec | None:
+    """The checked ``compare:`` block (None without one); each refusal names the key and what it accepts."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise CampaignError(f"compare: expected a mapping with keys {', '.join(COMPARE_KEYS)} (got {raw!r})")
+    unknown = [str(k) for k in raw if k not in COMPARE_KEYS]
+    if unknown:
+        raise CampaignError(f"compare: unknown key {unknown[0]!r}; compare has {', '.join(COMPARE_KEYS)}")
+    reference = raw.get("reference", controllers[0])
+    if not isinstance(reference, str) or reference not in controllers:
+        raise CampaignError(f"compare: reference: {reference!r} is not one of the campaign's controllers "
+                            f"({', '.join(controllers)})")
+
+    def number(key: str, default: float, ok: Callable[[float], bool], accepted: str) -> float:
+        value = raw.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                or not ok(float(value)):
+            raise CampaignError(f"compare: {key}: expected {accepted} (got {value!r})")
+        return float(value)
+
+    def integer(key: str, default: int, least: int, accepted: str) -> int:
+        value = raw.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise CampaignError(f"compare: {key}: expected {accepted} (got {value!r})")
+        return value
+
+    return CompareSpec(
+        reference=reference,
+        confidence=number("confidence", 0.95, lambda c: 0.0 < c < 1.0, "a number between 0 and 1, e.g. 0.95"),
+        tolerance=number("tolerance", 0.1, lambda t: t >= 0.0, "a number >= 0, e.g. 0.1 for 10 %"),
+        bootstrap=integer("bootstrap", 2000, MIN_BOOTSTRAP, f"an integer >= {MIN_BOOTSTRAP} (resamples), e.g. 2000"),
+        seed=integer("seed", 0, 0, "an integer >= 0"),
+    )
 
 
 def spec_of(path: object, where: str) -> ParamSpec:
@@ -305,8 +369,10 @@ class Campaign:
 
     def __init__(self, base: Document, controllers: Sequence[str], grid: Sequence[tuple[str, Sequence[Any]]],
                  random: RandomPart | None, source: Path | None = None, base_path: Path | None = None,
-                 joints: int = PAPER_JOINTS, notes: Sequence[str] = ()) -> None:
+                 joints: int = PAPER_JOINTS, notes: Sequence[str] = (), compare: CompareSpec | None = None) -> None:
         self.base = base
+        self.compare = compare
+        """The ``compare:`` block (None: the file has none); outside the fingerprint and campaign.json."""
         self.joints = joints
         self.notes = tuple(notes)
         """What loading the base's URDFs noted (a mesh not found), for the command to say once."""
@@ -544,8 +610,9 @@ def campaign_from_mapping(raw: object, source: str = "<campaign>", campaign_dir:
         raise CampaignError(f"{runs:,} runs ({grid_points:,} grid points x {samples:,} samples x "
                             f"{len(controllers)} controllers) are more than --max-runs {max_runs:,}; "
                             "shrink the campaign or raise --max-runs")
+    compare = _compare_part(raw.get("compare"), controllers)
     campaign = Campaign(base, controllers, grid, random, Path(source) if source != "<campaign>" else None, base_path,
-                        joints, base_scenario.warnings)
+                        joints, base_scenario.warnings, compare)
     check_first_runs(campaign)
     return campaign
 
@@ -660,6 +727,7 @@ def grid_axes(campaign: Campaign) -> list[tuple[str, tuple[Any, ...]]]:
 __all__ = [
     "DEFAULT_MAX_RUNS",
     "Campaign",
+    "CompareSpec",
     "Distribution",
     "RandomPart",
     "Varied",

@@ -1,0 +1,5 @@
+"""For colcon, whose python package type needs a setup.py; pip reads pyproject.toml alone."""
+
+from setuptools import setup
+
+setup()
