@@ -361,6 +361,8 @@ CASES: list[tuple[dict[str, str], RunChoice]] = [
     ({"controller": "ftsmc_fc", "record": "true", "namespace": "/", "respawn": "false", "bag": "b2"},
      RunChoice(controller="ftsmc_fc", bag="b2")),
     ({"controller": "ftc_rls", "namespace": "/arm4"}, RunChoice(controller="ftc_rls", namespace="/arm4")),
+    ({"controller": "ctc_i"}, RunChoice(controller="ctc_i")),
+    ({"controller": "ftc_i", "record": "false"}, RunChoice(controller="ftc_i", record=False)),
 ]
 
 
@@ -380,9 +382,8 @@ def test_every_node_of_a_run_is_launched_and_all_controllers_are_covered() -> No
 
 
 @pytest.mark.parametrize("given", [
-    {"controller": "pid"}, {"record": "yes"}, {"respawn": "maybe"}, {"namespace": "/arm 1"},
-    {"namespace": "/9arm"},
-])
+    {"record": "yes"}, {"respawn": "maybe"}, {"namespace": "/arm 1"}, {"namespace": "/9arm"},
+])  # not controller:=pid: any law name passes launch (one installed later too); ftc_controller refuses it
 def test_arguments_ros2_launch_refuses_are_refused(given: dict[str, str]) -> None:
     with pytest.raises(ArgumentRefusedError):
         launch_graph(given)

@@ -150,7 +150,7 @@ def test_controller_refuses_a_switch_mid_run_and_bad_gains(context: rclpy.Contex
     assert not res.successful and "min must be below max" in res.reason
     res = ctrl.set_parameters([Parameter("controller", value="pid")])[0]
     assert not res.successful
-    assert "expected one of 'ftc', 'ctc', 'pid_fc', 'mrac_pid', 'ftsmc_fc'" in res.reason
+    assert "unknown law 'pid'; installed: ftc, ctc, pid_fc, mrac_pid, ftsmc_fc" in res.reason
     ctrl.answered = 1
     res = ctrl.set_parameters([Parameter("controller", value="ctc")])[0]
     assert not res.successful and "mid-run" in res.reason
