@@ -34,3 +34,16 @@ def print_tables(reports: Sequence[dict[str, object]]) -> None:
     if detections is not None:
         print()
         print(detections)
+
+
+def add_campaign_options(p: argparse.ArgumentParser) -> None:
+    """Where and how many runs a campaign verb (sweep, compare) may run: backend, workers, scheduler, max-runs."""
+    p.add_argument("--backend", choices=("local", "dask"), default="local",
+                   help="local: batches in this process, in order (default); dask: one task per batch")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="dask: start a local cluster of N single-threaded worker processes "
+                        "(default: one per CPU)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="dask: use a running cluster, e.g. tcp://host:8786 (its workers need ftc_arm_ros)")
+    p.add_argument("--max-runs", type=int, default=100_000, metavar="N",
+                   help="refuse a campaign of more runs than this (default 100,000)")

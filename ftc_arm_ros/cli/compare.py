@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
+from .common import add_campaign_options
+
 
 def add_parser(sub: Any) -> None:
     """The verb's arguments, on ``ftc_arm``'s subparsers."""
@@ -22,15 +24,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", type=Path, metavar="DIR", required=True,
                    help="folder for the sweep's files and compare.json, compare.md, compare.png; the same "
                         "folder and campaign again resumes (done runs are skipped)")
-    p.add_argument("--backend", choices=("local", "dask"), default="local",
-                   help="local: batches in this process, in order (default); dask: one task per batch")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="dask: start a local cluster of N single-threaded worker processes "
-                        "(default: one per CPU)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="dask: use a running cluster, e.g. tcp://host:8786 (its workers need ftc_arm_ros)")
-    p.add_argument("--max-runs", type=int, default=100_000, metavar="N",
-                   help="refuse a campaign of more runs than this (default 100,000)")
+    add_campaign_options(p)
     p.add_argument("--no-plots", action="store_true", help="write no figures (compare.png, the sweep's)")
     p.add_argument("--json", action="store_true", help="print compare.json instead of the table")
     p.set_defaults(func=command)

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .common import add_campaign_options
+
 
 def add_parser(sub: Any) -> None:
     """The verb's arguments, on ``ftc_arm``'s subparsers."""
@@ -19,15 +21,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="folder for results.csv, summary.json, campaign.json and the figures; the same "
                         "folder and campaign again resumes (done runs are skipped)")
-    p.add_argument("--backend", choices=("local", "dask"), default="local",
-                   help="local: batches in this process, in order (default); dask: one task per batch")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="dask: start a local cluster of N single-threaded worker processes "
-                        "(default: one per CPU)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="dask: use a running cluster, e.g. tcp://host:8786 (its workers need ftc_arm_ros)")
-    p.add_argument("--max-runs", type=int, default=100_000, metavar="N",
-                   help="refuse a campaign of more runs than this (default 100,000)")
+    add_campaign_options(p)
     p.add_argument("--json", action="store_true", help="print summary.json at the end")
     p.add_argument("--emit-config", nargs=2, metavar=("DIR", "RUN_ID"),
                    help="write the ROS parameter file of run RUN_ID (e.g. r000042-ftc) of the sweep in DIR, "
