@@ -1,4 +1,5 @@
-"""A law that fails mid-run in the graph: the run stops with the law's reason, the bag closed and marked.
+"""Plugin laws in the graph: one that fails mid-run stops the run with its reason (the bag closed and
+marked), and one with a parameter has it declared and checked by ftc_controller.
 
 The law is registered in this process's registry and the graph composed here, so ftc_controller
 builds it as it builds an installed plugin (test_law_plugins.py checks the registry itself).
@@ -19,6 +20,7 @@ from ftc_arm_ros.cli import main
 from ftc_arm_ros.core import registry as law_registry
 from ftc_arm_ros.core.lawplugin import EffectiveGains, LawPlugin
 from ftc_arm_ros.core.laws import BatchCtc, Sample
+from ftc_arm_ros.core.params import ParamSpec
 from ftc_arm_ros.core.types import FloatArray
 
 from .conftest import PAPER_YAML, params
@@ -86,3 +88,47 @@ def test_a_law_that_fails_mid_run_stops_the_run_with_its_reason(tmp_path: Path, 
     data = read_bag(out / "bag")  # closed: it opens as a whole bag, no recovery needed
     answered = data.reference.t
     assert answered.size > 0 and answered.max() < FAILS_AT  # every answer came before the failure
+
+
+class Scaled(BatchCtc):
+    """ctc times a gain of its own: a plugin law with a parameter."""
+
+    name = "scaled"
+
+    def __init__(self, configs: Any, model: Any) -> None:
+        super().__init__(configs, model)
+        self.gain = np.array([[float(c.param("scale_gain"))] for c in configs])
+
+    def command(self, q: FloatArray, v: FloatArray, ref: Sample) -> FloatArray:
+        u: FloatArray = super().command(q, v, ref) * self.gain
+        return u
+
+
+SCALE_GAIN = ParamSpec("scale_gain", "double", 1.0, "the test law's factor on ctc's command", low=0.5, high=2.0,
+                       required=False)
+SCALED = LawPlugin("scaled", "ctc, scaled", (SCALE_GAIN,), lambda c, m: Scaled(c, m), _gains)
+
+
+def test_the_node_declares_a_plugins_parameters_and_checks_them_like_its_own(context: Any,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    from rclpy.parameter import Parameter
+
+    from ftc_arm_ros.nodes.ftc_controller import FtcControllerNode
+
+    current = law_registry.registry()
+    laws = dict(current.laws) | {"scaled": law_registry.Installed(SCALED, "the tests", False)}
+    monkeypatch.setattr(law_registry, "_REGISTRY", law_registry.Registry(laws))
+    ctrl = FtcControllerNode(context=context, parameter_overrides=[Parameter("controller", value="scaled")])  # type: ignore[no-untyped-call]
+    try:
+        assert ctrl.get_parameter("scale_gain").value == 1.0  # declared from the plugin's schema
+        descriptor = ctrl.describe_parameter("scale_gain")
+        assert "the test law's factor" in descriptor.description
+        refused = ctrl.set_parameters([Parameter("scale_gain", value=3.0)])[0]  # type: ignore[no-untyped-call]
+        # refused as a built-in gain is (test_gain_bounds.py): by its descriptor's range, naming it and the bound
+        assert not refused.successful and "scale_gain" in refused.reason and "out of range" in refused.reason
+        assert "2.0" in refused.reason and ctrl.get_parameter("scale_gain").value == 1.0
+        assert ctrl.set_parameters([Parameter("scale_gain", value=1.5)])[0].successful  # type: ignore[no-untyped-call]
+        assert ctrl.law.plugin is SCALED and ctrl.config.param("scale_gain") == 1.5  # rebuilt with it
+        assert isinstance(ctrl.law.law, Scaled) and float(ctrl.law.law.gain[0, 0]) == 1.5
+    finally:
+        ctrl.destroy_node()  # type: ignore[no-untyped-call]

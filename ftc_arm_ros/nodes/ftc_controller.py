@@ -49,7 +49,7 @@ from ..core.errors import ConfigError
 from ..core.faults import FaultTimeline
 from ..core.lawplugin import LawError
 from ..core.params import CONTROLLER_NAMES, ParamValue
-from ..core.schema import CONTROLLER_PARAMS
+from ..core.schema import controller_params
 from ..core.simulation import make_controller
 from ..core.stamps import from_stamp
 from ..core.trajectory import QuinticTrajectory
@@ -108,7 +108,7 @@ class FtcControllerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("ftc_controller", **kwargs)
-        self.params = SchemaParameters(self, CONTROLLER_PARAMS, check=self._check)
+        self.params = SchemaParameters(self, controller_params(), check=self._check)  # the laws installed now
         self.params.on_change = self._reconfigure
         self.config = controller_from(self.params.values)
         self.law = make_controller(self.config)
