@@ -6,12 +6,14 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: demo test lint bench clean
 
+# --use-pep517: the console scripts go beside the venv's python (.venv/bin). With `wheel` installed,
+# pip would otherwise run the legacy `setup.py develop`, which puts them in setup.cfg's ament script_dir.
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	@test -x $(PY) || python3 -m venv $(VENV)
 	@echo "installing requirements.txt into $(VENV) (log: $(VENV)/pip.log)"
 	@$(PY) -m pip install --disable-pip-version-check -r requirements.txt > $(VENV)/pip.log 2>&1 \
 		|| { tail -n 40 $(VENV)/pip.log; exit 1; }
-	@$(PY) -m pip install --disable-pip-version-check --no-deps -e . >> $(VENV)/pip.log 2>&1 \
+	@$(PY) -m pip install --disable-pip-version-check --no-deps --use-pep517 -e . >> $(VENV)/pip.log 2>&1 \
 		|| { tail -n 40 $(VENV)/pip.log; exit 1; }
 	@touch $(STAMP)
 
