@@ -146,3 +146,35 @@ def test_a_command_beyond_the_limit_keeps_alpha_hat_and_is_clipped() -> None:
     u = law.command(0.001, x, ref)
     assert u[0] == pytest.approx(3.0) and law.alpha_hat[0] == before[0]  # clipped, frozen
     assert law.alpha_hat[1] != before[1]  # joint 2 is within its limit and adapts
+
+
+def _lyapunov(sc: object, gamma_sign: float) -> tuple[float, float]:
+    """V = 1/2 s'Ms + sum (alpha_hat - alpha)^2 / (2 |gamma|) just after the fault and at the end, d = 0."""
+    from ftc_arm_ros.core.config import Scenario
+    from ftc_arm_ros.core.errors import SimulationError
+
+    assert isinstance(sc, Scenario)
+    c = sc.controller
+    gamma = tuple(gamma_sign * g for g in c.adaptation.gamma)
+    run = replace(sc, controller=replace(c, adaptation=replace(c.adaptation, gamma=gamma)))
+    try:
+        tr = simulate(run, "ftc").trace
+    except SimulationError:
+        return 1.0, math.inf  # the flipped sign may run away altogether: V grew without bound
+    lam = np.array(c.gains.lam)
+    s = (tr.qdot - tr.qdot_ref) + lam * (tr.q - tr.q_ref)
+    m = analytic_arm([c.arm] * tr.t.size).mass_matrix(tr.q)  # one lane per sample
+    v = 0.5 * np.einsum("ti,tij,tj->t", s, m, s) + np.sum((tr.alpha_hat - tr.alpha) ** 2
+                                                          / (2.0 * np.abs(np.array(gamma))), axis=1)
+    k = int(np.argmax(tr.t >= sc.fault.fault_time))
+    return float(v[k]), float(v[-1])
+
+
+def test_eq14s_sign_is_the_one_that_makes_the_lyapunov_function_fall() -> None:
+    # docs/design.md ("The paper's eq. (16)"): M sdot + Ks s = -diag(alpha_hat - alpha) u + d, so with
+    # d = 0 V falls under alpha_hat_dot = +Gamma (u o s); under the opposite sign it cannot
+    sc = scenario_with(arm_plant__disturbance_amplitude=[0.0, 0.0])
+    start, end = _lyapunov(sc, 1.0)
+    assert end < 0.01 * start
+    flipped_start, flipped_end = _lyapunov(sc, -1.0)
+    assert flipped_end > 0.5 * flipped_start

@@ -220,6 +220,9 @@ def claim3(sc: Scenario, runs: dict[str, SimulationResult]) -> None:
     back = tr.t[m][np.argmax((tr.t[m] > tf + 0.001) & (np.abs(tr.alpha_hat[m, 0] - 0.5) < 0.02 * 0.5)
                              & (tr.t[m] > tr.t[m][tr.alpha_hat[m, 0].argmin()]))]
     print(f"  ftc alpha_hat_1 back within 2 % of {sc.fault.alpha_fault[0]} at {back:.3f} s")
+    rls = simulate(sc, "ftc_rls").trace
+    below = (rls.alpha - rls.alpha_hat)[after(rls, tf)].max(0)  # the README's "at most ... below the true alpha"
+    print(f"  ftc_rls alpha_hat at most {below[0]:.5f} / {below[1]:.5f} below the true alpha after {tf:g} s")
     print("  one joint faulted at a time (peak joint-2 |qdot - qdot_d|, min alpha_hat_1, alpha_hat_2):")
     for af in ((sc.fault.alpha_fault[0], 1.0), (1.0, sc.fault.alpha_fault[1])):
         one = dataclasses.replace(sc, fault=dataclasses.replace(sc.fault, alpha_fault=af))
