@@ -336,7 +336,7 @@ def law_gains(campaign: Campaign) -> dict[str, EffectiveGains]:
     return out
 
 
-def spec_of(campaign: Campaign) -> CompareSpec:
+def compare_spec(campaign: Campaign) -> CompareSpec:
     """The campaign's ``compare:`` block, or the defaults (the first controller is the reference)."""
     return campaign.compare if campaign.compare is not None else CompareSpec(reference=campaign.controllers[0])
 
@@ -539,7 +539,7 @@ class CompareResult:
 
 def check_campaign(campaign: Campaign) -> tuple[CompareSpec, tuple[float, ...], dict[str, EffectiveGains]]:
     """Everything refused before any run: the settings, the torque limit, each law's gains."""
-    spec = spec_of(campaign)
+    spec = compare_spec(campaign)
     limit = check_torque_limit(campaign)
     return spec, limit, law_gains(campaign)
 
