@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from .core.builtin_laws import computed_torque_gains
 from .core.law_config import ControllerConfig
 from .core.lawplugin import EffectiveGains, LawError, LawPlugin, PluginError
 from .core.params import ParamSpec, joints_param, pair_param
@@ -25,7 +26,8 @@ _LAZY = {"BatchCtc": "laws", "BatchFtc": "laws", "BatchLaw": "laws", "Sample": "
          "column": "laws", "no_limit": "plant", "Arm": "arms"}
 
 __all__ = ["Arm", "BatchCtc", "BatchFtc", "BatchLaw", "BoolArray", "ControllerConfig", "EffectiveGains", "FloatArray",
-           "Joints", "LawError", "LawPlugin", "ParamSpec", "PluginError", "Sample", "column", "joints_param",
+           "Joints", "LawError", "LawPlugin", "ParamSpec", "PluginError", "Sample", "column", "computed_torque_gains",
+           "joints_param",
            "no_limit", "pair_param", "rows"]
 
 

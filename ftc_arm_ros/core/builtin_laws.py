@@ -134,28 +134,26 @@ def _zero(n: int) -> Joints:
     return (0.0,) * n
 
 
-def _ctc_gains(c: ControllerConfig, inertia: Joints) -> tuple[Joints, Joints]:
-    """Stiffness Ks Lambda and damping Ks + Lambda M_ii of the computed-torque part."""
+def computed_torque_gains(c: ControllerConfig, inertia: Joints, note: str = "") -> EffectiveGains:
+    """Eq. (10-11)'s computed torque with ``c``'s Lambda and Ks: stiffness Ks Lambda, damping Ks + Lambda M_ii.
+
+    No integral. Every law built on it declares these (ctc, ftc; a plugin such as examples/ftc_sigma,
+    through :mod:`ftc_arm_ros.plugin`), plus what it adds.
+    """
     lam, ks = c.gains.lam, c.gains.ks
-    return (tuple(k * g for k, g in zip(ks, lam, strict=True)),
-            tuple(k + g * m for k, g, m in zip(ks, lam, inertia, strict=True)))
-
-
-def _ctc_declared(c: ControllerConfig, inertia: Joints) -> EffectiveGains:
-    stiffness, damping = _ctc_gains(c, inertia)
-    return EffectiveGains(stiffness, damping, _zero(len(inertia)))
+    return EffectiveGains(tuple(k * g for k, g in zip(ks, lam, strict=True)),
+                          tuple(k + g * m for k, g, m in zip(ks, lam, inertia, strict=True)), _zero(len(inertia)),
+                          note)
 
 
 def _ftc_declared(c: ControllerConfig, inertia: Joints) -> EffectiveGains:
-    stiffness, damping = _ctc_gains(c, inertia)
-    return EffectiveGains(stiffness, damping, _zero(len(inertia)),
-                          "plus the adaptation of alpha_hat, which rescales the whole command")
+    return computed_torque_gains(c, inertia, "plus the adaptation of alpha_hat, which rescales the whole command")
 
 
 def _integral_declared(c: ControllerConfig, inertia: Joints, note: str) -> EffectiveGains:
-    stiffness, damping = _ctc_gains(c, inertia)
+    ctc = computed_torque_gains(c, inertia)
     ki, lam = c.rls.integral_gain, c.gains.lam
-    return EffectiveGains(tuple(k + i for k, i in zip(stiffness, ki, strict=True)), damping,
+    return EffectiveGains(tuple(k + i for k, i in zip(ctc.stiffness, ki, strict=True)), ctc.damping,
                           tuple(i * g for i, g in zip(ki, lam, strict=True)), note)
 
 
@@ -196,7 +194,7 @@ RLS_PARAMS = (RLS_BANDWIDTH, RLS_WEIGHT, RLS_FORGETTING_TIME, RLS_BIAS_VARIANCE,
 FTC = LawPlugin("ftc", "the paper's adaptive FTC (eq. 7-14): computed torque over alpha_hat, adapted by eq. 14",
                 FTC_PARAMS, _build("ftc"), _ftc_declared, estimates=True)
 CTC = LawPlugin("ctc", "computed-torque control with a robust term (eq. 7-12, 17), no FTC: the paper's baseline",
-                CTC_PARAMS, _build("ctc"), _ctc_declared)
+                CTC_PARAMS, _build("ctc"), computed_torque_gains)
 PID_FC = LawPlugin("pid_fc", "PID+FC: decentralised PID divided by the known post-fault alpha",
                    PID_PARAMS, _build("pid_fc"), _pid_declared)
 MRAC_PID = LawPlugin("mrac_pid", "MRAC-PID: the PID with an adaptive gain that follows a reference model",

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from ftc_arm_ros.plugin import ControllerConfig, EffectiveGains, Joints, LawPlugin, joints_param
+from ftc_arm_ros.plugin import ControllerConfig, EffectiveGains, Joints, LawPlugin, computed_torque_gains, joints_param
 
 if TYPE_CHECKING:
     from ftc_arm_ros.plugin import Arm, BatchLaw
@@ -30,10 +30,8 @@ def _build(configs: Sequence[ControllerConfig], model: Arm) -> BatchLaw:
 
 def _gains(c: ControllerConfig, inertia: Joints) -> EffectiveGains:
     """ftc's: the computed-torque part's stiffness Ks Lambda and damping Ks + Lambda M_ii."""
-    lam, ks = c.gains.lam, c.gains.ks
-    return EffectiveGains(tuple(k * g for k, g in zip(ks, lam, strict=True)),
-                          tuple(k + g * m for k, g, m in zip(ks, lam, inertia, strict=True)), (0.0,) * len(inertia),
-                          "plus the adaptation of alpha_hat, which rescales the whole command, leaking toward 1")
+    return computed_torque_gains(c, inertia, "plus the adaptation of alpha_hat, which rescales the whole command, "
+                                 "leaking toward 1")
 
 
 LAW = LawPlugin("ftc_sigma", "ftc with sigma-modification: eq. 14's alpha_hat leaks toward 1 at the rate sigma gamma",
