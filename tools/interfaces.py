@@ -278,6 +278,20 @@ def render() -> str:
     out += _table(["name", "type", "served by", "what it does"], rows)
     out += [
         "",
+        "## Control laws",
+        "",
+        f"Laws are entry points of the group `{law_registry.ENTRY_POINT_GROUP}`; the package registers its own",
+        "(below) that way, and `ftc_controller`'s `controller` takes any installed one by name",
+        "(`ftc_arm laws [--json]` lists them; a law's own parameters join `ftc_controller`'s).",
+        "Writing one: [your_law.md](your_law.md).",
+        "",
+    ]
+    rows = [[_code(name), entry.plugin.summary, "yes" if entry.plugin.estimates else "no",
+             ", ".join(_code(s.name) for s in entry.plugin.params)]
+            for name, entry in law_registry.builtins().laws.items()]
+    out += _table(["law", "what it is", "alpha_hat estimated", "its parameters"], rows)
+    out += [
+        "",
         "## Parameters",
         "",
         "Every node declares its parameters from one schema (`ftc_arm_ros/core/params.py`), and the",
